@@ -1,0 +1,3 @@
+//! One module per `ghv` subcommand; each parses its arguments and calls library code.
+
+pub mod hinfsyn;

@@ -1,0 +1,496 @@
+//! Cubic spline interpolation with not-a-knot end conditions, 1-D to N-D tensor product.
+//!
+//! This is the workspace's one spline implementation: the aerodynamic tables, the mass
+//! model and the controller gain schedule all use it.
+//!
+//! The interpolant is stored in B-spline form. For `n >= 4` samples on an axis the knot
+//! vector is `[x0 x0 x0 x0, x2 .. x(n-3), x(n-1) x(n-1) x(n-1) x(n-1)]`: dropping the
+//! knots at `x1` and `x(n-2)` is exactly the not-a-knot condition (the third derivative
+//! is continuous there). Fewer samples give the interpolating polynomial of degree
+//! `n - 1`. The coefficients are found once, axis by axis (the collocation problem is
+//! separable), so an evaluation touches only `4^D` coefficients and costs no allocation.
+//! Outside an axis the end polynomial piece is extended; callers decide whether
+//! extrapolation is acceptable (see [`Axis::contains`]).
+
+use nalgebra::DMatrix;
+use thiserror::Error;
+
+/// Maximum spline order (cubic = 4 coefficients per interval).
+const MAX_ORDER: usize = 4;
+
+/// Why a spline could not be built.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SplineError {
+    /// An axis has no samples.
+    #[error("axis {axis} is empty")]
+    EmptyAxis {
+        /// Axis index.
+        axis: usize,
+    },
+    /// Axis values are not strictly increasing.
+    #[error("axis {axis} is not strictly increasing at index {index} ({prev} then {next})")]
+    NotIncreasing {
+        /// Axis index.
+        axis: usize,
+        /// First offending sample index.
+        index: usize,
+        /// Value before.
+        prev: f64,
+        /// Value at `index`.
+        next: f64,
+    },
+    /// An axis value or a data value is NaN or infinite.
+    #[error("non-finite value in {what} at index {index}")]
+    NonFinite {
+        /// "axis N" or "data".
+        what: String,
+        /// Flat index of the value.
+        index: usize,
+    },
+    /// The data length does not match the product of the axis lengths.
+    #[error("data has {got} values but the axes need {expected}")]
+    ShapeMismatch {
+        /// Product of axis lengths.
+        expected: usize,
+        /// Actual data length.
+        got: usize,
+    },
+    /// The collocation matrix is singular (cannot happen for distinct samples).
+    #[error("collocation matrix of axis {axis} is singular")]
+    Singular {
+        /// Axis index.
+        axis: usize,
+    },
+}
+
+/// One axis of a spline: sample sites, knot vector and order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Axis {
+    sites: Vec<f64>,
+    knots: Vec<f64>,
+    order: usize,
+}
+
+impl Axis {
+    /// Builds the not-a-knot knot vector for strictly increasing, finite `sites`.
+    pub fn new(sites: &[f64], axis_index: usize) -> Result<Self, SplineError> {
+        if sites.is_empty() {
+            return Err(SplineError::EmptyAxis { axis: axis_index });
+        }
+        for (i, s) in sites.iter().enumerate() {
+            if !s.is_finite() {
+                return Err(SplineError::NonFinite {
+                    what: format!("axis {axis_index}"),
+                    index: i,
+                });
+            }
+        }
+        for i in 1..sites.len() {
+            if sites[i] <= sites[i - 1] {
+                return Err(SplineError::NotIncreasing {
+                    axis: axis_index,
+                    index: i,
+                    prev: sites[i - 1],
+                    next: sites[i],
+                });
+            }
+        }
+        let n = sites.len();
+        let order = n.min(MAX_ORDER);
+        let mut knots = Vec::with_capacity(n + order);
+        knots.extend(std::iter::repeat_n(sites[0], order));
+        if n > MAX_ORDER {
+            knots.extend_from_slice(&sites[2..n - 2]);
+        }
+        knots.extend(std::iter::repeat_n(sites[n - 1], order));
+        Ok(Self {
+            sites: sites.to_vec(),
+            knots,
+            order,
+        })
+    }
+
+    /// Sample sites of this axis.
+    pub fn sites(&self) -> &[f64] {
+        &self.sites
+    }
+
+    /// Number of samples (and of B-spline coefficients) on this axis.
+    pub fn len(&self) -> usize {
+        self.sites.len()
+    }
+
+    /// True if the axis has no samples (never true for a built axis).
+    pub fn is_empty(&self) -> bool {
+        self.sites.is_empty()
+    }
+
+    /// True if `x` lies within the sampled range (inclusive).
+    pub fn contains(&self, x: f64) -> bool {
+        x >= self.sites[0] && x <= self.sites[self.sites.len() - 1]
+    }
+
+    /// Interval index `mu` (knots[mu] <= x < knots[mu+1]), clamped to the end pieces.
+    fn interval(&self, x: f64) -> usize {
+        let k = self.order;
+        let n = self.sites.len();
+        let (mut lo, mut hi) = (k - 1, n - 1);
+        // Binary search for the last valid mu with knots[mu] <= x; NaN lands on `lo`.
+        while lo < hi {
+            let mid = (lo + hi).div_ceil(2);
+            if self.knots[mid] <= x {
+                lo = mid;
+            } else {
+                hi = mid - 1;
+            }
+        }
+        lo
+    }
+
+    /// Values (and optionally first derivatives) of the `order` nonzero basis functions
+    /// at `x`; returns the index of the first of them.
+    fn basis(&self, x: f64, values: &mut [f64; MAX_ORDER], deriv: Option<&mut [f64; MAX_ORDER]>) -> usize {
+        let k = self.order;
+        let mu = self.interval(x);
+        let t = &self.knots;
+        let mut left = [0.0; MAX_ORDER];
+        let mut right = [0.0; MAX_ORDER];
+        values[0] = 1.0;
+        // de Boor's BSPLVB recurrence; without the indicator function it yields the
+        // polynomial piece of interval mu, which is the extrapolation we want outside.
+        let mut lower = [0.0; MAX_ORDER];
+        for j in 1..k {
+            left[j] = x - t[mu + 1 - j];
+            right[j] = t[mu + j] - x;
+            let mut saved = 0.0;
+            for r in 0..j {
+                let temp = values[r] / (right[r + 1] + left[j - r]);
+                values[r] = saved + right[r + 1] * temp;
+                saved = left[j - r] * temp;
+            }
+            values[j] = saved;
+            if j == k - 2 {
+                lower[..k - 1].copy_from_slice(&values[..k - 1]);
+            }
+        }
+        if let Some(d) = deriv {
+            if k == 1 {
+                d[0] = 0.0;
+            } else {
+                if k == 2 {
+                    lower[0] = 1.0;
+                }
+                // dB_{i,k} = (k-1) [B_{i,k-1}/(t_{i+k-1}-t_i) - B_{i+1,k-1}/(t_{i+k}-t_{i+1})]
+                let first = mu + 1 - k;
+                let km1 = (k - 1) as f64;
+                for r in 0..k {
+                    let i = first + r;
+                    let a = if r >= 1 {
+                        lower[r - 1] / (t[i + k - 1] - t[i])
+                    } else {
+                        0.0
+                    };
+                    let b = if r < k - 1 {
+                        lower[r] / (t[i + k] - t[i + 1])
+                    } else {
+                        0.0
+                    };
+                    d[r] = km1 * (a - b);
+                }
+            }
+        }
+        mu + 1 - k
+    }
+
+    /// Collocation matrix `M[i][j] = B_j(site_i)`.
+    fn collocation(&self) -> DMatrix<f64> {
+        let n = self.sites.len();
+        let mut m = DMatrix::zeros(n, n);
+        let mut b = [0.0; MAX_ORDER];
+        for (i, &x) in self.sites.iter().enumerate() {
+            let first = self.basis(x, &mut b, None);
+            for r in 0..self.order {
+                m[(i, first + r)] = b[r];
+            }
+        }
+        m
+    }
+}
+
+/// A D-dimensional tensor-product not-a-knot cubic spline interpolant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TensorSpline<const D: usize> {
+    axes: [Axis; D],
+    strides: [usize; D],
+    coefs: Vec<f64>,
+}
+
+/// 1-D spline.
+pub type Spline1 = TensorSpline<1>;
+/// 2-D spline.
+pub type Spline2 = TensorSpline<2>;
+/// 3-D spline.
+pub type Spline3 = TensorSpline<3>;
+
+impl<const D: usize> TensorSpline<D> {
+    /// Interpolates `data` given on the grid `sites[0] x .. x sites[D-1]`, stored
+    /// row-major (the last axis varies fastest).
+    pub fn new(sites: [&[f64]; D], data: &[f64]) -> Result<Self, SplineError> {
+        let mut axes_vec = Vec::with_capacity(D);
+        for (d, s) in sites.iter().enumerate() {
+            axes_vec.push(Axis::new(s, d)?);
+        }
+        let axes: [Axis; D] = axes_vec
+            .try_into()
+            .unwrap_or_else(|_| unreachable!("exactly D axes were pushed"));
+        let expected: usize = axes.iter().map(Axis::len).product();
+        if data.len() != expected {
+            return Err(SplineError::ShapeMismatch {
+                expected,
+                got: data.len(),
+            });
+        }
+        if let Some(i) = data.iter().position(|v| !v.is_finite()) {
+            return Err(SplineError::NonFinite {
+                what: "data".into(),
+                index: i,
+            });
+        }
+        let mut strides = [1usize; D];
+        for d in (0..D.saturating_sub(1)).rev() {
+            strides[d] = strides[d + 1] * axes[d + 1].len();
+        }
+        let mut coefs = data.to_vec();
+        for d in 0..D {
+            let n = axes[d].len();
+            if n == 1 {
+                continue;
+            }
+            let lu = axes[d].collocation().lu();
+            if lu.determinant().abs() < f64::MIN_POSITIVE {
+                return Err(SplineError::Singular { axis: d });
+            }
+            let stride = strides[d];
+            let block = stride * n;
+            let mut line = nalgebra::DVector::zeros(n);
+            // Solve along axis d for every line of the grid parallel to it.
+            for outer in (0..expected).step_by(block) {
+                for inner in 0..stride {
+                    let base = outer + inner;
+                    for i in 0..n {
+                        line[i] = coefs[base + i * stride];
+                    }
+                    if !lu.solve_mut(&mut line) {
+                        return Err(SplineError::Singular { axis: d });
+                    }
+                    for i in 0..n {
+                        coefs[base + i * stride] = line[i];
+                    }
+                }
+            }
+        }
+        Ok(Self {
+            axes,
+            strides,
+            coefs,
+        })
+    }
+
+    /// The axes of this spline.
+    pub fn axes(&self) -> &[Axis; D] {
+        &self.axes
+    }
+
+    /// True if `x` lies inside the sampled box on every axis.
+    pub fn contains(&self, x: [f64; D]) -> bool {
+        self.axes.iter().zip(x).all(|(a, v)| a.contains(v))
+    }
+
+    /// Evaluates the spline at `x` (extrapolating the end pieces outside the grid).
+    #[inline]
+    pub fn eval(&self, x: [f64; D]) -> f64 {
+        let mut basis = [[0.0; MAX_ORDER]; D];
+        let mut first = [0usize; D];
+        for d in 0..D {
+            first[d] = self.axes[d].basis(x[d], &mut basis[d], None);
+        }
+        self.contract(&basis, &first)
+    }
+
+    /// Evaluates the spline and its partial derivative with respect to axis `axis`.
+    pub fn eval_with_partial(&self, x: [f64; D], axis: usize) -> (f64, f64) {
+        let mut basis = [[0.0; MAX_ORDER]; D];
+        let mut dbasis = [0.0; MAX_ORDER];
+        let mut first = [0usize; D];
+        for d in 0..D {
+            first[d] = if d == axis {
+                self.axes[d].basis(x[d], &mut basis[d], Some(&mut dbasis))
+            } else {
+                self.axes[d].basis(x[d], &mut basis[d], None)
+            };
+        }
+        let value = self.contract(&basis, &first);
+        basis[axis] = dbasis;
+        (value, self.contract(&basis, &first))
+    }
+
+    /// Sum of coefficients times products of per-axis basis values.
+    #[inline]
+    fn contract(&self, basis: &[[f64; MAX_ORDER]; D], first: &[usize; D]) -> f64 {
+        let mut count = 1usize;
+        let mut orders = [0usize; D];
+        for d in 0..D {
+            orders[d] = self.axes[d].order;
+            count *= orders[d];
+        }
+        let mut idx = [0usize; D];
+        let mut sum = 0.0;
+        for _ in 0..count {
+            let mut w = 1.0;
+            let mut off = 0;
+            for d in 0..D {
+                w *= basis[d][idx[d]];
+                off += (first[d] + idx[d]) * self.strides[d];
+            }
+            sum += w * self.coefs[off];
+            // Odometer over the 4^D local coefficients, last axis fastest.
+            for d in (0..D).rev() {
+                idx[d] += 1;
+                if idx[d] < orders[d] {
+                    break;
+                }
+                idx[d] = 0;
+            }
+        }
+        sum
+    }
+}
+
+impl TensorSpline<1> {
+    /// Convenience constructor for a 1-D spline through `(x, y)`.
+    pub fn new_1d(x: &[f64], y: &[f64]) -> Result<Self, SplineError> {
+        Self::new([x], y)
+    }
+
+    /// Value at `x`.
+    pub fn at(&self, x: f64) -> f64 {
+        self.eval([x])
+    }
+
+    /// Value and first derivative at `x`.
+    pub fn at_with_slope(&self, x: f64) -> (f64, f64) {
+        self.eval_with_partial([x], 0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cubic(x: f64) -> f64 {
+        0.3 * x * x * x - 1.2 * x * x + 0.7 * x - 2.0
+    }
+
+    #[test]
+    fn one_d_reproduces_knots_and_is_exact_for_cubics() {
+        let x = [0.0, 0.4, 1.1, 1.5, 2.7, 3.0, 4.2];
+        let y: Vec<f64> = x.iter().map(|&v| cubic(v)).collect();
+        let s = Spline1::new_1d(&x, &y).unwrap();
+        for (&xi, &yi) in x.iter().zip(&y) {
+            assert!((s.at(xi) - yi).abs() < 1e-12);
+        }
+        for i in 0..200 {
+            let v = -0.5 + 5.0 * i as f64 / 199.0; // includes extrapolation
+            let (f, df) = s.at_with_slope(v);
+            assert!((f - cubic(v)).abs() < 1e-10, "value at {v}");
+            let exact = 0.9 * v * v - 2.4 * v + 0.7;
+            assert!((df - exact).abs() < 1e-9, "slope at {v}: {df} vs {exact}");
+        }
+    }
+
+    #[test]
+    fn short_axes_give_the_interpolating_polynomial() {
+        for n in 1..=3 {
+            let x: Vec<f64> = (0..n).map(|i| i as f64 * 1.5 + 1.0).collect();
+            let f = |v: f64| match n {
+                1 => 2.0,
+                2 => 3.0 * v - 1.0,
+                _ => v * v - 2.0 * v + 0.5,
+            };
+            let y: Vec<f64> = x.iter().map(|&v| f(v)).collect();
+            let s = Spline1::new_1d(&x, &y).unwrap();
+            for v in [0.0, 1.3, 2.9, 5.0] {
+                assert!((s.at(v) - f(v)).abs() < 1e-12, "n={n} v={v}");
+            }
+        }
+    }
+
+    #[test]
+    fn not_a_knot_matches_a_hand_computed_case() {
+        // Four points: not-a-knot makes the spline the single interpolating cubic.
+        let x = [0.0, 1.0, 2.0, 3.0];
+        let y = [1.0, 2.0, 0.0, 5.0];
+        let s = Spline1::new_1d(&x, &y).unwrap();
+        // Lagrange cubic through the points, evaluated at 1.5 and 2.5.
+        let lag = |v: f64| {
+            let mut sum = 0.0;
+            for i in 0..4 {
+                let mut l = 1.0;
+                for j in 0..4 {
+                    if i != j {
+                        l *= (v - x[j]) / (x[i] - x[j]);
+                    }
+                }
+                sum += y[i] * l;
+            }
+            sum
+        };
+        for v in [0.5, 1.5, 2.5, 3.5] {
+            assert!((s.at(v) - lag(v)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn three_d_is_exact_for_tricubic_products() {
+        let a: Vec<f64> = (0..6).map(|i| i as f64 * 0.7 - 1.0).collect();
+        let b: Vec<f64> = (0..5).map(|i| (i as f64).powf(1.3)).collect();
+        let c: Vec<f64> = (0..7).map(|i| i as f64 * 3.0 - 10.0).collect();
+        let f = |x: f64, y: f64, z: f64| cubic(x) * (1.0 + y * y * y - y) * (0.5 * z * z - z + 3.0);
+        let mut data = Vec::new();
+        for &x in &a {
+            for &y in &b {
+                for &z in &c {
+                    data.push(f(x, y, z));
+                }
+            }
+        }
+        let s = Spline3::new([&a, &b, &c], &data).unwrap();
+        for &(x, y, z) in &[(0.13, 0.77, -3.3), (2.1, 2.9, 7.7), (-0.99, 0.01, -9.0)] {
+            let e = f(x, y, z);
+            assert!((s.eval([x, y, z]) - e).abs() < 1e-9 * (1.0 + e.abs()));
+        }
+        let (_, dz) = s.eval_with_partial([0.3, 1.1, 2.0], 2);
+        let exact = cubic(0.3) * (1.0 + 1.1f64.powi(3) - 1.1) * (2.0 - 1.0);
+        assert!((dz - exact).abs() < 1e-9);
+    }
+
+    #[test]
+    fn bad_input_is_rejected() {
+        assert!(matches!(
+            Spline1::new_1d(&[0.0, 1.0, 1.0], &[0.0; 3]),
+            Err(SplineError::NotIncreasing { index: 2, .. })
+        ));
+        assert!(matches!(
+            Spline1::new_1d(&[0.0, 1.0], &[0.0; 3]),
+            Err(SplineError::ShapeMismatch { .. })
+        ));
+        assert!(matches!(
+            Spline1::new_1d(&[0.0, 1.0], &[0.0, f64::NAN]),
+            Err(SplineError::NonFinite { .. })
+        ));
+        assert!(matches!(
+            Spline1::new_1d(&[], &[]),
+            Err(SplineError::EmptyAxis { .. })
+        ));
+    }
+}
