@@ -1,7 +1,18 @@
 //! Nonlinear 6-DOF model of NASA Langley's winged-cone Generic Hypersonic Vehicle.
 //!
-//! Data flow: vehicle data ([`vehicle`]) -> atmosphere, mass, propulsion and
+//! Data flow: vehicle data ([`vehicle`], [`aero`]) -> atmosphere, mass, propulsion and
 //! aerodynamics -> equations of motion ([`eom`]) -> trim ([`trim`]) and linearization
-//! ([`linearize`]) -> mode analysis ([`modes`]).
+//! ([`linearize`]) -> mode analysis ([`modes`]). [`model::build_plant`] assembles a plant.
 
+pub mod aero;
+pub mod atmosphere;
+pub mod eom;
+pub mod linearize;
+pub mod model;
 pub mod spline;
+pub mod trim;
+pub mod units;
+pub mod vehicle;
+
+pub use eom::{Input, Plant, State};
+pub use model::{build_plant, AeroKind};

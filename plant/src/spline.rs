@@ -149,7 +149,12 @@ impl Axis {
 
     /// Values (and optionally first derivatives) of the `order` nonzero basis functions
     /// at `x`; returns the index of the first of them.
-    fn basis(&self, x: f64, values: &mut [f64; MAX_ORDER], deriv: Option<&mut [f64; MAX_ORDER]>) -> usize {
+    fn basis(
+        &self,
+        x: f64,
+        values: &mut [f64; MAX_ORDER],
+        deriv: Option<&mut [f64; MAX_ORDER]>,
+    ) -> usize {
         let k = self.order;
         let mu = self.interval(x);
         let t = &self.knots;
@@ -383,6 +388,23 @@ impl TensorSpline<1> {
     }
 }
 
+/// Piecewise-linear interpolation through `(x, y)` with linear extrapolation at the ends
+/// (the TM-102610 rule for the propulsion and mass tables). `x` must be increasing.
+pub fn linear_1d(x: &[f64], y: &[f64], at: f64) -> f64 {
+    let n = x.len();
+    if n == 1 {
+        return y[0];
+    }
+    let i = match x.iter().position(|&v| v > at) {
+        Some(0) => 0,
+        Some(i) => i - 1,
+        None => n - 2,
+    }
+    .min(n - 2);
+    let t = (at - x[i]) / (x[i + 1] - x[i]);
+    y[i] + t * (y[i + 1] - y[i])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -472,6 +494,16 @@ mod tests {
         let (_, dz) = s.eval_with_partial([0.3, 1.1, 2.0], 2);
         let exact = cubic(0.3) * (1.0 + 1.1f64.powi(3) - 1.1) * (2.0 - 1.0);
         assert!((dz - exact).abs() < 1e-9);
+    }
+
+    #[test]
+    fn linear_interpolation_extrapolates_the_end_segments() {
+        let x = [1.0, 2.0, 4.0];
+        let y = [0.0, 10.0, 0.0];
+        assert_eq!(linear_1d(&x, &y, 1.5), 5.0);
+        assert_eq!(linear_1d(&x, &y, 3.0), 5.0);
+        assert_eq!(linear_1d(&x, &y, 0.0), -10.0);
+        assert_eq!(linear_1d(&x, &y, 5.0), -5.0);
     }
 
     #[test]

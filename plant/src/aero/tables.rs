@@ -1,0 +1,373 @@
+//! Aerodynamic coefficient tables: plain CSV files on Mach x alpha (x deflection) grids,
+//! each evaluated by a not-a-knot cubic spline. Users may replace the files with their
+//! own digitized tables; the loader validates shape, monotone axes and finite values.
+//!
+//! File format (`aero/<Coef>.csv`): a header naming the axes, then one row per grid
+//! point in any order: `mach,alpha_deg,value` or `mach,alpha_deg,delta_deg,value`.
+//! Deflections are in the data's convention (elevons trailing edge up, rudder trailing
+//! edge left, positive).
+
+use super::poly::AeroPolynomials;
+use super::{assemble, deflection_of, AeroCoefficients, AeroInput, Coef, Surface};
+use crate::spline::{Spline2, Spline3, TensorSpline};
+use crate::vehicle::DataError;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// One coefficient's table.
+#[derive(Debug, Clone)]
+pub enum Table {
+    /// C(Mach, alpha_deg).
+    MachAlpha(Spline2),
+    /// C(Mach, alpha_deg, delta_deg).
+    MachAlphaDelta(Spline3),
+}
+
+/// All 28 coefficient tables.
+#[derive(Debug, Clone)]
+pub struct AeroTables {
+    tables: Vec<Table>,
+}
+
+/// Sample grid used to build tables from the polynomial fits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableGrid {
+    /// Mach samples.
+    pub mach: Vec<f64>,
+    /// Angle-of-attack samples, deg.
+    pub alpha_deg: Vec<f64>,
+    /// Deflection samples, deg.
+    pub delta_deg: Vec<f64>,
+}
+
+fn range(from: f64, to: f64, step: f64) -> Vec<f64> {
+    let n = ((to - from) / step).round() as usize;
+    (0..=n)
+        .map(|i| ((from + i as f64 * step) * 1e6).round() / 1e6)
+        .collect()
+}
+
+impl TableGrid {
+    /// The shipped grid: dense where the fits are blended (M 3.9-4.1) and across the
+    /// schedule box, coarser at high Mach; alpha 2 deg beyond the fits' 0..12 deg and
+    /// deflections to 30 deg so that limits and perturbations stay on the tables.
+    pub fn default_grid() -> Self {
+        let mut mach = range(2.0, 3.8, 0.2);
+        mach.extend(range(3.85, 4.15, 0.05));
+        mach.extend(range(4.2, 8.0, 0.2));
+        mach.extend(range(8.5, 12.0, 0.5));
+        mach.extend(range(13.0, 24.0, 1.0));
+        Self {
+            mach,
+            alpha_deg: range(-2.0, 14.0, 1.0),
+            delta_deg: range(-30.0, 30.0, 5.0),
+        }
+    }
+}
+
+fn fmt_num(v: f64) -> String {
+    // Shortest representation that round-trips, so the files reproduce the fits exactly.
+    let s = format!("{v:?}");
+    if s.contains('e') || s.contains('.') {
+        s
+    } else {
+        format!("{s}.0")
+    }
+}
+
+impl AeroTables {
+    /// Samples the polynomial fits on `grid` (the published data turned into tables).
+    pub fn from_polynomials(p: &AeroPolynomials, grid: &TableGrid) -> Result<Self, DataError> {
+        let mut tables = Vec::with_capacity(28);
+        for c in Coef::ALL {
+            let t = match c.surface() {
+                Surface::None => {
+                    let mut data = Vec::with_capacity(grid.mach.len() * grid.alpha_deg.len());
+                    for &m in &grid.mach {
+                        for &a in &grid.alpha_deg {
+                            data.push(p.component(c, m, a, 0.0));
+                        }
+                    }
+                    Table::MachAlpha(
+                        TensorSpline::new([&grid.mach, &grid.alpha_deg], &data)
+                            .map_err(|e| DataError::new("<grid>", c.name(), e.to_string()))?,
+                    )
+                }
+                _ => {
+                    let mut data = Vec::new();
+                    for &m in &grid.mach {
+                        for &a in &grid.alpha_deg {
+                            for &d in &grid.delta_deg {
+                                data.push(p.component(c, m, a, d));
+                            }
+                        }
+                    }
+                    Table::MachAlphaDelta(
+                        TensorSpline::new([&grid.mach, &grid.alpha_deg, &grid.delta_deg], &data)
+                            .map_err(|e| DataError::new("<grid>", c.name(), e.to_string()))?,
+                    )
+                }
+            };
+            tables.push(t);
+        }
+        Ok(Self { tables })
+    }
+
+    /// CSV text of every table, as `(file name, contents)`, sampled from the fits on `grid`.
+    pub fn csv_from_polynomials(p: &AeroPolynomials, grid: &TableGrid) -> Vec<(String, String)> {
+        let mut files = Vec::with_capacity(28);
+        for c in Coef::ALL {
+            let mut s = String::new();
+            match c.surface() {
+                Surface::None => {
+                    s.push_str("mach,alpha_deg,value\n");
+                    for &m in &grid.mach {
+                        for &a in &grid.alpha_deg {
+                            let _ = writeln!(
+                                s,
+                                "{},{},{}",
+                                fmt_num(m),
+                                fmt_num(a),
+                                fmt_num(p.component(c, m, a, 0.0))
+                            );
+                        }
+                    }
+                }
+                _ => {
+                    s.push_str("mach,alpha_deg,delta_deg,value\n");
+                    for &m in &grid.mach {
+                        for &a in &grid.alpha_deg {
+                            for &d in &grid.delta_deg {
+                                let _ = writeln!(
+                                    s,
+                                    "{},{},{},{}",
+                                    fmt_num(m),
+                                    fmt_num(a),
+                                    fmt_num(d),
+                                    fmt_num(p.component(c, m, a, d))
+                                );
+                            }
+                        }
+                    }
+                }
+            }
+            files.push((format!("{}.csv", c.name()), s));
+        }
+        files
+    }
+
+    /// Loads `DIR/<Coef>.csv` for all 28 coefficients.
+    pub fn load_dir(dir: &Path) -> Result<Self, DataError> {
+        let mut tables = Vec::with_capacity(28);
+        for c in Coef::ALL {
+            let path = dir.join(format!("{}.csv", c.name()));
+            let file = path.display().to_string();
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| DataError::new(&file, "", e.to_string()))?;
+            tables.push(parse_table(&text, &file, c.surface() != Surface::None)?);
+        }
+        Ok(Self { tables })
+    }
+
+    /// Totals at `inp`; the flag is true if any table was evaluated outside its grid.
+    #[inline]
+    pub fn coefficients(&self, inp: &AeroInput) -> (AeroCoefficients, bool) {
+        let mut c = [0.0; 28];
+        let mut outside = false;
+        for (k, t) in Coef::ALL.iter().zip(&self.tables) {
+            c[k.index()] = match t {
+                Table::MachAlpha(s) => {
+                    let x = [inp.mach, inp.alpha_deg];
+                    outside |= !s.contains(x);
+                    s.eval(x)
+                }
+                Table::MachAlphaDelta(s) => {
+                    let x = [inp.mach, inp.alpha_deg, deflection_of(k.surface(), inp)];
+                    outside |= !s.contains(x);
+                    s.eval(x)
+                }
+            };
+        }
+        (assemble(&c, inp), outside)
+    }
+
+    /// Mach range covered by every table.
+    pub fn mach_range(&self) -> [f64; 2] {
+        let mut r = [f64::NEG_INFINITY, f64::INFINITY];
+        for t in &self.tables {
+            let ax = match t {
+                Table::MachAlpha(s) => s.axes()[0].sites(),
+                Table::MachAlphaDelta(s) => s.axes()[0].sites(),
+            };
+            r[0] = r[0].max(ax[0]);
+            r[1] = r[1].min(ax[ax.len() - 1]);
+        }
+        r
+    }
+}
+
+/// Parses one long-format CSV table, checking header, grid completeness and values.
+fn parse_table(text: &str, file: &str, with_delta: bool) -> Result<Table, DataError> {
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let expected_header: &[&str] = if with_delta {
+        &["mach", "alpha_deg", "delta_deg", "value"]
+    } else {
+        &["mach", "alpha_deg", "value"]
+    };
+    let (_, header) = lines
+        .next()
+        .ok_or_else(|| DataError::new(file, "header", "file is empty"))?;
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    if cols != expected_header {
+        return Err(DataError::new(
+            file,
+            "header",
+            format!(
+                "expected `{}`, found `{}`",
+                expected_header.join(","),
+                header.trim()
+            ),
+        ));
+    }
+    let ncol = cols.len();
+    let mut rows: Vec<[f64; 4]> = Vec::new();
+    for (ln, line) in lines {
+        let mut row = [0.0; 4];
+        let parts: Vec<&str> = line.split(',').map(str::trim).collect();
+        if parts.len() != ncol {
+            return Err(DataError::new(
+                file,
+                format!("line {}", ln + 1),
+                format!("expected {ncol} columns, found {}", parts.len()),
+            ));
+        }
+        for (j, p) in parts.iter().enumerate() {
+            let v: f64 = p.parse().map_err(|_| {
+                DataError::new(
+                    file,
+                    format!("line {} column {}", ln + 1, cols[j]),
+                    format!("`{p}` is not a number"),
+                )
+            })?;
+            if !v.is_finite() {
+                return Err(DataError::new(
+                    file,
+                    format!("line {} column {}", ln + 1, cols[j]),
+                    "not a finite number",
+                ));
+            }
+            row[j] = v;
+        }
+        rows.push(row);
+    }
+    let naxes = ncol - 1;
+    let mut axes: Vec<Vec<f64>> = Vec::with_capacity(naxes);
+    for j in 0..naxes {
+        let mut v: Vec<f64> = rows.iter().map(|r| r[j]).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        if v.len() < 2 {
+            return Err(DataError::new(
+                file,
+                cols[j],
+                "axis needs at least two distinct values",
+            ));
+        }
+        axes.push(v);
+    }
+    let total: usize = axes.iter().map(Vec::len).product();
+    if rows.len() != total {
+        return Err(DataError::new(
+            file,
+            "rows",
+            format!(
+                "{} rows do not form the full {} grid ({} points)",
+                rows.len(),
+                axes.iter()
+                    .map(|a| a.len().to_string())
+                    .collect::<Vec<_>>()
+                    .join(" x "),
+                total
+            ),
+        ));
+    }
+    let mut data = vec![f64::NAN; total];
+    for r in &rows {
+        let mut flat = 0;
+        for j in 0..naxes {
+            let i = axes[j]
+                .binary_search_by(|v| v.total_cmp(&r[j]))
+                .unwrap_or_else(|_| unreachable!("axis built from rows"));
+            flat = flat * axes[j].len() + i;
+        }
+        if !data[flat].is_nan() {
+            let point: Vec<String> = (0..naxes)
+                .map(|j| format!("{}={}", cols[j], r[j]))
+                .collect();
+            return Err(DataError::new(
+                file,
+                "rows",
+                format!("duplicate grid point {}", point.join(" ")),
+            ));
+        }
+        data[flat] = r[naxes];
+    }
+    let err = |e: crate::spline::SplineError| DataError::new(file, "table", e.to_string());
+    Ok(if with_delta {
+        Table::MachAlphaDelta(
+            TensorSpline::new([&axes[0], &axes[1], &axes[2]], &data).map_err(err)?,
+        )
+    } else {
+        Table::MachAlpha(TensorSpline::new([&axes[0], &axes[1]], &data).map_err(err)?)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn malformed_tables_name_file_and_field() {
+        let ok = "mach,alpha_deg,value\n4,0,1\n4,1,2\n5,0,3\n5,1,4\n";
+        assert!(parse_table(ok, "t.csv", false).is_ok());
+        let e = parse_table("mach,alpha,value\n", "t.csv", false)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("t.csv: header"), "{e}");
+        let e = parse_table(
+            "mach,alpha_deg,value\n4,0,1\n4,1,2\n5,0,3\n",
+            "t.csv",
+            false,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("full 2 x 2 grid"), "{e}");
+        let e = parse_table(
+            "mach,alpha_deg,value\n4,0,1\n4,1,x\n5,0,3\n5,1,4\n",
+            "t.csv",
+            false,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("line 3 column value"), "{e}");
+        let e = parse_table(
+            "mach,alpha_deg,value\n4,0,1\n4,0,2\n5,0,3\n5,1,4\n",
+            "t.csv",
+            false,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("duplicate"), "{e}");
+        let e = parse_table(
+            "mach,alpha_deg,value\n4,0,1\n4,1,NaN\n5,0,3\n5,1,4\n",
+            "t.csv",
+            false,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("finite"), "{e}");
+    }
+}
