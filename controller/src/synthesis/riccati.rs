@@ -1,0 +1,390 @@
+//! Continuous algebraic Riccati equations through the scaled matrix sign function.
+//!
+//! nalgebra has no ordered real Schur form, so the stable invariant subspace of the
+//! Hamiltonian is taken from `sign(H)`: Newton's iteration `W <- (cW + W^-1/c)/2` with
+//! determinant scaling, after a symplectic power-of-two balancing `diag(D, D^-1)`.
+
+use super::linalg::{invert_in_place, is_hurwitz, symmetrize, InvWork};
+use super::{Result, SynthesisError};
+use nalgebra::DMatrix;
+
+/// Largest number of sign-function steps before the Hamiltonian is declared to have
+/// eigenvalues on (or numerically at) the imaginary axis.
+const MAX_SIGN_ITERS: usize = 60;
+
+/// Relative residual above which a computed solution is rejected rather than returned.
+const RESIDUAL_TOL: f64 = 1e-8;
+
+/// How much checking [`solve_hamiltonian`] does beyond the residual.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Check {
+    /// Also compute the eigenvalues of `A - G X` and require them to be stable.
+    Eigenvalues,
+    /// Rely on the sign function having selected the stable subspace (inner gamma loop).
+    Residual,
+}
+
+/// Solution of a Riccati equation with the diagnostics the caller may want.
+#[derive(Debug, Clone)]
+pub struct CareSolution {
+    /// The stabilizing solution (symmetric).
+    pub x: DMatrix<f64>,
+    /// Gain `R^-1 (B^T X + S^T)` for the `(A, B, Q, R, S)` form; empty for the `(A, G, Q)` form.
+    pub k: DMatrix<f64>,
+    /// Relative residual `||res||_F / (||Q|| + 2||A|| ||X|| + ||G|| ||X||^2)`.
+    pub residual: f64,
+    /// Sign-function iterations used (0 when the exact zero solution was recognized).
+    pub iterations: usize,
+}
+
+/// Solves `A^T X + X A - X G X + Q = 0` (G and Q symmetric, of any inertia) for the
+/// stabilizing solution, i.e. the one with `A - G X` Hurwitz.
+///
+/// Returns [`SynthesisError::NoStabilizingSolution`] when the Hamiltonian has eigenvalues on
+/// the imaginary axis, the stable subspace is not a graph (`U1` singular), or the computed
+/// matrix fails the residual or closed-loop stability check.
+pub fn care_hamiltonian(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+) -> Result<CareSolution> {
+    let n = a.nrows();
+    for (name, m) in [("A", a), ("G", g), ("Q", q)] {
+        if m.nrows() != n || m.ncols() != n {
+            return Err(SynthesisError::Dimension(format!(
+                "Riccati {name} is {}x{}, expected {n}x{n}",
+                m.nrows(),
+                m.ncols()
+            )));
+        }
+        if m.iter().any(|v| !v.is_finite()) {
+            return Err(SynthesisError::NonFinite(format!("Riccati {name}")));
+        }
+    }
+    let mut g = g.clone();
+    let mut q = q.clone();
+    symmetrize(&mut g);
+    symmetrize(&mut q);
+    solve_hamiltonian(a, &g, &q, Check::Eigenvalues, &mut InvWork::default())
+}
+
+/// Solves `A^T X + X A - (X B + S) R^-1 (B^T X + S^T) + Q = 0` for the stabilizing X and
+/// returns it with the gain `K = R^-1 (B^T X + S^T)` (so `A - B K` is Hurwitz).
+///
+/// R only needs to be invertible (the H-infinity equations have an indefinite R).
+pub fn care(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    r: &DMatrix<f64>,
+    s: Option<&DMatrix<f64>>,
+) -> Result<CareSolution> {
+    let n = a.nrows();
+    let m = b.ncols();
+    if a.ncols() != n || b.nrows() != n {
+        return Err(SynthesisError::Dimension(format!(
+            "CARE: A is {}x{}, B is {}x{}",
+            a.nrows(),
+            a.ncols(),
+            b.nrows(),
+            b.ncols()
+        )));
+    }
+    if q.shape() != (n, n) || r.shape() != (m, m) {
+        return Err(SynthesisError::Dimension(format!(
+            "CARE: Q is {}x{} (want {n}x{n}), R is {}x{} (want {m}x{m})",
+            q.nrows(),
+            q.ncols(),
+            r.nrows(),
+            r.ncols()
+        )));
+    }
+    let s = match s {
+        Some(s) if s.shape() != (n, m) => {
+            return Err(SynthesisError::Dimension(format!(
+                "CARE: S is {}x{}, expected {n}x{m}",
+                s.nrows(),
+                s.ncols()
+            )))
+        }
+        Some(s) => s.clone(),
+        None => DMatrix::zeros(n, m),
+    };
+    for (name, mm) in [("A", a), ("B", b), ("Q", q), ("R", r), ("S", &s)] {
+        if mm.iter().any(|v| !v.is_finite()) {
+            return Err(SynthesisError::NonFinite(format!("CARE {name}")));
+        }
+    }
+    let rinv = super::linalg::inverse(r, "CARE R")?;
+    // Eliminate the cross term: A~ = A - B R^-1 S^T, G = B R^-1 B^T, Q~ = Q - S R^-1 S^T.
+    let rinv_bt = &rinv * b.transpose();
+    let rinv_st = &rinv * s.transpose();
+    let at = a - b * &rinv_st;
+    let mut g = b * &rinv_bt;
+    let mut qt = q - &s * &rinv_st;
+    symmetrize(&mut g);
+    symmetrize(&mut qt);
+    let mut sol = solve_hamiltonian(&at, &g, &qt, Check::Eigenvalues, &mut InvWork::default())?;
+    sol.k = &rinv_bt * &sol.x + rinv_st;
+    Ok(sol)
+}
+
+/// Symplectic balancing: power-of-two `d` so that `diag(D^-1, D) H diag(D, D^-1)` has rows
+/// and columns of comparable size; returns `(D^-1 A D, D^-1 G D^-1, D Q D, d)`.
+fn symplectic_balance(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>, Vec<f64>) {
+    let n = a.nrows();
+    let mut a = a.clone();
+    let mut g = g.clone();
+    let mut q = q.clone();
+    let mut d = vec![1.0f64; n];
+    for _sweep in 0..50 {
+        let mut converged = true;
+        for i in 0..n {
+            // Entries that grow with d_i (column i of H) and that shrink (row i of H).
+            let mut c = 0.0;
+            let mut r = 0.0;
+            for k in 0..n {
+                if k != i {
+                    c += a[(k, i)].abs();
+                    r += a[(i, k)].abs();
+                }
+                c += q[(k, i)].abs();
+                r += g[(i, k)].abs();
+            }
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let s = c + r;
+            let mut f = 1.0f64;
+            while c < r / 4.0 && f < 1e150 {
+                c *= 2.0;
+                r /= 2.0;
+                f *= 2.0;
+            }
+            while c >= r * 4.0 && f > 1e-150 {
+                c /= 2.0;
+                r *= 2.0;
+                f /= 2.0;
+            }
+            if f != 1.0 && c + r < 0.95 * s {
+                converged = false;
+                d[i] *= f;
+                let finv = 1.0 / f;
+                for k in 0..n {
+                    a[(k, i)] *= f;
+                    a[(i, k)] *= finv;
+                    g[(k, i)] *= finv;
+                    g[(i, k)] *= finv;
+                    q[(k, i)] *= f;
+                    q[(i, k)] *= f;
+                }
+            }
+        }
+        if converged {
+            break;
+        }
+    }
+    (a, g, q, d)
+}
+
+/// Scaled Newton iteration for `sign(w)`, in place; returns the step count.
+fn sign_in_place(w: &mut DMatrix<f64>, work: &mut InvWork) -> Result<usize> {
+    let nn = w.nrows();
+    let mut winv = w.clone();
+    let mut scaling = true;
+    let mut prev_diff = f64::INFINITY;
+    for it in 1..=MAX_SIGN_ITERS {
+        winv.copy_from(w);
+        let logdet = invert_in_place(&mut winv, work).ok_or_else(|| {
+            SynthesisError::NoStabilizingSolution(
+                "Hamiltonian is singular (eigenvalue at the origin)".into(),
+            )
+        })?;
+        let c = if scaling {
+            (-logdet / nn as f64).exp()
+        } else {
+            1.0
+        };
+        let (h1, h2) = (0.5 * c, 0.5 / c);
+        let mut diff = 0.0f64;
+        let mut wnorm = 0.0f64;
+        for (wc, ic) in w.column_iter_mut().zip(winv.column_iter()) {
+            let mut dcol = 0.0;
+            let mut ncol = 0.0;
+            for (x, y) in wc.into_iter().zip(ic.iter()) {
+                let new = h1 * *x + h2 * y;
+                dcol += (new - *x).abs();
+                ncol += new.abs();
+                *x = new;
+            }
+            diff = diff.max(dcol);
+            wnorm = wnorm.max(ncol);
+        }
+        if !wnorm.is_finite() {
+            break;
+        }
+        if diff <= 1e-13 * wnorm {
+            return Ok(it);
+        }
+        if scaling && diff <= 1e-2 * wnorm {
+            scaling = false;
+        } else if !scaling && diff <= 1e-7 * wnorm && diff >= 0.5 * prev_diff {
+            // Quadratic convergence has stalled at the rounding level of an ill-conditioned H.
+            return Ok(it);
+        }
+        prev_diff = diff;
+    }
+    Err(SynthesisError::NoStabilizingSolution(
+        "matrix sign iteration did not converge: Hamiltonian eigenvalues on the imaginary axis"
+            .into(),
+    ))
+}
+
+/// Core solver for `A^T X + X A - X G X + Q = 0` with symmetric G, Q.
+pub(crate) fn solve_hamiltonian(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    check: Check,
+    work: &mut InvWork,
+) -> Result<CareSolution> {
+    let n = a.nrows();
+    if n == 0 {
+        return Ok(CareSolution {
+            x: DMatrix::zeros(0, 0),
+            k: DMatrix::zeros(0, 0),
+            residual: 0.0,
+            iterations: 0,
+        });
+    }
+    // With Q = 0 and A stable the stabilizing solution is exactly 0 (a stable plant's Y);
+    // recognizing it avoids returning rounding noise that a semidefiniteness test would trip on.
+    if q.iter().all(|&v| v == 0.0) {
+        let mut s = a.clone();
+        if let Ok(it) = sign_in_place(&mut s, work) {
+            let mut dev = 0.0f64;
+            for j in 0..n {
+                for i in 0..n {
+                    let target = if i == j { -1.0 } else { 0.0 };
+                    dev = dev.max((s[(i, j)] - target).abs());
+                }
+            }
+            if dev <= 1e-8 {
+                return Ok(CareSolution {
+                    x: DMatrix::zeros(n, n),
+                    k: DMatrix::zeros(0, 0),
+                    residual: 0.0,
+                    iterations: it,
+                });
+            }
+        }
+    }
+    let (ab, gb, qb, d) = symplectic_balance(a, g, q);
+    let nn = 2 * n;
+    let mut w = DMatrix::zeros(nn, nn);
+    w.view_mut((0, 0), (n, n)).copy_from(&ab);
+    w.view_mut((0, n), (n, n)).copy_from(&(-&gb));
+    w.view_mut((n, 0), (n, n)).copy_from(&(-&qb));
+    w.view_mut((n, n), (n, n)).copy_from(&(-ab.transpose()));
+    let iterations = sign_in_place(&mut w, work)?;
+
+    // Stable subspace = null(W + I): [W12; W22 + I] X = -[W11 + I; W21].
+    let mut lhs = w.columns(n, n).into_owned();
+    let mut rhs = -w.columns(0, n).into_owned();
+    for i in 0..n {
+        lhs[(n + i, i)] += 1.0;
+        rhs[(i, i)] -= 1.0;
+    }
+    let qr = lhs.qr();
+    qr.q_tr_mul(&mut rhs);
+    let r = qr.r();
+    let (mut dmin, mut dmax) = (f64::INFINITY, 0.0f64);
+    for i in 0..n {
+        let v = r[(i, i)].abs();
+        dmin = dmin.min(v);
+        dmax = dmax.max(v);
+    }
+    if !(dmin > 1e3 * f64::EPSILON * dmax) {
+        return Err(SynthesisError::NoStabilizingSolution(
+            "stable invariant subspace is not a graph (U1 singular)".into(),
+        ));
+    }
+    let top = rhs.rows(0, n).into_owned();
+    let mut xb = r.solve_upper_triangular(&top).ok_or_else(|| {
+        SynthesisError::NoStabilizingSolution("stable subspace basis is singular".into())
+    })?;
+    symmetrize(&mut xb);
+
+    // Residual on the balanced data: its scale is the well-conditioned one.
+    let gx = &gb * &xb;
+    let atx = ab.transpose() * &xb;
+    let res = &atx + atx.transpose() - &xb * &gx + &qb;
+    let xn = xb.norm();
+    let denom = qb.norm() + 2.0 * ab.norm() * xn + gb.norm() * xn * xn;
+    let residual = if denom > 0.0 { res.norm() / denom } else { 0.0 };
+    if !(residual <= RESIDUAL_TOL) {
+        return Err(SynthesisError::NoStabilizingSolution(format!(
+            "Riccati residual {residual:.2e} too large (no stabilizing solution)"
+        )));
+    }
+    if check == Check::Eigenvalues {
+        let acl = &ab - &gx;
+        if !is_hurwitz(&acl)? {
+            return Err(SynthesisError::NoStabilizingSolution(
+                "closed-loop matrix A - G X is not stable".into(),
+            ));
+        }
+    }
+    // Undo the balancing: X = D^-1 X~ D^-1.
+    let mut x = xb;
+    for j in 0..n {
+        for i in 0..n {
+            x[(i, j)] /= d[i] * d[j];
+        }
+    }
+    Ok(CareSolution {
+        x,
+        k: DMatrix::zeros(0, 0),
+        residual,
+        iterations,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scalar_lqr_riccati() {
+        // a = 1, g = 1, q = 1: -x^2 + 2x + 1 = 0, stabilizing x = 1 + sqrt(2).
+        let a = DMatrix::from_element(1, 1, 1.0);
+        let one = DMatrix::from_element(1, 1, 1.0);
+        let sol = care_hamiltonian(&a, &one, &one).unwrap();
+        assert!((sol.x[(0, 0)] - (1.0 + 2f64.sqrt())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn exact_zero_solution_accepted() {
+        let a = DMatrix::from_row_slice(2, 2, &[-1.0, 3.0, 0.0, -2.0]);
+        let g = DMatrix::identity(2, 2);
+        let q = DMatrix::zeros(2, 2);
+        let sol = care_hamiltonian(&a, &g, &q).unwrap();
+        assert_eq!(sol.x, DMatrix::zeros(2, 2));
+    }
+
+    #[test]
+    fn imaginary_axis_is_an_error() {
+        // Undamped oscillator, no control authority and no state weight.
+        let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -1.0, 0.0]);
+        let g = DMatrix::zeros(2, 2);
+        let q = DMatrix::identity(2, 2);
+        assert!(matches!(
+            care_hamiltonian(&a, &g, &q),
+            Err(SynthesisError::NoStabilizingSolution(_))
+        ));
+    }
+}

@@ -1,0 +1,68 @@
+//! Acceptance on the reference cases of shared/hinf-cases.
+
+use controller::synthesis::case::HinfCase;
+use controller::synthesis::{check_loop, hinfsyn, HinfOptions};
+use std::path::PathBuf;
+
+fn cases_dir() -> PathBuf {
+    PathBuf::from(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../shared/hinf-cases"
+    ))
+}
+
+fn load(name: &str) -> HinfCase {
+    HinfCase::from_path(&cases_dir().join(format!("{name}.json"))).expect("case parses")
+}
+
+const CASES: [&str; 5] = [
+    "p1_siso_skogestad",
+    "p2_mimo_skogestad",
+    "p3_unstable_siso",
+    "p4_near_origin_pole",
+    "p5_strictly_proper_w1",
+];
+
+#[test]
+fn every_case_meets_acceptance() {
+    for name in CASES {
+        let case = load(name);
+        let gp = case.generalized_plant().unwrap();
+        let opts = HinfOptions {
+            verify: true,
+            ..HinfOptions::default()
+        };
+        let sol = hinfsyn(&gp.p, gp.nmeas, gp.ncon, &opts).unwrap();
+        let gopt = case.expected.as_ref().unwrap().gamma_opt_full;
+        let chk = sol.check.as_ref().unwrap();
+        let achieved = chk.achieved_norm.unwrap_or(f64::NAN);
+        println!(
+            "{name}: gamma {:.6} (opt est {:.6}, lower {:.6}) vs gamma_opt_full {gopt:.6}, rel {:+.2e}; achieved {achieved:.6}; tests {}",
+            sol.gamma,
+            sol.gamma_opt_estimate,
+            sol.gamma_lower,
+            (sol.gamma - gopt) / gopt,
+            sol.gamma_tests
+        );
+        assert!(chk.stable, "{name}: closed loop unstable");
+        assert!(
+            achieved <= sol.gamma * (1.0 + 1e-4),
+            "{name}: achieved {achieved} > gamma {}",
+            sol.gamma
+        );
+        assert!(
+            ((sol.gamma - gopt) / gopt).abs() <= 5e-3,
+            "{name}: gamma {} vs {gopt}",
+            sol.gamma
+        );
+        assert!(
+            sol.gamma_lower <= gopt * (1.0 + 1e-9) && sol.gamma_opt_estimate >= gopt * (1.0 - 1e-6),
+            "{name}: bracket [{}, {}] misses {gopt}",
+            sol.gamma_lower,
+            sol.gamma_opt_estimate
+        );
+        // Independent check of the returned controller.
+        let again = check_loop(&gp.p, &sol.k, gp.nmeas, gp.ncon).unwrap();
+        assert!(again.stable);
+    }
+}
