@@ -1,0 +1,639 @@
+//! Every payload that crosses the bus.
+//!
+//! Plain `#[repr(C)]` structs of `f64`/`u64`/fixed arrays only: nalgebra types, enums,
+//! `bool` and pointers cannot cross process (or language) boundaries safely. All fields are
+//! 8-byte scalars except fixed byte arrays at the end, so no padding exists (checked at
+//! compile time by [`bus_payload!`](crate::bus_payload)). Units are in the field names.
+
+use crate::bus_payload;
+use crate::services;
+use crate::SCHEMA_VERSION;
+
+/// Process roles used in `role` fields.
+pub mod role {
+    /// Plant (6-DoF simulation).
+    pub const PLANT: u64 = 1;
+    /// Flight controller (inner/outer loop).
+    pub const CONTROLLER: u64 = 2;
+    /// Guidance.
+    pub const GUIDANCE: u64 = 3;
+    /// Recorder.
+    pub const RECORDER: u64 = 4;
+    /// Supervisor / launcher.
+    pub const SUPERVISOR: u64 = 5;
+}
+
+/// Bits of [`Measurement::flags`](crate::Measurement::flags).
+pub mod meas_flags {
+    /// Sensor noise from the config was added.
+    pub const NOISE: u64 = 1 << 0;
+    /// A configured disturbance (gust, bias) was active.
+    pub const DISTURBANCE: u64 = 1 << 1;
+}
+
+/// Bits of [`ControllerStatus::saturation_flags`](crate::ControllerStatus::saturation_flags).
+pub mod sat {
+    /// Aileron command at its limit.
+    pub const AILERON: u64 = 1 << 0;
+    /// Elevator command at its limit.
+    pub const ELEVATOR: u64 = 1 << 1;
+    /// Rudder command at its limit.
+    pub const RUDDER: u64 = 1 << 2;
+    /// Equivalence ratio at its limit.
+    pub const EQUIVALENCE_RATIO: u64 = 1 << 3;
+    /// Left elevon at its limit.
+    pub const LEFT_ELEVON: u64 = 1 << 4;
+    /// Right elevon at its limit.
+    pub const RIGHT_ELEVON: u64 = 1 << 5;
+}
+
+/// Values of [`ControllerStatus::health`](crate::ControllerStatus::health).
+pub mod health {
+    /// Nominal.
+    pub const OK: u64 = 0;
+    /// Running with reduced performance (e.g. extrapolated schedule, missed deadlines).
+    pub const DEGRADED: u64 = 1;
+    /// Output not to be trusted; the plant should hold or abort.
+    pub const FAILED: u64 = 2;
+}
+
+/// Values of [`Heartbeat::state`](crate::Heartbeat::state).
+pub mod hb_state {
+    /// Initialising, not yet publishing.
+    pub const STARTING: u64 = 0;
+    /// Running normally.
+    pub const RUNNING: u64 = 1;
+    /// Shutting down cleanly.
+    pub const STOPPING: u64 = 2;
+}
+
+/// Values of [`Fault::severity`](crate::Fault::severity).
+pub mod severity {
+    /// Informational.
+    pub const INFO: u64 = 0;
+    /// Degradation, run continues.
+    pub const WARNING: u64 = 1;
+    /// Error, the run is compromised.
+    pub const ERROR: u64 = 2;
+    /// Fatal, the run must stop.
+    pub const FATAL: u64 = 3;
+}
+
+/// One enumerated value of a code/bit field, for the README.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CodeDesc {
+    /// Field(s) the code applies to.
+    pub field: &'static str,
+    /// Symbolic name (Rust path).
+    pub name: &'static str,
+    /// Numeric value.
+    pub value: u64,
+}
+
+/// Every enumerated code and bit, in README order.
+pub const CODES: &[CodeDesc] = &[
+    CodeDesc {
+        field: "role",
+        name: "role::PLANT",
+        value: role::PLANT,
+    },
+    CodeDesc {
+        field: "role",
+        name: "role::CONTROLLER",
+        value: role::CONTROLLER,
+    },
+    CodeDesc {
+        field: "role",
+        name: "role::GUIDANCE",
+        value: role::GUIDANCE,
+    },
+    CodeDesc {
+        field: "role",
+        name: "role::RECORDER",
+        value: role::RECORDER,
+    },
+    CodeDesc {
+        field: "role",
+        name: "role::SUPERVISOR",
+        value: role::SUPERVISOR,
+    },
+    CodeDesc {
+        field: "Measurement.flags",
+        name: "meas_flags::NOISE",
+        value: meas_flags::NOISE,
+    },
+    CodeDesc {
+        field: "Measurement.flags",
+        name: "meas_flags::DISTURBANCE",
+        value: meas_flags::DISTURBANCE,
+    },
+    CodeDesc {
+        field: "ControllerStatus.saturation_flags",
+        name: "sat::AILERON",
+        value: sat::AILERON,
+    },
+    CodeDesc {
+        field: "ControllerStatus.saturation_flags",
+        name: "sat::ELEVATOR",
+        value: sat::ELEVATOR,
+    },
+    CodeDesc {
+        field: "ControllerStatus.saturation_flags",
+        name: "sat::RUDDER",
+        value: sat::RUDDER,
+    },
+    CodeDesc {
+        field: "ControllerStatus.saturation_flags",
+        name: "sat::EQUIVALENCE_RATIO",
+        value: sat::EQUIVALENCE_RATIO,
+    },
+    CodeDesc {
+        field: "ControllerStatus.saturation_flags",
+        name: "sat::LEFT_ELEVON",
+        value: sat::LEFT_ELEVON,
+    },
+    CodeDesc {
+        field: "ControllerStatus.saturation_flags",
+        name: "sat::RIGHT_ELEVON",
+        value: sat::RIGHT_ELEVON,
+    },
+    CodeDesc {
+        field: "ControllerStatus.health",
+        name: "health::OK",
+        value: health::OK,
+    },
+    CodeDesc {
+        field: "ControllerStatus.health",
+        name: "health::DEGRADED",
+        value: health::DEGRADED,
+    },
+    CodeDesc {
+        field: "ControllerStatus.health",
+        name: "health::FAILED",
+        value: health::FAILED,
+    },
+    CodeDesc {
+        field: "Heartbeat.state",
+        name: "hb_state::STARTING",
+        value: hb_state::STARTING,
+    },
+    CodeDesc {
+        field: "Heartbeat.state",
+        name: "hb_state::RUNNING",
+        value: hb_state::RUNNING,
+    },
+    CodeDesc {
+        field: "Heartbeat.state",
+        name: "hb_state::STOPPING",
+        value: hb_state::STOPPING,
+    },
+    CodeDesc {
+        field: "Fault.severity",
+        name: "severity::INFO",
+        value: severity::INFO,
+    },
+    CodeDesc {
+        field: "Fault.severity",
+        name: "severity::WARNING",
+        value: severity::WARNING,
+    },
+    CodeDesc {
+        field: "Fault.severity",
+        name: "severity::ERROR",
+        value: severity::ERROR,
+    },
+    CodeDesc {
+        field: "Fault.severity",
+        name: "severity::FATAL",
+        value: severity::FATAL,
+    },
+];
+
+bus_payload! {
+    /// Plant truth state: the 13 integrated states plus derived air data, propulsion and
+    /// mass properties, and the inputs actually applied in this tick.
+    pub struct PlantState as "PlantState", version SCHEMA_VERSION, service services::PLANT_STATE;
+    {
+        /// North position (flat earth).
+        pub north_ft: f64 => "ft",
+        /// East position (flat earth).
+        pub east_ft: f64 => "ft",
+        /// Altitude above sea level.
+        pub alt_ft: f64 => "ft",
+        /// Body-axis velocity, x.
+        pub u_fps: f64 => "ft/s",
+        /// Body-axis velocity, y.
+        pub v_fps: f64 => "ft/s",
+        /// Body-axis velocity, z.
+        pub w_fps: f64 => "ft/s",
+        /// Roll Euler angle.
+        pub phi_rad: f64 => "rad",
+        /// Pitch Euler angle.
+        pub theta_rad: f64 => "rad",
+        /// Yaw Euler angle (heading).
+        pub psi_rad: f64 => "rad",
+        /// Body roll rate.
+        pub p_radps: f64 => "rad/s",
+        /// Body pitch rate.
+        pub q_radps: f64 => "rad/s",
+        /// Body yaw rate.
+        pub r_radps: f64 => "rad/s",
+        /// Vehicle weight (decreases with fuel burn).
+        pub weight_lb: f64 => "lb",
+        /// Mach number.
+        pub mach: f64 => "-",
+        /// Angle of attack.
+        pub alpha_rad: f64 => "rad",
+        /// Sideslip angle.
+        pub beta_rad: f64 => "rad",
+        /// Flight-path angle.
+        pub gamma_rad: f64 => "rad",
+        /// Dynamic pressure.
+        pub qbar_psf: f64 => "lbf/ft^2",
+        /// True airspeed.
+        pub vt_fps: f64 => "ft/s",
+        /// Engine thrust.
+        pub thrust_lbf: f64 => "lbf",
+        /// Fuel mass flow (as weight flow).
+        pub fuel_flow_lbps: f64 => "lb/s",
+        /// Centre-of-gravity x station.
+        pub x_cg_ft: f64 => "ft",
+        /// Roll moment of inertia.
+        pub ixx_slug_ft2: f64 => "slug*ft^2",
+        /// Pitch moment of inertia.
+        pub iyy_slug_ft2: f64 => "slug*ft^2",
+        /// Yaw moment of inertia.
+        pub izz_slug_ft2: f64 => "slug*ft^2",
+        /// Roll-yaw product of inertia.
+        pub ixz_slug_ft2: f64 => "slug*ft^2",
+        /// Aileron deflection applied in this tick (after actuator limits).
+        pub applied_aileron_deg: f64 => "deg",
+        /// Elevator deflection applied in this tick.
+        pub applied_elevator_deg: f64 => "deg",
+        /// Rudder deflection applied in this tick.
+        pub applied_rudder_deg: f64 => "deg",
+        /// Equivalence ratio applied in this tick.
+        pub applied_equivalence_ratio: f64 => "-",
+    }
+}
+
+impl PlantState {
+    /// The 13 integrated states in plant order
+    /// `[north_ft, east_ft, alt_ft, u_fps, v_fps, w_fps, phi_rad, theta_rad, psi_rad,
+    /// p_radps, q_radps, r_radps, weight_lb]`.
+    pub fn state_vector(&self) -> [f64; 13] {
+        [
+            self.north_ft,
+            self.east_ft,
+            self.alt_ft,
+            self.u_fps,
+            self.v_fps,
+            self.w_fps,
+            self.phi_rad,
+            self.theta_rad,
+            self.psi_rad,
+            self.p_radps,
+            self.q_radps,
+            self.r_radps,
+            self.weight_lb,
+        ]
+    }
+
+    /// Sets the 13 integrated states from a vector in plant order (see [`Self::state_vector`]).
+    pub fn set_state_vector(&mut self, x: &[f64; 13]) {
+        [
+            self.north_ft,
+            self.east_ft,
+            self.alt_ft,
+            self.u_fps,
+            self.v_fps,
+            self.w_fps,
+            self.phi_rad,
+            self.theta_rad,
+            self.psi_rad,
+            self.p_radps,
+            self.q_radps,
+            self.r_radps,
+            self.weight_lb,
+        ] = *x;
+    }
+}
+
+bus_payload! {
+    /// What a controller may use: the plant states and air data as sensed, with optional
+    /// noise and disturbance from the run config (`flags` says which were applied).
+    pub struct Measurement as "Measurement", version SCHEMA_VERSION, service services::MEASUREMENT;
+    {
+        /// `seq` of the PlantState this measurement was sampled from.
+        pub source_seq: u64 => "-",
+        /// Bit set of `meas_flags::*` (noise, disturbance applied).
+        pub flags: u64 => "-",
+        /// Measured north position.
+        pub north_ft: f64 => "ft",
+        /// Measured east position.
+        pub east_ft: f64 => "ft",
+        /// Measured altitude.
+        pub alt_ft: f64 => "ft",
+        /// Measured body velocity x.
+        pub u_fps: f64 => "ft/s",
+        /// Measured body velocity y.
+        pub v_fps: f64 => "ft/s",
+        /// Measured body velocity z.
+        pub w_fps: f64 => "ft/s",
+        /// Measured roll angle.
+        pub phi_rad: f64 => "rad",
+        /// Measured pitch angle.
+        pub theta_rad: f64 => "rad",
+        /// Measured heading.
+        pub psi_rad: f64 => "rad",
+        /// Measured roll rate.
+        pub p_radps: f64 => "rad/s",
+        /// Measured pitch rate.
+        pub q_radps: f64 => "rad/s",
+        /// Measured yaw rate.
+        pub r_radps: f64 => "rad/s",
+        /// Estimated weight (scheduling variable).
+        pub weight_lb: f64 => "lb",
+        /// Measured Mach (scheduling variable).
+        pub mach: f64 => "-",
+        /// Measured angle of attack.
+        pub alpha_rad: f64 => "rad",
+        /// Measured sideslip.
+        pub beta_rad: f64 => "rad",
+        /// Measured flight-path angle.
+        pub gamma_rad: f64 => "rad",
+        /// Measured dynamic pressure.
+        pub qbar_psf: f64 => "lbf/ft^2",
+        /// Measured true airspeed.
+        pub vt_fps: f64 => "ft/s",
+    }
+}
+
+impl Measurement {
+    /// Noise-free measurement of a truth state (header `seq`/`sim_time_ns` copied, `flags` 0).
+    pub fn from_truth(x: &PlantState) -> Self {
+        Self {
+            seq: x.seq,
+            sim_time_ns: x.sim_time_ns,
+            mono_ns: 0,
+            source_seq: x.seq,
+            flags: 0,
+            north_ft: x.north_ft,
+            east_ft: x.east_ft,
+            alt_ft: x.alt_ft,
+            u_fps: x.u_fps,
+            v_fps: x.v_fps,
+            w_fps: x.w_fps,
+            phi_rad: x.phi_rad,
+            theta_rad: x.theta_rad,
+            psi_rad: x.psi_rad,
+            p_radps: x.p_radps,
+            q_radps: x.q_radps,
+            r_radps: x.r_radps,
+            weight_lb: x.weight_lb,
+            mach: x.mach,
+            alpha_rad: x.alpha_rad,
+            beta_rad: x.beta_rad,
+            gamma_rad: x.gamma_rad,
+            qbar_psf: x.qbar_psf,
+            vt_fps: x.vt_fps,
+        }
+    }
+}
+
+bus_payload! {
+    /// Guidance commands to the outer loop: Mach, altitude, sideslip and heading.
+    pub struct GuidanceCommand as "GuidanceCommand", version SCHEMA_VERSION, service services::GUIDANCE_CMD;
+    {
+        /// Commanded Mach.
+        pub mach_cmd: f64 => "-",
+        /// Commanded altitude.
+        pub alt_cmd_ft: f64 => "ft",
+        /// Commanded sideslip (normally 0).
+        pub beta_cmd_rad: f64 => "rad",
+        /// Commanded heading.
+        pub heading_cmd_rad: f64 => "rad",
+    }
+}
+
+bus_payload! {
+    /// Inner-loop references produced by the outer loop: bank, pitch, sideslip and Mach.
+    pub struct InnerLoopRef as "InnerLoopRef", version SCHEMA_VERSION, service services::INNER_REF;
+    {
+        /// `seq` of the Measurement/PlantState these references were computed from.
+        pub source_seq: u64 => "-",
+        /// Bank angle reference.
+        pub phi_ref_rad: f64 => "rad",
+        /// Pitch angle reference.
+        pub theta_ref_rad: f64 => "rad",
+        /// Sideslip reference.
+        pub beta_ref_rad: f64 => "rad",
+        /// Mach reference.
+        pub mach_ref: f64 => "-",
+    }
+}
+
+bus_payload! {
+    /// Surface and throttle commands to the plant, with the mixed elevons
+    /// (`left = aileron + elevator`, `right = -aileron + elevator`).
+    pub struct SurfaceCommand as "SurfaceCommand", version SCHEMA_VERSION, service services::SURFACE_CMD;
+    {
+        /// `seq` (tick k) of the plant state this command answers; lockstep waits on it.
+        pub plant_seq: u64 => "-",
+        /// Aileron command (virtual, before mixing).
+        pub aileron_deg: f64 => "deg",
+        /// Elevator command (virtual, before mixing).
+        pub elevator_deg: f64 => "deg",
+        /// Rudder command.
+        pub rudder_deg: f64 => "deg",
+        /// Scramjet fuel equivalence ratio command.
+        pub equivalence_ratio: f64 => "-",
+        /// Left elevon = aileron + elevator.
+        pub left_elevon_deg: f64 => "deg",
+        /// Right elevon = -aileron + elevator.
+        pub right_elevon_deg: f64 => "deg",
+    }
+}
+
+impl SurfaceCommand {
+    /// Builds a command for tick `plant_seq` with the elevons mixed from aileron/elevator.
+    pub fn mixed(
+        plant_seq: u64,
+        aileron_deg: f64,
+        elevator_deg: f64,
+        rudder_deg: f64,
+        equivalence_ratio: f64,
+    ) -> Self {
+        Self {
+            plant_seq,
+            aileron_deg,
+            elevator_deg,
+            rudder_deg,
+            equivalence_ratio,
+            left_elevon_deg: aileron_deg + elevator_deg,
+            right_elevon_deg: -aileron_deg + elevator_deg,
+            ..Self::default()
+        }
+    }
+
+    /// Largest deviation of the elevon fields from the mixing law, deg; a receiver can
+    /// refuse a command whose elevons disagree with its aileron/elevator.
+    pub fn mixing_error_deg(&self) -> f64 {
+        let l = self.left_elevon_deg - (self.aileron_deg + self.elevator_deg);
+        let r = self.right_elevon_deg - (-self.aileron_deg + self.elevator_deg);
+        l.abs().max(r.abs())
+    }
+}
+
+bus_payload! {
+    /// Controller status: the scheduling point in use, saturation flags and health.
+    pub struct ControllerStatus as "ControllerStatus", version SCHEMA_VERSION, service services::CONTROLLER_STATUS;
+    {
+        /// `seq` of the input this status belongs to.
+        pub plant_seq: u64 => "-",
+        /// Scheduling point: Mach.
+        pub sched_mach: f64 => "-",
+        /// Scheduling point: weight.
+        pub sched_weight_lb: f64 => "lb",
+        /// Scheduling point: altitude.
+        pub sched_alt_ft: f64 => "ft",
+        /// Index of the nearest design point in the gain table (`u64::MAX` if none).
+        pub sched_index: u64 => "-",
+        /// Bit set of `sat::*` (which commands hit a limit).
+        pub saturation_flags: u64 => "-",
+        /// One of `health::*`.
+        pub health: u64 => "-",
+        /// Wall time of the last control step.
+        pub loop_time_ns: u64 => "ns",
+        /// Control steps that missed their deadline since start.
+        pub deadline_misses: u64 => "-",
+    }
+}
+
+bus_payload! {
+    /// Liveness beacon every process sends at `HEARTBEAT_RATE_HZ`.
+    pub struct Heartbeat as "Heartbeat", version SCHEMA_VERSION, service services::HEARTBEAT;
+    {
+        /// One of `role::*`.
+        pub role: u64 => "-",
+        /// OS process id of the sender.
+        pub pid: u64 => "-",
+        /// One of `hb_state::*`.
+        pub state: u64 => "-",
+        /// SCHEMA_VERSION the sender was built with.
+        pub schema_version: u64 => "-",
+    }
+}
+
+/// Capacity of [`Fault::text`] in bytes.
+pub const FAULT_TEXT_LEN: usize = 48;
+
+bus_payload! {
+    /// A fault raised by any process, with a short NUL-padded ASCII description.
+    pub struct Fault as "Fault", version SCHEMA_VERSION, service services::FAULT;
+    {
+        /// One of `role::*` (who raised it).
+        pub role: u64 => "-",
+        /// OS process id of the sender.
+        pub pid: u64 => "-",
+        /// Sender-specific fault code.
+        pub code: u64 => "-",
+        /// One of `severity::*`.
+        pub severity: u64 => "-",
+        /// ASCII text, NUL padded, not necessarily NUL terminated.
+        pub text: [u8; FAULT_TEXT_LEN] => "-",
+    }
+}
+
+impl Fault {
+    /// Stores `s` as ASCII, replacing other characters by `?` and truncating to
+    /// [`FAULT_TEXT_LEN`] bytes.
+    pub fn set_text(&mut self, s: &str) {
+        self.text = [0; FAULT_TEXT_LEN];
+        for (dst, c) in self.text.iter_mut().zip(s.chars()) {
+            *dst = if c.is_ascii() && c != '\0' {
+                c as u8
+            } else {
+                b'?'
+            };
+        }
+    }
+
+    /// The text up to the first NUL; non-ASCII bytes from a foreign peer become `?`.
+    pub fn text(&self) -> String {
+        self.text
+            .iter()
+            .take_while(|&&b| b != 0)
+            .map(|&b| if b.is_ascii() { b as char } else { '?' })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::BusPayload;
+
+    #[test]
+    fn mixing_law() {
+        let c = SurfaceCommand::mixed(7, 2.0, -3.0, 1.0, 0.5);
+        assert_eq!(c.left_elevon_deg, -1.0);
+        assert_eq!(c.right_elevon_deg, -5.0);
+        assert_eq!(c.mixing_error_deg(), 0.0);
+        assert_eq!(c.plant_seq, 7);
+    }
+
+    #[test]
+    fn state_vector_round_trip() {
+        let mut s = PlantState::default();
+        let x: [f64; 13] = core::array::from_fn(|i| i as f64 + 0.5);
+        s.set_state_vector(&x);
+        assert_eq!(s.state_vector(), x);
+        assert_eq!(s.weight_lb, 12.5);
+        assert_eq!(s.north_ft, 0.5);
+    }
+
+    #[test]
+    fn fault_text() {
+        let mut f = Fault::default();
+        f.set_text("surface cmd timeout é");
+        assert_eq!(f.text(), "surface cmd timeout ?");
+        f.set_text(&"x".repeat(100));
+        assert_eq!(f.text().len(), FAULT_TEXT_LEN);
+    }
+
+    #[test]
+    fn type_names_carry_version_and_fingerprint() {
+        let n = PlantState::bus_type_name();
+        let p = crate::layout::ParsedTypeName::parse(n).expect("ghv name");
+        assert_eq!(p.base, "PlantState");
+        assert_eq!(p.version, SCHEMA_VERSION);
+        assert_eq!(p.fingerprint, PlantState::FINGERPRINT);
+        // SAFETY: type_name() only returns a static string.
+        let iox = unsafe { <PlantState as iceoryx2::prelude::ZeroCopySend>::type_name() };
+        assert_eq!(iox, n);
+    }
+
+    #[test]
+    fn table_lists_13_states_in_plant_order() {
+        let names: Vec<_> = PlantState::FIELDS.iter().map(|f| f.name).collect();
+        assert_eq!(
+            &names[3..16],
+            &[
+                "north_ft",
+                "east_ft",
+                "alt_ft",
+                "u_fps",
+                "v_fps",
+                "w_fps",
+                "phi_rad",
+                "theta_rad",
+                "psi_rad",
+                "p_radps",
+                "q_radps",
+                "r_radps",
+                "weight_lb"
+            ]
+        );
+    }
+}
