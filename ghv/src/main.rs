@@ -15,6 +15,16 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Trim for straight-and-level flight at a Mach, altitude and weight.
+    Trim(cmd::plant::TrimArgs),
+    /// Linearize about a trim condition or an operating-point file.
+    Linearize(cmd::plant::LinearizeArgs),
+    /// Inspect the nonlinear plant.
+    #[command(subcommand)]
+    Plant(cmd::plant::PlantCommand),
+    /// Vehicle data tools.
+    #[command(subcommand)]
+    Vehicle(cmd::plant::VehicleCommand),
     /// Synthesize an H-infinity mixed-sensitivity controller for a case file.
     Hinfsyn(cmd::hinfsyn::HinfsynArgs),
 }
@@ -22,6 +32,10 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
+        Command::Trim(a) => cmd::plant::trim(a),
+        Command::Linearize(a) => cmd::plant::linearize(a),
+        Command::Plant(cmd::plant::PlantCommand::Derivative(a)) => cmd::plant::derivative(a),
+        Command::Vehicle(cmd::plant::VehicleCommand::Tables(a)) => cmd::plant::tables(a),
         Command::Hinfsyn(args) => cmd::hinfsyn::run(args),
     };
     match result {

@@ -9,6 +9,7 @@ pub mod atmosphere;
 pub mod eom;
 pub mod linearize;
 pub mod model;
+pub mod oppoint;
 pub mod spline;
 pub mod trim;
 pub mod units;

@@ -267,4 +267,13 @@ impl AeroModel {
             AeroModel::Stengel(s) => (s.coefficients(inp), false),
         }
     }
+
+    /// Mach range the model has data for.
+    pub fn mach_range(&self) -> [f64; 2] {
+        match self {
+            AeroModel::Tables(t) => t.mach_range(),
+            AeroModel::Poly(_) => poly::MACH_VALID,
+            AeroModel::Stengel(_) => [10.0, 20.0],
+        }
+    }
 }

@@ -1,0 +1,32 @@
+//! Helpers shared by the integration tests.
+
+use std::sync::atomic::{AtomicU32, Ordering};
+
+use bus_schema::iceoryx2::config::Config;
+use bus_schema::transport::isolated_config;
+use bus_schema::Bus;
+
+static COUNTER: AtomicU32 = AtomicU32::new(0);
+
+/// A fresh, unique iceoryx2 file prefix and service prefix for one test, so parallel tests
+/// (and a production run on the same machine) never see each other's services or nodes.
+pub fn unique(tag: &str) -> (String, String) {
+    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+    let pid = std::process::id();
+    (format!("ghvt{pid}x{n}_"), format!("t{pid}x{n}{tag}"))
+}
+
+/// Isolated config; with `auto_cleanup == false` iceoryx2 never removes dead nodes by
+/// itself, so only an explicit cleanup call can release their resources.
+pub fn config(iox_prefix: &str, auto_cleanup: bool) -> Config {
+    let mut c = isolated_config(iox_prefix).expect("isolated config");
+    c.global.node.cleanup_dead_nodes_on_creation = auto_cleanup;
+    c.global.node.cleanup_dead_nodes_on_destruction = auto_cleanup;
+    c.global.service.cleanup_dead_nodes_on_open = auto_cleanup;
+    c
+}
+
+/// A bus endpoint on an isolated config.
+pub fn bus(node: &str, iox_prefix: &str, prefix: &str) -> Bus {
+    Bus::with_config(node, prefix, &config(iox_prefix, true)).expect("bus")
+}

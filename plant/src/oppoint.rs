@@ -1,0 +1,171 @@
+//! Operating-point files: JSON `{"state": {13 named states}, "input": {4 named inputs}}`.
+//! `ghv trim --json` prints the same keys, so its output is itself an operating point.
+
+use crate::eom::{Input, Plant, State};
+use serde::{Deserialize, Serialize};
+
+/// The 13 states by name.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct NamedState {
+    pub north_ft: f64,
+    pub east_ft: f64,
+    pub alt_ft: f64,
+    pub u_fps: f64,
+    pub v_fps: f64,
+    pub w_fps: f64,
+    pub phi_rad: f64,
+    pub theta_rad: f64,
+    pub psi_rad: f64,
+    pub p_radps: f64,
+    pub q_radps: f64,
+    pub r_radps: f64,
+    pub weight_lb: f64,
+}
+
+/// The 4 inputs by name.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+#[allow(missing_docs)]
+pub struct NamedInput {
+    pub aileron_deg: f64,
+    pub elevator_deg: f64,
+    pub rudder_deg: f64,
+    pub equivalence_ratio: f64,
+}
+
+/// An operating point as stored in a file. The trim figures `ghv trim --json` adds are
+/// accepted (so its output is an operating-point file); any other key is an error.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OperatingPoint {
+    /// State.
+    pub state: NamedState,
+    /// Input.
+    pub input: NamedInput,
+    /// Trim angle of attack, deg (informational).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_deg: Option<f64>,
+    /// Trim residual (informational).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub residual_norm: Option<f64>,
+    /// Trim iterations (informational).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iterations: Option<u64>,
+}
+
+impl From<&State> for NamedState {
+    fn from(x: &State) -> Self {
+        Self {
+            north_ft: x[0],
+            east_ft: x[1],
+            alt_ft: x[2],
+            u_fps: x[3],
+            v_fps: x[4],
+            w_fps: x[5],
+            phi_rad: x[6],
+            theta_rad: x[7],
+            psi_rad: x[8],
+            p_radps: x[9],
+            q_radps: x[10],
+            r_radps: x[11],
+            weight_lb: x[12],
+        }
+    }
+}
+
+impl From<&NamedState> for State {
+    fn from(s: &NamedState) -> Self {
+        [
+            s.north_ft,
+            s.east_ft,
+            s.alt_ft,
+            s.u_fps,
+            s.v_fps,
+            s.w_fps,
+            s.phi_rad,
+            s.theta_rad,
+            s.psi_rad,
+            s.p_radps,
+            s.q_radps,
+            s.r_radps,
+            s.weight_lb,
+        ]
+    }
+}
+
+impl From<&Input> for NamedInput {
+    fn from(u: &Input) -> Self {
+        Self {
+            aileron_deg: u[0],
+            elevator_deg: u[1],
+            rudder_deg: u[2],
+            equivalence_ratio: u[3],
+        }
+    }
+}
+
+impl From<&NamedInput> for Input {
+    fn from(u: &NamedInput) -> Self {
+        [u.aileron_deg, u.elevator_deg, u.rudder_deg, u.equivalence_ratio]
+    }
+}
+
+impl OperatingPoint {
+    /// Builds one from arrays.
+    pub fn new(x: &State, u: &Input) -> Self {
+        Self {
+            state: x.into(),
+            input: u.into(),
+            alpha_deg: None,
+            residual_norm: None,
+            iterations: None,
+        }
+    }
+
+    /// Parses and validates JSON text; `file` names it in errors.
+    pub fn from_json(text: &str, file: &str) -> Result<Self, String> {
+        let op: Self = serde_json::from_str(text).map_err(|e| format!("{file}: {e}"))?;
+        let x: State = (&op.state).into();
+        let u: Input = (&op.input).into();
+        for (i, v) in x.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(format!("{file}: state.{}: not a finite number", crate::eom::STATE_NAMES[i]));
+            }
+        }
+        for (i, v) in u.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(format!("{file}: input.{}: not a finite number", crate::eom::INPUT_NAMES[i]));
+            }
+        }
+        if x[12] <= 0.0 {
+            return Err(format!("{file}: state.weight_lb: must be positive, got {}", x[12]));
+        }
+        Ok(op)
+    }
+
+    /// The state and input arrays.
+    pub fn arrays(&self) -> (State, Input) {
+        ((&self.state).into(), (&self.input).into())
+    }
+}
+
+/// Checks that `x` is inside what `plant` has data for; the error names the quantity.
+pub fn check_envelope(plant: &Plant, x: &State) -> Result<(), String> {
+    let [lo, hi] = plant.aero.mach_range();
+    let mach = plant.outputs(x)[3];
+    if !(mach >= lo && mach <= hi) {
+        return Err(format!("Mach {mach:.3} is outside the aero data ({lo} to {hi})"));
+    }
+    if x[12] < plant.vehicle.empty_weight_lb {
+        return Err(format!(
+            "weight_lb {} is below the empty weight {} lb",
+            x[12], plant.vehicle.empty_weight_lb
+        ));
+    }
+    if x[2] < 0.0 {
+        return Err(format!("alt_ft {} is negative", x[2]));
+    }
+    Ok(())
+}
