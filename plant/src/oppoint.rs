@@ -108,7 +108,12 @@ impl From<&Input> for NamedInput {
 
 impl From<&NamedInput> for Input {
     fn from(u: &NamedInput) -> Self {
-        [u.aileron_deg, u.elevator_deg, u.rudder_deg, u.equivalence_ratio]
+        [
+            u.aileron_deg,
+            u.elevator_deg,
+            u.rudder_deg,
+            u.equivalence_ratio,
+        ]
     }
 }
 
@@ -131,16 +136,25 @@ impl OperatingPoint {
         let u: Input = (&op.input).into();
         for (i, v) in x.iter().enumerate() {
             if !v.is_finite() {
-                return Err(format!("{file}: state.{}: not a finite number", crate::eom::STATE_NAMES[i]));
+                return Err(format!(
+                    "{file}: state.{}: not a finite number",
+                    crate::eom::STATE_NAMES[i]
+                ));
             }
         }
         for (i, v) in u.iter().enumerate() {
             if !v.is_finite() {
-                return Err(format!("{file}: input.{}: not a finite number", crate::eom::INPUT_NAMES[i]));
+                return Err(format!(
+                    "{file}: input.{}: not a finite number",
+                    crate::eom::INPUT_NAMES[i]
+                ));
             }
         }
         if x[12] <= 0.0 {
-            return Err(format!("{file}: state.weight_lb: must be positive, got {}", x[12]));
+            return Err(format!(
+                "{file}: state.weight_lb: must be positive, got {}",
+                x[12]
+            ));
         }
         Ok(op)
     }
@@ -156,7 +170,9 @@ pub fn check_envelope(plant: &Plant, x: &State) -> Result<(), String> {
     let [lo, hi] = plant.aero.mach_range();
     let mach = plant.outputs(x)[3];
     if !(mach >= lo && mach <= hi) {
-        return Err(format!("Mach {mach:.3} is outside the aero data ({lo} to {hi})"));
+        return Err(format!(
+            "Mach {mach:.3} is outside the aero data ({lo} to {hi})"
+        ));
     }
     if x[12] < plant.vehicle.empty_weight_lb {
         return Err(format!(

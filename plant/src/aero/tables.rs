@@ -36,8 +36,20 @@ pub struct TableGrid {
     pub mach: Vec<f64>,
     /// Angle-of-attack samples, deg.
     pub alpha_deg: Vec<f64>,
-    /// Deflection samples, deg.
+    /// Elevon deflection samples, deg (the fits are at most quadratic in them).
     pub delta_deg: Vec<f64>,
+    /// Rudder deflection samples, deg (Cm_dr is a sixth-order polynomial in it).
+    pub rudder_delta_deg: Vec<f64>,
+}
+
+impl TableGrid {
+    /// Deflection samples for a coefficient of `surface`.
+    pub fn deltas(&self, surface: Surface) -> &[f64] {
+        match surface {
+            Surface::Rudder => &self.rudder_delta_deg,
+            _ => &self.delta_deg,
+        }
+    }
 }
 
 fn range(from: f64, to: f64, step: f64) -> Vec<f64> {
@@ -48,19 +60,21 @@ fn range(from: f64, to: f64, step: f64) -> Vec<f64> {
 }
 
 impl TableGrid {
-    /// The shipped grid: dense where the fits are blended (M 3.9-4.1) and across the
-    /// schedule box, coarser at high Mach; alpha 2 deg beyond the fits' 0..12 deg and
+    /// The shipped grid: dense where the fits are blended (M 3.9-4.1, so the spline's
+    /// ringing from the blend's kinks dies out by M 4.3) and across the schedule box, coarser at high Mach; alpha 2 deg beyond the fits' 0..12 deg and
     /// deflections to 30 deg so that limits and perturbations stay on the tables.
     pub fn default_grid() -> Self {
         let mut mach = range(2.0, 3.8, 0.2);
-        mach.extend(range(3.85, 4.15, 0.05));
-        mach.extend(range(4.2, 8.0, 0.2));
+        mach.extend(range(3.85, 4.5, 0.05));
+        mach.extend(range(4.6, 5.0, 0.1));
+        mach.extend(range(5.2, 8.0, 0.2));
         mach.extend(range(8.5, 12.0, 0.5));
         mach.extend(range(13.0, 24.0, 1.0));
         Self {
             mach,
             alpha_deg: range(-2.0, 14.0, 1.0),
             delta_deg: range(-30.0, 30.0, 5.0),
+            rudder_delta_deg: range(-25.0, 25.0, 1.25),
         }
     }
 }
@@ -93,17 +107,18 @@ impl AeroTables {
                             .map_err(|e| DataError::new("<grid>", c.name(), e.to_string()))?,
                     )
                 }
-                _ => {
+                surface => {
+                    let deltas = grid.deltas(surface);
                     let mut data = Vec::new();
                     for &m in &grid.mach {
                         for &a in &grid.alpha_deg {
-                            for &d in &grid.delta_deg {
+                            for &d in deltas {
                                 data.push(p.component(c, m, a, d));
                             }
                         }
                     }
                     Table::MachAlphaDelta(
-                        TensorSpline::new([&grid.mach, &grid.alpha_deg, &grid.delta_deg], &data)
+                        TensorSpline::new([&grid.mach, &grid.alpha_deg, deltas], &data)
                             .map_err(|e| DataError::new("<grid>", c.name(), e.to_string()))?,
                     )
                 }
@@ -133,11 +148,11 @@ impl AeroTables {
                         }
                     }
                 }
-                _ => {
+                surface => {
                     s.push_str("mach,alpha_deg,delta_deg,value\n");
                     for &m in &grid.mach {
                         for &a in &grid.alpha_deg {
-                            for &d in &grid.delta_deg {
+                            for &d in grid.deltas(surface) {
                                 let _ = writeln!(
                                     s,
                                     "{},{},{},{}",
@@ -189,6 +204,16 @@ impl AeroTables {
             };
         }
         (assemble(&c, inp), outside)
+    }
+
+    /// One component value at `inp` (its deflection taken from the matching surface).
+    pub fn component(&self, c: Coef, inp: &AeroInput) -> f64 {
+        match &self.tables[c.index()] {
+            Table::MachAlpha(s) => s.eval([inp.mach, inp.alpha_deg]),
+            Table::MachAlphaDelta(s) => {
+                s.eval([inp.mach, inp.alpha_deg, deflection_of(c.surface(), inp)])
+            }
+        }
     }
 
     /// Mach range covered by every table.
