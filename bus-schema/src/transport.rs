@@ -457,8 +457,10 @@ impl Bus {
         Ok(BusSubscriber {
             subscriber,
             listener,
+            factory: ps,
             service: full,
             kind: spec.kind,
+            saw_publisher_leave: core::cell::Cell::new(None),
         })
     }
 }
@@ -575,8 +577,13 @@ pub struct Wake {
 pub struct BusSubscriber<T: BusPayload> {
     subscriber: Subscriber<Ipc, T, ()>,
     listener: Listener<Ipc>,
+    // Kept for the dynamic config (live publisher count).
+    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
     service: String,
     kind: ServiceKind,
+    // A drop/dead event may be consumed by a wait that also returned data, so remember it
+    // until the queue is empty and we can decide whether the publisher is really gone.
+    saw_publisher_leave: core::cell::Cell<Option<&'static str>>,
 }
 
 impl<T: BusPayload> core::fmt::Debug for BusSubscriber<T> {
@@ -614,7 +621,21 @@ impl<T: BusPayload> BusSubscriber<T> {
         self.listener
             .timed_wait(|ev| absorb(&mut wake, ev.id.as_value(), ev.count), timeout)
             .map_err(|e| BusError::iox(&self.service, "wait on listener", e))?;
+        self.note_leave(&wake);
         Ok(wake)
+    }
+
+    fn note_leave(&self, wake: &Wake) {
+        if wake.publisher_dead {
+            self.saw_publisher_leave.set(Some("died"));
+        } else if wake.publisher_dropped {
+            self.saw_publisher_leave.set(Some("shut down"));
+        }
+    }
+
+    /// Number of publishers currently connected to the service.
+    pub fn publisher_count(&self) -> usize {
+        self.factory.dynamic_config().number_of_publishers()
     }
 
     /// Returns the next sample, blocking on the listener for at most `timeout`.
@@ -644,28 +665,20 @@ impl<T: BusPayload> BusSubscriber<T> {
             if now >= deadline {
                 return Ok(None);
             }
-            let wake = self.wait_event(deadline - now)?;
-            if wake.samples == 0 && self.kind != ServiceKind::Broadcast {
-                let how = if wake.publisher_dead {
-                    Some("died")
-                } else if wake.publisher_dropped {
-                    Some("shut down")
-                } else {
-                    None
-                };
-                // Check the queue once more: the last sample may have landed with the drop.
-                if let Some(how) = how {
-                    while let Some(s) = self.try_recv()? {
-                        if accept(&s) {
-                            return Ok(Some(s));
-                        }
-                    }
+            // Queue is empty: if a publisher left and none is connected any more, waiting
+            // is pointless. Broadcast services have many publishers, so one leaving says
+            // nothing. A restarted publisher clears the condition.
+            if let Some(how) = self.saw_publisher_leave.get() {
+                if self.kind != ServiceKind::Broadcast && self.publisher_count() == 0 {
+                    self.saw_publisher_leave.set(None);
                     return Err(BusError::PublisherGone {
                         service: self.service.clone(),
                         how,
                     });
                 }
+                self.saw_publisher_leave.set(None);
             }
+            self.wait_event(deadline - now)?;
         }
     }
 
@@ -681,6 +694,7 @@ impl<T: BusPayload> BusSubscriber<T> {
         self.listener
             .try_wait(|ev| absorb(&mut wake, ev.id.as_value(), ev.count))
             .map_err(|e| BusError::iox(&self.service, "drain listener", e))?;
+        self.note_leave(&wake);
         Ok(wake)
     }
 

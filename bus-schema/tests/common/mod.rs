@@ -8,12 +8,18 @@ use bus_schema::Bus;
 
 static COUNTER: AtomicU32 = AtomicU32::new(0);
 
-/// A fresh, unique iceoryx2 file prefix and service prefix for one test, so parallel tests
-/// (and a production run on the same machine) never see each other's services or nodes.
+/// iceoryx2 file prefix of the ordinary tests: keeps them invisible to a production run.
+///
+/// Fixed rather than per test because iceoryx2 keeps one small persistent management
+/// segment per prefix in /dev/shm; unique prefixes would leave one behind per test run.
+pub const TEST_IOX_PREFIX: &str = "ghvtest_";
+
+/// The shared test iceoryx2 prefix and a service prefix unique to this test and process,
+/// so parallel tests never see each other's services.
 pub fn unique(tag: &str) -> (String, String) {
     let n = COUNTER.fetch_add(1, Ordering::Relaxed);
     let pid = std::process::id();
-    (format!("ghvt{pid}x{n}_"), format!("t{pid}x{n}{tag}"))
+    (TEST_IOX_PREFIX.to_string(), format!("t{pid}x{n}{tag}"))
 }
 
 /// Isolated config; with `auto_cleanup == false` iceoryx2 never removes dead nodes by
