@@ -25,6 +25,9 @@ enum Command {
     /// Vehicle data tools.
     #[command(subcommand)]
     Vehicle(cmd::plant::VehicleCommand),
+    /// Analyses of the plant (chapter 4 mode analysis).
+    #[command(subcommand)]
+    Analyze(cmd::analyze::AnalyzeCommand),
     /// Synthesize an H-infinity mixed-sensitivity controller for a case file.
     Hinfsyn(cmd::hinfsyn::HinfsynArgs),
 }
@@ -36,6 +39,7 @@ fn main() -> ExitCode {
         Command::Linearize(a) => cmd::plant::linearize(a),
         Command::Plant(cmd::plant::PlantCommand::Derivative(a)) => cmd::plant::derivative(a),
         Command::Vehicle(cmd::plant::VehicleCommand::Tables(a)) => cmd::plant::tables(a),
+        Command::Analyze(a) => cmd::analyze::run(a),
         Command::Hinfsyn(args) => cmd::hinfsyn::run(args),
     };
     match result {

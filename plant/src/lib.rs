@@ -8,6 +8,7 @@ pub mod aero;
 pub mod atmosphere;
 pub mod eom;
 pub mod linearize;
+pub mod modes;
 pub mod model;
 pub mod oppoint;
 pub mod spline;
