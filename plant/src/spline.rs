@@ -222,6 +222,24 @@ impl Axis {
     }
 }
 
+/// The nonzero basis weights of one axis at one abscissa, reusable across every spline
+/// that shares the axis (the aero tables share their Mach and alpha axes).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct AxisWeights {
+    first: usize,
+    w: [f64; MAX_ORDER],
+}
+
+impl Axis {
+    /// Basis weights at `x` (extrapolating the end pieces outside the axis).
+    #[inline]
+    pub fn weights(&self, x: f64) -> AxisWeights {
+        let mut w = [0.0; MAX_ORDER];
+        let first = self.basis(x, &mut w, None);
+        AxisWeights { first, w }
+    }
+}
+
 /// A D-dimensional tensor-product not-a-knot cubic spline interpolant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TensorSpline<const D: usize> {
@@ -318,6 +336,54 @@ impl<const D: usize> TensorSpline<D> {
         let mut first = [0usize; D];
         for d in 0..D {
             first[d] = self.axes[d].basis(x[d], &mut basis[d], None);
+        }
+        self.contract(&basis, &first)
+    }
+
+    /// Evaluates with precomputed per-axis weights (from [`Axis::weights`] of axes equal
+    /// to this spline's).
+    #[inline]
+    pub fn eval_weights(&self, w: &[AxisWeights; D]) -> f64 {
+        if D == 3 && self.axes.iter().all(|a| a.order == MAX_ORDER) {
+            // Unrolled cubic case: 64 multiply-adds over contiguous rows of 4.
+            let (s0, s1) = (self.strides[0], self.strides[1]);
+            let base = w[0].first * s0 + w[1].first * s1 + w[2].first;
+            let mut sum = 0.0;
+            for i in 0..4 {
+                let mut si = 0.0;
+                for j in 0..4 {
+                    let o = base + i * s0 + j * s1;
+                    let row = &self.coefs[o..o + 4];
+                    let r = row[0] * w[2].w[0]
+                        + row[1] * w[2].w[1]
+                        + row[2] * w[2].w[2]
+                        + row[3] * w[2].w[3];
+                    si += w[1].w[j] * r;
+                }
+                sum += w[0].w[i] * si;
+            }
+            return sum;
+        }
+        if D == 2 && self.axes.iter().all(|a| a.order == MAX_ORDER) {
+            let s0 = self.strides[0];
+            let base = w[0].first * s0 + w[1].first;
+            let mut sum = 0.0;
+            for i in 0..4 {
+                let o = base + i * s0;
+                let row = &self.coefs[o..o + 4];
+                sum += w[0].w[i]
+                    * (row[0] * w[1].w[0]
+                        + row[1] * w[1].w[1]
+                        + row[2] * w[1].w[2]
+                        + row[3] * w[1].w[3]);
+            }
+            return sum;
+        }
+        let mut basis = [[0.0; MAX_ORDER]; D];
+        let mut first = [0usize; D];
+        for d in 0..D {
+            basis[d] = w[d].w;
+            first[d] = w[d].first;
         }
         self.contract(&basis, &first)
     }
@@ -490,6 +556,12 @@ mod tests {
         for &(x, y, z) in &[(0.13, 0.77, -3.3), (2.1, 2.9, 7.7), (-0.99, 0.01, -9.0)] {
             let e = f(x, y, z);
             assert!((s.eval([x, y, z]) - e).abs() < 1e-9 * (1.0 + e.abs()));
+            let w = [
+                s.axes()[0].weights(x),
+                s.axes()[1].weights(y),
+                s.axes()[2].weights(z),
+            ];
+            assert!((s.eval_weights(&w) - s.eval([x, y, z])).abs() < 1e-12 * (1.0 + e.abs()));
         }
         let (_, dz) = s.eval_with_partial([0.3, 1.1, 2.0], 2);
         let exact = cubic(0.3) * (1.0 + 1.1f64.powi(3) - 1.1) * (2.0 - 1.0);

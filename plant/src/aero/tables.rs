@@ -23,11 +23,26 @@ pub enum Table {
     MachAlphaDelta(Spline3),
 }
 
+/// Which argument an axis is evaluated at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Arg {
+    Mach,
+    Alpha,
+    Deflection(Surface),
+}
+
 /// All 28 coefficient tables.
 #[derive(Debug, Clone)]
 pub struct AeroTables {
     tables: Vec<Table>,
+    /// Distinct (axis, argument) pairs; tables sharing one reuse its basis weights.
+    keys: Vec<(crate::spline::Axis, Arg)>,
+    /// Per table, indices into `keys` of its axes.
+    table_keys: Vec<[usize; 3]>,
 }
+
+/// Most distinct (axis, argument) pairs an evaluation caches on the stack.
+const MAX_KEYS: usize = 3 * 28;
 
 /// Sample grid used to build tables from the polynomial fits.
 #[derive(Debug, Clone, PartialEq)]
@@ -125,7 +140,38 @@ impl AeroTables {
             };
             tables.push(t);
         }
-        Ok(Self { tables })
+        Ok(Self::with_keys(tables))
+    }
+
+    fn with_keys(tables: Vec<Table>) -> Self {
+        let mut keys: Vec<(crate::spline::Axis, Arg)> = Vec::new();
+        let mut table_keys = Vec::with_capacity(tables.len());
+        for (c, t) in Coef::ALL.iter().zip(&tables) {
+            let axes: Vec<(&crate::spline::Axis, Arg)> = match t {
+                Table::MachAlpha(s) => vec![(&s.axes()[0], Arg::Mach), (&s.axes()[1], Arg::Alpha)],
+                Table::MachAlphaDelta(s) => vec![
+                    (&s.axes()[0], Arg::Mach),
+                    (&s.axes()[1], Arg::Alpha),
+                    (&s.axes()[2], Arg::Deflection(c.surface())),
+                ],
+            };
+            let mut ids = [0usize; 3];
+            for (i, (axis, arg)) in axes.into_iter().enumerate() {
+                ids[i] = match keys.iter().position(|(a, g)| a == axis && *g == arg) {
+                    Some(k) => k,
+                    None => {
+                        keys.push((axis.clone(), arg));
+                        keys.len() - 1
+                    }
+                };
+            }
+            table_keys.push(ids);
+        }
+        Self {
+            tables,
+            keys,
+            table_keys,
+        }
     }
 
     /// CSV text of every table, as `(file name, contents)`, sampled from the fits on `grid`.
@@ -181,26 +227,29 @@ impl AeroTables {
                 .map_err(|e| DataError::new(&file, "", e.to_string()))?;
             tables.push(parse_table(&text, &file, c.surface() != Surface::None)?);
         }
-        Ok(Self { tables })
+        Ok(Self::with_keys(tables))
     }
 
     /// Totals at `inp`; the flag is true if any table was evaluated outside its grid.
     #[inline]
     pub fn coefficients(&self, inp: &AeroInput) -> (AeroCoefficients, bool) {
-        let mut c = [0.0; 28];
+        let mut w = [crate::spline::AxisWeights::default(); MAX_KEYS];
         let mut outside = false;
-        for (k, t) in Coef::ALL.iter().zip(&self.tables) {
-            c[k.index()] = match t {
-                Table::MachAlpha(s) => {
-                    let x = [inp.mach, inp.alpha_deg];
-                    outside |= !s.contains(x);
-                    s.eval(x)
-                }
-                Table::MachAlphaDelta(s) => {
-                    let x = [inp.mach, inp.alpha_deg, deflection_of(k.surface(), inp)];
-                    outside |= !s.contains(x);
-                    s.eval(x)
-                }
+        for (k, (axis, arg)) in self.keys.iter().enumerate() {
+            let x = match arg {
+                Arg::Mach => inp.mach,
+                Arg::Alpha => inp.alpha_deg,
+                Arg::Deflection(s) => deflection_of(*s, inp),
+            };
+            outside |= !axis.contains(x);
+            w[k] = axis.weights(x);
+        }
+        let mut c = [0.0; 28];
+        for (i, t) in self.tables.iter().enumerate() {
+            let ids = &self.table_keys[i];
+            c[i] = match t {
+                Table::MachAlpha(s) => s.eval_weights(&[w[ids[0]], w[ids[1]]]),
+                Table::MachAlphaDelta(s) => s.eval_weights(&[w[ids[0]], w[ids[1]], w[ids[2]]]),
             };
         }
         (assemble(&c, inp), outside)
