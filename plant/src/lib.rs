@@ -4,12 +4,15 @@
 //! aerodynamics -> equations of motion ([`eom`]) -> trim ([`trim`]) and linearization
 //! ([`linearize`]) -> mode analysis ([`modes`]). [`model::build_plant`] assembles a plant.
 
+// Numerical kernels index several arrays with one loop counter; iterator chains would obscure them.
+#![allow(clippy::needless_range_loop)]
+
 pub mod aero;
 pub mod atmosphere;
 pub mod eom;
 pub mod linearize;
-pub mod modes;
 pub mod model;
+pub mod modes;
 pub mod oppoint;
 pub mod spline;
 pub mod trim;

@@ -234,7 +234,7 @@ pub fn trim(
     }
     let (x, u) = point(mach, alt_ft, weight_lb, plant, &z);
     let res = residual_norm(plant, &x, &u);
-    if !(res < TRIM_TOLERANCE) {
+    if res.is_nan() || res >= TRIM_TOLERANCE {
         return Err(not_converged(
             res,
             iterations,
