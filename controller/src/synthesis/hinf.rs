@@ -19,7 +19,7 @@
 use super::linalg::{
     chol_shifted, eigenvalues, inverse, sigma_max, state_scaling, symmetrize, InvWork,
 };
-use super::riccati::{solve_hamiltonian, Check};
+use super::riccati::{solve_hamiltonian, Check, HomogeneousRiccati};
 use super::statespace::{lft_lower, StateSpace};
 use super::{norm::hinf_norm, Result, SynthesisError};
 use nalgebra::{Complex, DMatrix, SVD};
@@ -127,6 +127,8 @@ struct Prepared {
     b1_b1t: DMatrix<f64>,
     qx_scale: f64,
     qy_scale: f64,
+    /// Gamma-independent split for the Y equation when D21 is square (every mixsyn plant).
+    y_homog: Option<HomogeneousRiccati>,
 }
 
 /// Riccati solutions at one feasible gamma, with the pieces the controller formulas reuse.
@@ -296,6 +298,13 @@ fn prepare(p: &StateSpace, nmeas: usize, ncon: usize, opts: &HinfOptions) -> Res
     for i in 0..p2 {
         ddot1[(p1 + i, m1 - p2 + i)] = 1.0;
     }
+    let y_homog = if m1 == p2 {
+        // D21n = I: the Y equation is homogeneous with M = (A - B1 C2)^T for every gamma.
+        let m = (&ps.a - &b1n * &c2n).transpose();
+        HomogeneousRiccati::new(&m, &mut InvWork::default())
+    } else {
+        None
+    };
     let dbound = sigma_max(&d11n.rows(0, p1 - m2).into_owned())
         .max(sigma_max(&d11n.columns(0, m1 - p2).into_owned()));
     Ok(Prepared {
@@ -312,6 +321,7 @@ fn prepare(p: &StateSpace, nmeas: usize, ncon: usize, opts: &HinfOptions) -> Res
         b1_b1t: &b1n * b1n.transpose(),
         qx_scale: c1n.norm_squared(),
         qy_scale: b1n.norm_squared(),
+        y_homog,
         a: ps.a,
         b,
         c,
@@ -389,9 +399,11 @@ impl Prepared {
             &self.b1_b1t - self.ddot1_b1t.transpose() * &rtinv_db,
             self.qy_scale,
         );
-        let y = solve_hamiltonian(&ay, &gy, &qy, Check::Residual, work)
-            .map_err(|e| GammaFailure::Riccati("Y", e.to_string()))?
-            .x;
+        let y = match &self.y_homog {
+            Some(h) if qy.iter().all(|&v| v == 0.0) && h.matches(&ay) => h.solve(&gy),
+            _ => solve_hamiltonian(&ay, &gy, &qy, Check::Residual, work).map(|s| s.x),
+        }
+        .map_err(|e| GammaFailure::Riccati("Y", e.to_string()))?;
         psd_factor(&y).map_err(|_| GammaFailure::NotSemidefinite("Y"))?;
 
         // rho(XY) < g^2  <=>  g^2 (1 - 1e-9) I - L^T Y L > 0 with X = L L^T.

@@ -14,77 +14,197 @@ pub(crate) struct InvWork {
 ///
 /// The sign-function iteration needs the inverse and the determinant every step; one pass of
 /// column axpys (contiguous in nalgebra's column-major storage) gives both without the extra
-/// triangular solves an LU-then-inverse would cost.
+/// triangular solves an LU-then-inverse would cost. On x86-64 with AVX2+FMA a copy compiled
+/// for those features is used (detected at run time, so the binary stays portable).
+#[cfg(test)]
 pub(crate) fn invert_in_place(m: &mut DMatrix<f64>, work: &mut InvWork) -> Option<f64> {
     let n = m.nrows();
     debug_assert_eq!(n, m.ncols());
+    invert_padded(m.as_mut_slice(), n, n, work)
+}
+
+/// [`invert_in_place`] on column-major storage with leading dimension `ld >= n`; rows
+/// `n..ld` must be zero and stay zero. A multiple-of-four `ld` keeps the column updates free
+/// of scalar remainders, which dominate at the n = 34 of a 17-state Hamiltonian.
+pub(crate) fn invert_padded(a: &mut [f64], n: usize, ld: usize, work: &mut InvWork) -> Option<f64> {
+    debug_assert!(a.len() >= ld * n);
     work.perm.clear();
     work.perm.resize(n, 0);
     work.col.clear();
-    work.col.resize(n, 0.0);
-    let a = m.as_mut_slice();
-    let mut logdet = 0.0;
-    for k in 0..n {
-        let mut p = k;
-        let mut best = a[k + k * n].abs();
-        for i in k + 1..n {
-            let v = a[i + k * n].abs();
-            if v > best {
-                best = v;
-                p = i;
-            }
-        }
-        if !(best > 0.0 && best.is_finite()) {
-            return None;
-        }
-        work.perm[k] = p;
-        if p != k {
-            for j in 0..n {
-                a.swap(k + j * n, p + j * n);
-            }
-        }
-        let piv = a[k + k * n];
-        logdet += piv.abs().ln();
-        let inv = 1.0 / piv;
-        work.col.copy_from_slice(&a[k * n..(k + 1) * n]);
-        work.col[k] = 0.0;
-        let col = &work.col[..];
-        for j in 0..n {
-            if j == k {
-                continue;
-            }
-            let f = a[k + j * n] * inv;
-            a[k + j * n] = f;
-            if f != 0.0 {
-                axpy_neg(&mut a[j * n..(j + 1) * n], col, f);
-            }
-        }
-        let ck = &mut a[k * n..(k + 1) * n];
-        for (x, c) in ck.iter_mut().zip(col) {
-            *x = -c * inv;
-        }
-        ck[k] = inv;
-    }
-    for k in (0..n).rev() {
-        let p = work.perm[k];
-        if p != k {
-            for i in 0..n {
-                a.swap(i + k * n, i + p * n);
-            }
+    work.col.resize(ld, 0.0);
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports the features the function is compiled for.
+            return unsafe { gj_avx2(a, n, ld, work) };
         }
     }
-    if a.iter().all(|v| v.is_finite()) {
-        Some(logdet)
-    } else {
-        None
+    gj_generic(a, n, ld, work)
+}
+
+/// One scaled Newton step `W <- h1 W + h2 Winv`; returns `(||dW||_F^2, ||W_new||_F^2)`.
+pub(crate) fn sign_step(w: &mut [f64], winv: &[f64], h1: f64, h2: f64) -> (f64, f64) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            // SAFETY: the CPU supports the features the function is compiled for.
+            return unsafe { sign_step_avx2(w, winv, h1, h2) };
+        }
+    }
+    sign_step_generic(w, winv, h1, h2)
+}
+
+macro_rules! kernels {
+    ($gj:ident, $step:ident, $fma:expr) => {
+        #[inline(always)]
+        fn $step(w: &mut [f64], winv: &[f64], h1: f64, h2: f64) -> (f64, f64) {
+            // Four independent accumulators so the reductions vectorize.
+            let mut d = [0.0f64; 4];
+            let mut s = [0.0f64; 4];
+            let mut wc = w.chunks_exact_mut(4);
+            let mut ic = winv.chunks_exact(4);
+            for (x4, y4) in (&mut wc).zip(&mut ic) {
+                for l in 0..4 {
+                    let new = h1 * x4[l] + h2 * y4[l];
+                    let dd = new - x4[l];
+                    d[l] += dd * dd;
+                    s[l] += new * new;
+                    x4[l] = new;
+                }
+            }
+            for (x, y) in wc.into_remainder().iter_mut().zip(ic.remainder()) {
+                let new = h1 * *x + h2 * y;
+                let dd = new - *x;
+                d[0] += dd * dd;
+                s[0] += new * new;
+                *x = new;
+            }
+            (d[0] + d[1] + d[2] + d[3], s[0] + s[1] + s[2] + s[3])
+        }
+
+        #[inline(always)]
+        fn $gj(a: &mut [f64], n: usize, ld: usize, work: &mut InvWork) -> Option<f64> {
+            let mut logdet = 0.0;
+            // Accumulate |det| as a product with exponent renormalization: one ln at the end.
+            let mut prod = 1.0f64;
+            for k in 0..n {
+                let mut p = k;
+                let mut best = a[k + k * ld].abs();
+                for i in k + 1..n {
+                    let v = a[i + k * ld].abs();
+                    if v > best {
+                        best = v;
+                        p = i;
+                    }
+                }
+                if !(best > 0.0 && best.is_finite()) {
+                    return None;
+                }
+                work.perm[k] = p;
+                if p != k {
+                    for j in 0..n {
+                        a.swap(k + j * ld, p + j * ld);
+                    }
+                }
+                let piv = a[k + k * ld];
+                prod *= best;
+                if !(1e-100..=1e100).contains(&prod) {
+                    logdet += prod.ln();
+                    prod = 1.0;
+                }
+                let inv = 1.0 / piv;
+                work.col.copy_from_slice(&a[k * ld..(k + 1) * ld]);
+                work.col[k] = 0.0;
+                let col = &work.col[..];
+                for j in 0..n {
+                    if j == k {
+                        continue;
+                    }
+                    let f = a[k + j * ld] * inv;
+                    a[k + j * ld] = f;
+                    if f != 0.0 {
+                        let y = &mut a[j * ld..(j + 1) * ld];
+                        if ld % 4 == 0 {
+                            for (y4, x4) in y.chunks_exact_mut(4).zip(col.chunks_exact(4)) {
+                                for l in 0..4 {
+                                    y4[l] = if $fma {
+                                        (-x4[l]).mul_add(f, y4[l])
+                                    } else {
+                                        y4[l] - x4[l] * f
+                                    };
+                                }
+                            }
+                        } else {
+                            for (yi, xi) in y.iter_mut().zip(col) {
+                                *yi = if $fma {
+                                    (-xi).mul_add(f, *yi)
+                                } else {
+                                    *yi - xi * f
+                                };
+                            }
+                        }
+                    }
+                }
+                let ck = &mut a[k * ld..(k + 1) * ld];
+                for (x, c) in ck.iter_mut().zip(col) {
+                    *x = -c * inv;
+                }
+                ck[k] = inv;
+            }
+            logdet += prod.ln();
+            for k in (0..n).rev() {
+                let p = work.perm[k];
+                if p != k {
+                    for i in 0..n {
+                        a.swap(i + k * ld, i + p * ld);
+                    }
+                }
+            }
+            if a.iter().all(|v| v.is_finite()) {
+                Some(logdet)
+            } else {
+                None
+            }
+        }
+    };
+}
+
+kernels!(gj_generic_inner, sign_step_generic_inner, false);
+
+fn gj_generic(a: &mut [f64], n: usize, ld: usize, work: &mut InvWork) -> Option<f64> {
+    gj_generic_inner(a, n, ld, work)
+}
+
+fn sign_step_generic(w: &mut [f64], winv: &[f64], h1: f64, h2: f64) -> (f64, f64) {
+    sign_step_generic_inner(w, winv, h1, h2)
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::InvWork;
+    kernels!(gj_inner, step_inner, true);
+
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn gj(a: &mut [f64], n: usize, ld: usize, work: &mut InvWork) -> Option<f64> {
+        gj_inner(a, n, ld, work)
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    pub(super) unsafe fn step(w: &mut [f64], winv: &[f64], h1: f64, h2: f64) -> (f64, f64) {
+        step_inner(w, winv, h1, h2)
     }
 }
 
-#[inline]
-fn axpy_neg(y: &mut [f64], x: &[f64], f: f64) {
-    for (yi, xi) in y.iter_mut().zip(x) {
-        *yi -= xi * f;
-    }
+#[cfg(target_arch = "x86_64")]
+unsafe fn gj_avx2(a: &mut [f64], n: usize, ld: usize, work: &mut InvWork) -> Option<f64> {
+    avx2::gj(a, n, ld, work)
+}
+
+#[cfg(target_arch = "x86_64")]
+unsafe fn sign_step_avx2(w: &mut [f64], winv: &[f64], h1: f64, h2: f64) -> (f64, f64) {
+    avx2::step(w, winv, h1, h2)
 }
 
 /// Largest singular value (0 for an empty matrix).
@@ -194,13 +314,18 @@ pub(crate) fn state_scaling(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>
 
 /// Eigenvalues of a real square matrix (balanced first).
 pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>> {
+    eigenvalues_balanced(a).map(|(ev, _)| ev)
+}
+
+/// Eigenvalues and the Frobenius norm of the balanced matrix they were computed from.
+fn eigenvalues_balanced(a: &DMatrix<f64>) -> Result<(Vec<Complex<f64>>, f64)> {
     if a.nrows() != a.ncols() {
         return Err(SynthesisError::Dimension(
             "eigenvalues of a non-square matrix".into(),
         ));
     }
     if a.is_empty() {
-        return Ok(Vec::new());
+        return Ok((Vec::new(), 0.0));
     }
     if a.iter().any(|v| !v.is_finite()) {
         return Err(SynthesisError::NonFinite(
@@ -208,17 +333,18 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>> {
         ));
     }
     let (m, _) = balance(a);
+    let norm = m.norm();
     let schur = Schur::try_new(m, f64::EPSILON, 100 * a.nrows().max(10))
         .ok_or_else(|| SynthesisError::Numerical("real Schur iteration did not converge".into()))?;
-    Ok(schur.complex_eigenvalues().iter().copied().collect())
+    Ok((schur.complex_eigenvalues().iter().copied().collect(), norm))
 }
 
 /// Stability margin rule of the design notes: `Re l + 1e-6 |l| + 10 eps ||A||_F < 0` for every
-/// eigenvalue `l`; a relative 1e-10 ||A|| rule would reject loops whose slow weight poles sit
-/// near -1e-5 beside controller poles near -1e9.
+/// eigenvalue `l`, with the norm of the balanced A (the one the eigenvalues' rounding scales
+/// with); a relative 1e-10 ||A|| rule would reject loops whose slow weight poles sit near
+/// -1e-5 beside controller poles near -1e9.
 pub fn is_hurwitz(a: &DMatrix<f64>) -> Result<bool> {
-    let norm = a.norm();
-    let ev = eigenvalues(a)?;
+    let (ev, norm) = eigenvalues_balanced(a)?;
     Ok(ev
         .iter()
         .all(|l| l.re + 1e-6 * l.norm() + 10.0 * f64::EPSILON * norm < 0.0))

@@ -4,7 +4,7 @@
 //! Hamiltonian is taken from `sign(H)`: Newton's iteration `W <- (cW + W^-1/c)/2` with
 //! determinant scaling, after a symplectic power-of-two balancing `diag(D, D^-1)`.
 
-use super::linalg::{invert_in_place, is_hurwitz, symmetrize, InvWork};
+use super::linalg::{invert_padded, is_hurwitz, sign_step, symmetrize, InvWork};
 use super::{Result, SynthesisError};
 use nalgebra::DMatrix;
 
@@ -192,48 +192,51 @@ fn symplectic_balance(
 }
 
 /// Scaled Newton iteration for `sign(w)`, in place; returns the step count.
-fn sign_in_place(w: &mut DMatrix<f64>, work: &mut InvWork) -> Result<usize> {
+pub(crate) fn sign_in_place(w: &mut DMatrix<f64>, work: &mut InvWork) -> Result<usize> {
     let nn = w.nrows();
-    let mut winv = w.clone();
+    let ld = nn.div_ceil(4) * 4;
+    let mut buf = vec![0.0; ld * nn];
+    for j in 0..nn {
+        buf[j * ld..j * ld + nn].copy_from_slice(w.column(j).as_slice());
+    }
+    let mut inv = buf.clone();
+    let copy_out = |buf: &[f64], w: &mut DMatrix<f64>| {
+        for j in 0..nn {
+            w.column_mut(j).copy_from_slice(&buf[j * ld..j * ld + nn]);
+        }
+    };
     let mut scaling = true;
     let mut prev_diff = f64::INFINITY;
     for it in 1..=MAX_SIGN_ITERS {
-        winv.copy_from(w);
-        let logdet = invert_in_place(&mut winv, work).ok_or_else(|| {
+        inv.copy_from_slice(&buf);
+        let logdet = invert_padded(&mut inv, nn, ld, work).ok_or_else(|| {
             SynthesisError::NoStabilizingSolution(
                 "Hamiltonian is singular (eigenvalue at the origin)".into(),
             )
         })?;
+        // Determinant scaling; Frobenius-norm scaling took 13 steps instead of 8 on the
+        // 17-state benchmark plant.
         let c = if scaling {
             (-logdet / nn as f64).exp()
         } else {
             1.0
         };
-        let (h1, h2) = (0.5 * c, 0.5 / c);
-        let mut diff = 0.0f64;
-        let mut wnorm = 0.0f64;
-        for (wc, ic) in w.column_iter_mut().zip(winv.column_iter()) {
-            let mut dcol = 0.0;
-            let mut ncol = 0.0;
-            for (x, y) in wc.into_iter().zip(ic.iter()) {
-                let new = h1 * *x + h2 * y;
-                dcol += (new - *x).abs();
-                ncol += new.abs();
-                *x = new;
-            }
-            diff = diff.max(dcol);
-            wnorm = wnorm.max(ncol);
-        }
+        let (d2, s2) = sign_step(&mut buf, &inv, 0.5 * c, 0.5 / c);
+        let (diff, wnorm) = (d2.sqrt(), s2.sqrt());
         if !wnorm.is_finite() {
             break;
         }
-        if diff <= 1e-13 * wnorm {
+        // Newton converges quadratically: a step of relative size d leaves an error ~ d^2,
+        // so d <= 1e-7 already means the rounding level; the residual check follows anyway.
+        if (diff <= 1e-7 * wnorm && !scaling) || diff <= 1e-13 * wnorm {
+            copy_out(&buf, w);
             return Ok(it);
         }
         if scaling && diff <= 1e-2 * wnorm {
             scaling = false;
-        } else if !scaling && diff <= 1e-7 * wnorm && diff >= 0.5 * prev_diff {
+        } else if !scaling && diff <= 1e-5 * wnorm && diff >= 0.5 * prev_diff {
             // Quadratic convergence has stalled at the rounding level of an ill-conditioned H.
+            copy_out(&buf, w);
             return Ok(it);
         }
         prev_diff = diff;
@@ -386,5 +389,129 @@ mod tests {
             care_hamiltonian(&a, &g, &q),
             Err(SynthesisError::NoStabilizingSolution(_))
         ));
+    }
+}
+
+/// Fast path for the homogeneous equation `M^T Y + Y M - Y G Y = 0` with a fixed M and a
+/// G that changes (the H-infinity Y equation when D21 is square: then `Q = 0` and
+/// `M = (A - B1 D21^-1 C2)^T` does not depend on gamma).
+///
+/// The stabilizing solution vanishes on the stable invariant subspace `Vs` of M, so
+/// `Y = Qu K Qu^T` with `Qu` an orthonormal basis of `Vs^perp`, and `Z = K^-1` solves the
+/// small Lyapunov equation `Tu^T Z + Z Tu = Qu^T G Qu` with `Tu = Qu^T M^T Qu` anti-stable.
+/// The subspace is computed once; each gamma then costs a few small products.
+#[derive(Debug, Clone)]
+pub(crate) struct HomogeneousRiccati {
+    m: DMatrix<f64>,
+    qu: DMatrix<f64>,
+    /// Kronecker form `I (x) Tu^T + Tu^T (x) I`, LU-factorized.
+    kron: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+}
+
+/// Largest unstable dimension handled by the Kronecker solve of [`HomogeneousRiccati`].
+const MAX_HOMOGENEOUS_UNSTABLE: usize = 12;
+
+impl HomogeneousRiccati {
+    /// Splits M; `None` if M has eigenvalues on the imaginary axis or too many unstable ones
+    /// (the caller then uses the general solver, which reports the problem properly).
+    pub(crate) fn new(m: &DMatrix<f64>, work: &mut InvWork) -> Option<Self> {
+        let n = m.nrows();
+        let mut s = m.clone();
+        sign_in_place(&mut s, work).ok()?;
+        // (I + S^T)/2 projects onto the unstable invariant subspace of M^T, i.e. Vs^perp.
+        let mut p = s.transpose();
+        for i in 0..n {
+            p[(i, i)] += 1.0;
+        }
+        p *= 0.5;
+        let trace: f64 = (0..n).map(|i| p[(i, i)]).sum();
+        let nu_trace = trace.round();
+        if (trace - nu_trace).abs() > 1e-6 || nu_trace < 0.0 {
+            return None;
+        }
+        let nu = nu_trace as usize;
+        if nu > MAX_HOMOGENEOUS_UNSTABLE {
+            return None;
+        }
+        if nu == 0 {
+            return Some(Self {
+                m: m.clone(),
+                qu: DMatrix::zeros(n, 0),
+                kron: None,
+            });
+        }
+        let svd = nalgebra::SVD::new(p, true, false);
+        let mut idx: Vec<usize> = (0..n).collect();
+        idx.sort_by(|&a, &b| svd.singular_values[b].total_cmp(&svd.singular_values[a]));
+        // Projector singular values are 0 or >= 1.
+        if svd.singular_values[idx[nu - 1]] < 0.5 || (nu < n && svd.singular_values[idx[nu]] > 1e-6)
+        {
+            return None;
+        }
+        let u = svd.u.as_ref()?;
+        let mut qu = DMatrix::zeros(n, nu);
+        for (k, &i) in idx.iter().take(nu).enumerate() {
+            qu.set_column(k, &u.column(i));
+        }
+        let tut = qu.transpose() * m * &qu; // = Tu^T
+        let nn = nu * nu;
+        let mut kron = DMatrix::zeros(nn, nn);
+        for j in 0..nu {
+            for i in 0..nu {
+                for l in 0..nu {
+                    // (I (x) Tu^T): block (j, j) is Tu^T.
+                    kron[(j * nu + i, j * nu + l)] += tut[(i, l)];
+                    // (Tu^T (x) I): block (j, l) is Tu^T[j, l] I.
+                    kron[(j * nu + i, l * nu + i)] += tut[(j, l)];
+                }
+            }
+        }
+        Some(Self {
+            m: m.clone(),
+            qu,
+            kron: Some(kron.lu()),
+        })
+    }
+
+    /// Whether `m` is (to rounding) the matrix this split was computed for.
+    pub(crate) fn matches(&self, m: &DMatrix<f64>) -> bool {
+        (m - &self.m).norm() <= 1e-12 * self.m.norm().max(f64::MIN_POSITIVE)
+    }
+
+    /// Stabilizing solution for this G, residual-checked.
+    pub(crate) fn solve(&self, g: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+        let n = self.m.nrows();
+        let Some(kron) = &self.kron else {
+            return Ok(DMatrix::zeros(n, n));
+        };
+        let nu = self.qu.ncols();
+        let gu = self.qu.transpose() * g * &self.qu;
+        let rhs = DMatrix::from_column_slice(nu * nu, 1, gu.as_slice());
+        let z = kron.solve(&rhs).ok_or_else(|| {
+            SynthesisError::NoStabilizingSolution("Lyapunov operator singular".into())
+        })?;
+        let mut z = DMatrix::from_column_slice(nu, nu, z.as_slice());
+        symmetrize(&mut z);
+        let svd = nalgebra::SVD::new(z.clone(), false, false);
+        let (smin, smax) = (svd.singular_values.min(), svd.singular_values.max());
+        if !(smin > 1e3 * f64::EPSILON * smax) {
+            return Err(SynthesisError::NoStabilizingSolution(
+                "stable invariant subspace is not a graph (U1 singular)".into(),
+            ));
+        }
+        let k = super::linalg::inverse(&z, "Z")?;
+        let mut y = &self.qu * k * self.qu.transpose();
+        symmetrize(&mut y);
+        let mty = self.m.transpose() * &y;
+        let res = &mty + mty.transpose() - &y * g * &y;
+        let yn = y.norm();
+        let denom = 2.0 * self.m.norm() * yn + g.norm() * yn * yn;
+        if denom > 0.0 && !(res.norm() <= RESIDUAL_TOL * denom) {
+            return Err(SynthesisError::NoStabilizingSolution(format!(
+                "homogeneous Riccati residual {:.2e} too large",
+                res.norm() / denom
+            )));
+        }
+        Ok(y)
     }
 }
