@@ -1,7 +1,7 @@
 //! Acceptance on the reference cases of shared/hinf-cases.
 
 use controller::synthesis::case::HinfCase;
-use controller::synthesis::{check_loop, hinfsyn, HinfOptions};
+use controller::synthesis::{check_loop, hinfsyn, hinfsyn_gamma, HinfOptions};
 use std::path::PathBuf;
 
 fn cases_dir() -> PathBuf {
@@ -64,5 +64,49 @@ fn every_case_meets_acceptance() {
         // Independent check of the returned controller.
         let again = check_loop(&gp.p, &sol.k, gp.nmeas, gp.ncon).unwrap();
         assert!(again.stable);
+    }
+}
+
+fn expected_at_1p001(name: &str) -> serde_json::Value {
+    let text = std::fs::read_to_string(cases_dir().join(format!("{name}.json"))).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["expected"]["at_1p001_gamma_opt"].clone()
+}
+
+#[test]
+fn controller_at_reference_gamma_matches_slicot_figures() {
+    // The central controller is unique, so at the reference gamma the achieved norm must agree
+    // with SLICOT's; when G is stable (Y = 0) ZDG and SB10RD coordinates coincide and even the
+    // largest controller entry must agree.
+    for name in CASES {
+        let case = load(name);
+        let gp = case.generalized_plant().unwrap();
+        let r = expected_at_1p001(name);
+        let gamma = r["gamma"].as_f64().unwrap();
+        let opts = HinfOptions {
+            verify: true,
+            ..HinfOptions::default()
+        };
+        let sol = hinfsyn_gamma(&gp.p, gp.nmeas, gp.ncon, gamma, &opts).unwrap();
+        let achieved = sol.check.as_ref().unwrap().achieved_norm.unwrap();
+        let ref_norm = r["achieved_norm"].as_f64().unwrap();
+        let kmax = sol
+            .k
+            .a
+            .iter()
+            .chain(sol.k.b.iter())
+            .chain(sol.k.c.iter())
+            .chain(sol.k.d.iter())
+            .fold(0.0f64, |m, v| m.max(v.abs()));
+        let ref_kmax = r["K_max_abs_entry"].as_f64().unwrap();
+        let y_zero = sol.y.iter().all(|&v| v == 0.0);
+        println!("{name}: achieved {achieved:.10} vs SLICOT {ref_norm:.10}; max|K| {kmax:.6e} vs {ref_kmax:.6e} (Y = 0: {y_zero})");
+        assert!((achieved - ref_norm).abs() <= 1e-6 * ref_norm, "{name}");
+        if y_zero {
+            assert!(
+                (kmax - ref_kmax).abs() <= 1e-4 * ref_kmax,
+                "{name}: {kmax} vs {ref_kmax}"
+            );
+        }
     }
 }

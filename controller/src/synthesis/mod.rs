@@ -10,6 +10,11 @@
 //! assert!(sol.gamma >= sol.gamma_opt_estimate);
 //! ```
 
+// `!(x > tol)` is deliberate throughout: a NaN must fail every acceptance test.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Index loops mirror the matrix formulas of the design notes.
+#![allow(clippy::needless_range_loop)]
+
 pub mod case;
 pub mod hinf;
 pub mod linalg;
