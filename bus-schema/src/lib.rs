@@ -10,6 +10,23 @@
 //!
 //! The README (`bus-schema/README.md`) is the cross-language contract; `tests/layout_doc.rs`
 //! fails when it no longer matches the compiled layout.
+//!
+//! One lockstep tick as the plant sees it:
+//!
+//! ```no_run
+//! use bus_schema::{services::DEFAULT_PREFIX, Bus, PlantState, SurfaceCommand};
+//! use std::time::Duration;
+//!
+//! let bus = Bus::new("plant", DEFAULT_PREFIX)?;
+//! bus.cleanup_dead_nodes()?; // a killed predecessor must not block our ports
+//! let state_pub = bus.publisher::<PlantState>()?;
+//! let cmd_sub = bus.subscriber::<SurfaceCommand>()?;
+//! let k = 0;
+//! state_pub.publish(&PlantState { seq: k, ..Default::default() })?;
+//! let cmd = cmd_sub.wait_for(Duration::from_millis(50), |c| c.plant_seq == k)?;
+//! # let _ = cmd;
+//! # Ok::<(), bus_schema::BusError>(())
+//! ```
 
 pub mod clock;
 pub mod doc;
@@ -68,6 +85,36 @@ pub trait BusPayload:
 ///
 /// Every field must be written as `/// doc` then `pub name: Type => "unit"`; `Type` must
 /// implement [`FieldKind`].
+///
+/// ```
+/// bus_schema::bus_payload! {
+///     /// Dense: every byte belongs to a field.
+///     pub struct Dense as "Dense", version 1, service bus_schema::services::FAULT;
+///     {
+///         /// A code.
+///         pub a: u64 => "-",
+///         /// A value.
+///         pub b: f64 => "ft",
+///     }
+/// }
+/// assert_eq!(<Dense as bus_schema::BusPayload>::FIELDS.len(), 5);
+/// ```
+///
+/// The same struct with a `u32` before an `f64` has 4 bytes of hidden padding, which a
+/// foreign peer would not know about, so it does not compile:
+///
+/// ```compile_fail
+/// bus_schema::bus_payload! {
+///     /// Padded: 4 bytes after `a` belong to no field.
+///     pub struct Padded as "Padded", version 1, service bus_schema::services::FAULT;
+///     {
+///         /// A code.
+///         pub a: u32 => "-",
+///         /// A value.
+///         pub b: f64 => "ft",
+///     }
+/// }
+/// ```
 #[macro_export]
 macro_rules! bus_payload {
     (
