@@ -501,9 +501,9 @@ fn child_holds_surface_publisher() {
     std::thread::sleep(Duration::from_secs(60));
 }
 
-/// Spawns the child, waits for READY, checks the live child blocks a second publisher,
-/// then SIGKILLs it. Returns its pid.
-fn spawn_and_kill_child(iox: &str, prefix: &str, probe: &bus_schema::Bus) -> u32 {
+/// Spawns the child process that holds the v1 surface-command publisher; returns once it
+/// is READY.
+fn spawn_child(iox: &str, prefix: &str) -> std::process::Child {
     let mut child = Command::new(std::env::current_exe().expect("exe"))
         .args([
             "--exact",
@@ -517,7 +517,6 @@ fn spawn_and_kill_child(iox: &str, prefix: &str, probe: &bus_schema::Bus) -> u32
         .stderr(Stdio::null())
         .spawn()
         .expect("spawn child");
-    let pid = child.id();
     let stdout = child.stdout.take().expect("stdout");
     let mut ready = false;
     for line in BufReader::new(stdout).lines() {
@@ -528,6 +527,14 @@ fn spawn_and_kill_child(iox: &str, prefix: &str, probe: &bus_schema::Bus) -> u32
         }
     }
     assert!(ready, "child never became ready");
+    child
+}
+
+/// Spawns the child, checks the live child blocks a second publisher, then SIGKILLs it.
+/// Returns its pid.
+fn spawn_and_kill_child(iox: &str, prefix: &str, probe: &bus_schema::Bus) -> u32 {
+    let mut child = spawn_child(iox, prefix);
+    let pid = child.id();
     // Cross-process: the live child's publisher blocks ours.
     assert!(
         matches!(
@@ -539,6 +546,29 @@ fn spawn_and_kill_child(iox: &str, prefix: &str, probe: &bus_schema::Bus) -> u32
     child.kill().expect("SIGKILL child");
     child.wait().expect("reap child");
     pid
+}
+
+#[test]
+fn schema_mismatch_across_processes_names_both_versions() {
+    let (iox, prefix) = common::unique("xver");
+    let mut child = spawn_child(&iox, &prefix);
+    let bus = common::bus("v2_plant", &iox, &prefix);
+    let res = bus.subscriber::<SurfaceCommandV2>();
+    child.kill().expect("kill");
+    child.wait().expect("reap");
+    let msg = res.expect_err("v2 subscriber must be refused").to_string();
+    assert!(
+        msg.starts_with(&format!(
+            "service '{prefix}/surface_cmd' carries ghv.SurfaceCommand v1"
+        )),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("this peer speaks ghv.SurfaceCommand v2"),
+        "{msg}"
+    );
+    // Leave no dead node behind for the next run.
+    bus.cleanup_dead_nodes().expect("cleanup");
 }
 
 #[test]
