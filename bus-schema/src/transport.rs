@@ -198,7 +198,9 @@ impl BusError {
     }
 }
 
-/// A process-wide bus endpoint: one iceoryx2 node plus the service-name prefix.
+/// A bus endpoint: one iceoryx2 node plus the service-name prefix.
+///
+/// `ipc::Service` ports are single-threaded; use one `Bus` per thread.
 pub struct Bus {
     node: Node<Ipc>,
     prefix: String,
@@ -615,7 +617,8 @@ impl<T: BusPayload> BusSubscriber<T> {
     }
 
     /// Blocks on the listener until an event arrives or `timeout` passes; consumes all
-    /// pending events. Use before [`Self::try_recv`] in a custom loop.
+    /// pending events. Use before [`Self::try_recv`] in a custom loop. May return early
+    /// with no event at all, so a caller must decide "timeout" by the clock.
     pub fn wait_event(&self, timeout: Duration) -> Result<Wake, BusError> {
         let mut wake = Wake::default();
         self.listener
