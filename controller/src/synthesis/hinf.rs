@@ -153,10 +153,15 @@ fn full_orthonormal_completion(u: &DMatrix<f64>) -> DMatrix<f64> {
 
 /// PBH test on the closed right half plane: every mode `l` with `Re l >= 0` must satisfy
 /// `rank [A - l I, B] = n`.
-fn check_stabilizable(a: &DMatrix<f64>, b: &DMatrix<f64>, what: &str) -> Result<()> {
+fn check_stabilizable(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    eigs: &[Complex<f64>],
+    what: &str,
+) -> Result<()> {
     let n = a.nrows();
     let scale = a.norm() + b.norm();
-    for l in eigenvalues(a)? {
+    for &l in eigs {
         if l.re < -1e-9 * (1.0 + l.norm()) {
             continue;
         }
@@ -225,10 +230,13 @@ fn prepare(p: &StateSpace, nmeas: usize, ncon: usize, opts: &HinfOptions) -> Res
     let b2 = ps.b.columns(m1, m2).into_owned();
     let c1 = ps.c.rows(0, p1).into_owned();
     let c2 = ps.c.rows(p1, p2).into_owned();
-    check_stabilizable(&ps.a, &b2, "(A, B2) is not stabilizable")?;
+    // A and A^T share eigenvalues: one Schur decomposition serves both PBH tests.
+    let eigs = eigenvalues(&ps.a)?;
+    check_stabilizable(&ps.a, &b2, &eigs, "(A, B2) is not stabilizable")?;
     check_stabilizable(
         &ps.a.transpose(),
         &c2.transpose(),
+        &eigs,
         "(C2, A) is not detectable",
     )?;
     let d11 = ps.d.view((0, 0), (p1, m1)).into_owned();

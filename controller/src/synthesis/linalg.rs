@@ -8,6 +8,7 @@ use nalgebra::{Cholesky, Complex, DMatrix, Schur, SVD};
 pub(crate) struct InvWork {
     perm: Vec<usize>,
     col: Vec<f64>,
+    col2: Vec<f64>,
 }
 
 /// In-place Gauss-Jordan inverse with partial pivoting of a square matrix; returns ln|det|.
@@ -86,10 +87,11 @@ macro_rules! kernels {
 
         #[inline(always)]
         fn $gj(a: &mut [f64], n: usize, ld: usize, work: &mut InvWork) -> Option<f64> {
-            let mut logdet = 0.0;
-            // Accumulate |det| as a product with exponent renormalization: one ln at the end.
-            let mut prod = 1.0f64;
-            for k in 0..n {
+            // Gauss-Jordan two pivots at a time: each column gets one combined rank-2 pass
+            // instead of two rank-1 passes, halving the loads and stores that bound the
+            // kernel at these sizes.
+            #[inline(always)]
+            fn pivot(a: &mut [f64], n: usize, ld: usize, k: usize) -> Option<(usize, f64)> {
                 let mut p = k;
                 let mut best = a[k + k * ld].abs();
                 for i in k + 1..n {
@@ -102,56 +104,129 @@ macro_rules! kernels {
                 if !(best > 0.0 && best.is_finite()) {
                     return None;
                 }
-                work.perm[k] = p;
                 if p != k {
                     for j in 0..n {
                         a.swap(k + j * ld, p + j * ld);
                     }
                 }
-                let piv = a[k + k * ld];
-                prod *= best;
+                Some((p, best))
+            }
+            #[inline(always)]
+            fn axpy(y: &mut [f64], x: &[f64], f: f64) {
+                for (yi, xi) in y.iter_mut().zip(x) {
+                    *yi = if $fma {
+                        (-xi).mul_add(f, *yi)
+                    } else {
+                        *yi - xi * f
+                    };
+                }
+            }
+            let mut logdet = 0.0;
+            // |det| as a product with exponent renormalization: one ln per ~1e100 of range.
+            let mut prod = 1.0f64;
+            let mut acc = |v: f64| {
+                prod *= v;
                 if !(1e-100..=1e100).contains(&prod) {
                     logdet += prod.ln();
                     prod = 1.0;
                 }
-                let inv = 1.0 / piv;
+            };
+            work.col2.clear();
+            work.col2.resize(ld, 0.0);
+            let mut k = 0;
+            while k < n {
+                let (p0, b0) = pivot(a, n, ld, k)?;
+                work.perm[k] = p0;
+                acc(b0);
+                let piv0 = a[k + k * ld];
+                let inv0 = 1.0 / piv0;
                 work.col.copy_from_slice(&a[k * ld..(k + 1) * ld]);
                 work.col[k] = 0.0;
-                let col = &work.col[..];
-                for j in 0..n {
-                    if j == k {
-                        continue;
+                if k + 1 == n {
+                    // Last single pivot.
+                    for j in 0..n {
+                        if j == k {
+                            continue;
+                        }
+                        let f = a[k + j * ld] * inv0;
+                        a[k + j * ld] = f;
+                        axpy(&mut a[j * ld..(j + 1) * ld], &work.col, f);
                     }
-                    let f = a[k + j * ld] * inv;
-                    a[k + j * ld] = f;
-                    if f != 0.0 {
+                    let ck = &mut a[k * ld..(k + 1) * ld];
+                    for (x, c) in ck.iter_mut().zip(&work.col) {
+                        *x = -c * inv0;
+                    }
+                    ck[k] = inv0;
+                    break;
+                }
+                let k1 = k + 1;
+                // Step k on column k1 only, then choose the second pivot.
+                {
+                    let f = a[k + k1 * ld] * inv0;
+                    a[k + k1 * ld] = f;
+                    axpy(&mut a[k1 * ld..(k1 + 1) * ld], &work.col, f);
+                }
+                let (p1, b1) = pivot(a, n, ld, k1)?;
+                work.perm[k1] = p1;
+                acc(b1);
+                // The pending step-k multipliers follow the row swap.
+                work.col.swap(k1, p1);
+                let piv1 = a[k1 + k1 * ld];
+                let inv1 = 1.0 / piv1;
+                work.col2.copy_from_slice(&a[k1 * ld..(k1 + 1) * ld]);
+                work.col2[k1] = 0.0;
+                let c0k1 = work.col[k1];
+                let c1k = work.col2[k];
+                {
+                    let (c0, c1) = (&work.col[..], &work.col2[..]);
+                    for j in 0..n {
+                        if j == k || j == k1 {
+                            continue;
+                        }
+                        let f0 = a[k + j * ld] * inv0;
+                        let f1 = (a[k1 + j * ld] - c0k1 * f0) * inv1;
                         let y = &mut a[j * ld..(j + 1) * ld];
                         if ld % 4 == 0 {
-                            for (y4, x4) in y.chunks_exact_mut(4).zip(col.chunks_exact(4)) {
+                            for ((y4, x4), z4) in y
+                                .chunks_exact_mut(4)
+                                .zip(c0.chunks_exact(4))
+                                .zip(c1.chunks_exact(4))
+                            {
                                 for l in 0..4 {
                                     y4[l] = if $fma {
-                                        (-x4[l]).mul_add(f, y4[l])
+                                        (-z4[l]).mul_add(f1, (-x4[l]).mul_add(f0, y4[l]))
                                     } else {
-                                        y4[l] - x4[l] * f
+                                        y4[l] - x4[l] * f0 - z4[l] * f1
                                     };
                                 }
                             }
                         } else {
-                            for (yi, xi) in y.iter_mut().zip(col) {
+                            for ((yi, xi), zi) in y.iter_mut().zip(c0).zip(c1) {
                                 *yi = if $fma {
-                                    (-xi).mul_add(f, *yi)
+                                    (-zi).mul_add(f1, (-xi).mul_add(f0, *yi))
                                 } else {
-                                    *yi - xi * f
+                                    *yi - xi * f0 - zi * f1
                                 };
                             }
                         }
+                        y[k] = f0 - c1k * f1;
+                        y[k1] = f1;
                     }
+                    // Column k: result of step k, then step k1 applied to it.
+                    let f1 = -c0k1 * inv0 * inv1;
+                    let ck = &mut a[k * ld..(k + 1) * ld];
+                    for ((x, c), z) in ck.iter_mut().zip(c0).zip(c1) {
+                        *x = -c * inv0 - z * f1;
+                    }
+                    ck[k] = inv0 - c1k * f1;
+                    ck[k1] = f1;
+                    let ck1 = &mut a[k1 * ld..(k1 + 1) * ld];
+                    for (x, z) in ck1.iter_mut().zip(c1) {
+                        *x = -z * inv1;
+                    }
+                    ck1[k1] = inv1;
                 }
-                let ck = &mut a[k * ld..(k + 1) * ld];
-                for (x, c) in ck.iter_mut().zip(col) {
-                    *x = -c * inv;
-                }
-                ck[k] = inv;
+                k += 2;
             }
             logdet += prod.ln();
             for k in (0..n).rev() {
@@ -396,6 +471,31 @@ mod tests {
         assert!(err < 1e-12, "err {err}");
         let det = a.clone().lu().determinant();
         assert!((det.abs().ln() - logdet).abs() < 1e-10);
+    }
+
+    #[test]
+    fn padded_inverse_of_odd_and_even_sizes() {
+        for n in [1usize, 2, 3, 5, 8, 17, 34] {
+            let a = DMatrix::from_fn(n, n, |i, j| {
+                ((i * 13 + j * 7) as f64 * 0.61).cos() + if i == j { 0.5 } else { 0.0 }
+            });
+            let ld = n.div_ceil(4) * 4;
+            let mut buf = vec![0.0; ld * n];
+            for j in 0..n {
+                buf[j * ld..j * ld + n].copy_from_slice(a.column(j).as_slice());
+            }
+            let mut w = InvWork::default();
+            let logdet = invert_padded(&mut buf, n, ld, &mut w).unwrap();
+            let inv = DMatrix::from_fn(n, n, |i, j| buf[i + j * ld]);
+            let err = (&a * &inv - DMatrix::identity(n, n)).norm();
+            assert!(err < 1e-10, "n = {n}: err {err}");
+            assert!(
+                buf.chunks(ld).all(|c| c[n..].iter().all(|&v| v == 0.0)),
+                "padding touched"
+            );
+            let det = a.clone().lu().determinant();
+            assert!((det.abs().ln() - logdet).abs() < 1e-9, "n = {n}");
+        }
     }
 
     #[test]
