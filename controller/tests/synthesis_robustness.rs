@@ -315,9 +315,17 @@ fn riccati_balancing_alone_copes_with_bad_scaling() {
     let good = base.generalized_plant().unwrap();
     let t = logspace_scaling(base.g.nstates());
     let bad = with_g(&base, base.g.diag_similarity(&t));
-    let off = HinfOptions { scale_states: false, ..verified() };
+    let off = HinfOptions {
+        scale_states: false,
+        ..verified()
+    };
     let s1 = hinfsyn(&good.p, good.nmeas, good.ncon, &off).unwrap();
     let s2 = hinfsyn(&bad.p, bad.nmeas, bad.ncon, &off).unwrap();
     assert_good(&s2, "unscaled solver on a badly scaled plant");
-    assert!((s1.gamma - s2.gamma).abs() <= 1e-6 * s1.gamma, "{} vs {}", s1.gamma, s2.gamma);
+    assert!(
+        (s1.gamma - s2.gamma).abs() <= 1e-6 * s1.gamma,
+        "{} vs {}",
+        s1.gamma,
+        s2.gamma
+    );
 }

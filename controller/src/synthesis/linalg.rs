@@ -503,7 +503,9 @@ mod tests {
         // The machine running the tests may take the AVX2 path; the portable copy must agree.
         let n = 34;
         let ld = 36;
-        let a = DMatrix::from_fn(n, n, |i, j| ((i * 5 + j * 11) as f64 * 0.29).sin() + if i == j { 2.0 } else { 0.0 });
+        let a = DMatrix::from_fn(n, n, |i, j| {
+            ((i * 5 + j * 11) as f64 * 0.29).sin() + if i == j { 2.0 } else { 0.0 }
+        });
         let mut b1 = vec![0.0; ld * n];
         for j in 0..n {
             b1[j * ld..j * ld + n].copy_from_slice(a.column(j).as_slice());
@@ -514,7 +516,11 @@ mod tests {
         w.col2.resize(ld, 0.0);
         let l2 = gj_generic(&mut b2, n, ld, &mut w).unwrap();
         assert!((l1 - l2).abs() < 1e-10);
-        let diff = b1.iter().zip(&b2).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+        let diff = b1
+            .iter()
+            .zip(&b2)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
         assert!(diff < 1e-10, "{diff}");
         let mut w1 = b1.clone();
         let mut w2 = b1.clone();
