@@ -17,7 +17,7 @@
 //! Every gain-schedule node therefore uses the same, interpolable, convention.
 
 use super::linalg::{
-    chol_shifted, eigenvalues, inverse, sigma_max, state_scaling, symmetrize, InvWork,
+    chol_shifted, eigenvalues, inverse, is_hurwitz, sigma_max, state_scaling, symmetrize, InvWork,
 };
 use super::riccati::{solve_hamiltonian, Check, HomogeneousRiccati};
 use super::statespace::{lft_lower, StateSpace};
@@ -138,6 +138,9 @@ struct GammaPoint {
     y: DMatrix<f64>,
     rinv: DMatrix<f64>,
     rtinv: DMatrix<f64>,
+    /// `A~ - G X` of both equations, for the explicit stability check at the final gamma.
+    acl_x: DMatrix<f64>,
+    acl_y: DMatrix<f64>,
 }
 
 fn full_orthonormal_completion(u: &DMatrix<f64>) -> DMatrix<f64> {
@@ -426,12 +429,16 @@ impl Prepared {
                 }
             }
         }
+        let acl_x = ax - gx * &x;
+        let acl_y = ay - gy * &y;
         Ok(GammaPoint {
             gamma,
             x,
             y,
             rinv,
             rtinv,
+            acl_x,
+            acl_y,
         })
     }
 
@@ -588,6 +595,16 @@ fn finish(
     ncon: usize,
     opts: &HinfOptions,
 ) -> Result<HinfSolution> {
+    // Inside the bisection the sign function's choice of the stable subspace stands in for
+    // an eigenvalue check; the gamma actually returned gets the explicit one.
+    for (name, acl) in [("X", &pt.acl_x), ("Y", &pt.acl_y)] {
+        if !is_hurwitz(acl)? {
+            return Err(SynthesisError::NoStabilizingSolution(format!(
+                "the {name} Riccati closed-loop matrix is not stable at gamma = {}",
+                pt.gamma
+            )));
+        }
+    }
     let (k, x, y) = prep.controller(pt)?;
     let check = if opts.verify {
         Some(check_loop(p, &k, nmeas, ncon)?)
