@@ -12,33 +12,85 @@ use nalgebra::{Complex, DMatrix, SVD};
 /// Relative accuracy the iteration aims for.
 const NORM_RTOL: f64 = 1e-10;
 
+/// Frequency-response evaluator on a Hessenberg form of A: each `G(jw)` then costs a
+/// Hessenberg solve, O(n^2 m), instead of a dense complex LU.
 struct FreqEval {
-    a: DMatrix<Complex<f64>>,
-    b: DMatrix<Complex<f64>>,
-    c: DMatrix<Complex<f64>>,
-    d: DMatrix<Complex<f64>>,
+    h: DMatrix<f64>,
+    b: DMatrix<f64>,
+    c: DMatrix<f64>,
+    d: DMatrix<f64>,
 }
 
 impl FreqEval {
     fn new(sys: &StateSpace) -> Self {
-        let cx = |m: &DMatrix<f64>| m.map(|v| Complex::new(v, 0.0));
+        let hess = nalgebra::linalg::Hessenberg::new(sys.a.clone());
+        let q = hess.q();
+        let mut h = hess.h();
+        // Clear rounding below the subdiagonal so the solver may assume the structure.
+        let n = h.nrows();
+        for j in 0..n {
+            for i in j + 2..n {
+                h[(i, j)] = 0.0;
+            }
+        }
         Self {
-            a: cx(&sys.a),
-            b: cx(&sys.b),
-            c: cx(&sys.c),
-            d: cx(&sys.d),
+            b: q.transpose() * &sys.b,
+            c: &sys.c * &q,
+            h,
+            d: sys.d.clone(),
         }
     }
 
     /// `sigma_max(G(j w))`; `None` if `j w` is (numerically) a pole.
     fn sigma(&self, w: f64) -> Option<f64> {
-        let n = self.a.nrows();
-        let mut m = -self.a.clone();
-        for i in 0..n {
-            m[(i, i)] += Complex::new(0.0, w);
+        let n = self.h.nrows();
+        let m = self.b.ncols();
+        let s = Complex::new(0.0, w);
+        // M = s I - H (upper Hessenberg) and the right-hand side, eliminated in place.
+        let mut mm = DMatrix::<Complex<f64>>::from_fn(n, n, |i, j| {
+            if i > j + 1 {
+                Complex::new(0.0, 0.0)
+            } else {
+                Complex::new(-self.h[(i, j)], 0.0) + if i == j { s } else { Complex::new(0.0, 0.0) }
+            }
+        });
+        let mut x = self.b.map(|v| Complex::new(v, 0.0));
+        for k in 0..n.saturating_sub(1) {
+            if mm[(k + 1, k)].norm_sqr() > mm[(k, k)].norm_sqr() {
+                mm.swap_rows(k, k + 1);
+                x.swap_rows(k, k + 1);
+            }
+            let piv = mm[(k, k)];
+            if piv.norm_sqr() == 0.0 {
+                return None;
+            }
+            let l = mm[(k + 1, k)] / piv;
+            if l.norm_sqr() != 0.0 {
+                for j in k + 1..n {
+                    let v = mm[(k, j)];
+                    mm[(k + 1, j)] -= l * v;
+                }
+                for j in 0..m {
+                    let v = x[(k, j)];
+                    x[(k + 1, j)] -= l * v;
+                }
+            }
+            mm[(k + 1, k)] = Complex::new(0.0, 0.0);
         }
-        let x = m.lu().solve(&self.b)?;
-        let g = &self.c * x + &self.d;
+        for j in 0..m {
+            for i in (0..n).rev() {
+                let mut acc = x[(i, j)];
+                for l in i + 1..n {
+                    acc -= mm[(i, l)] * x[(l, j)];
+                }
+                let piv = mm[(i, i)];
+                if piv.norm_sqr() == 0.0 {
+                    return None;
+                }
+                x[(i, j)] = acc / piv;
+            }
+        }
+        let g = self.c.map(|v| Complex::new(v, 0.0)) * x + self.d.map(|v| Complex::new(v, 0.0));
         if g.iter().any(|v| !v.re.is_finite() || !v.im.is_finite()) {
             return None;
         }
@@ -85,7 +137,9 @@ pub fn hinf_norm(sys: &StateSpace) -> Result<f64> {
             wmax = wmax.max(w);
         }
         // Lightly damped poles peak near their imaginary part, others near their modulus.
-        consider(p.im.abs(), &mut lb);
+        if p.im != 0.0 {
+            consider(p.im.abs(), &mut lb);
+        }
         consider(w, &mut lb);
     }
     if wmax > 0.0 {
@@ -164,6 +218,48 @@ mod tests {
         )
         .unwrap();
         assert!((hinf_norm(&s).unwrap() - 1.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn mimo_norm_bounds_a_dense_sweep() {
+        // Two lightly damped modes and a slow one; the norm must dominate every sampled gain
+        // and be attained to within the grid resolution.
+        let a = DMatrix::from_row_slice(
+            5,
+            5,
+            &[
+                -0.02, 3.0, 0.0, 0.0, 0.0, -3.0, -0.02, 0.0, 0.0, 0.0, 0.0, 0.0, -0.1, 7.0, 0.0,
+                0.0, 0.0, -7.0, -0.1, 0.0, 0.0, 0.0, 0.0, 0.0, -1e-3,
+            ],
+        );
+        let b =
+            DMatrix::from_row_slice(5, 2, &[1.0, 0.3, 0.2, 1.0, 0.5, -0.4, 1.0, 0.1, 0.01, 0.02]);
+        let c = DMatrix::from_row_slice(2, 5, &[1.0, 0.0, 0.7, 0.2, 1.0, 0.0, 1.0, -0.3, 1.0, 0.5]);
+        let s = StateSpace::new(a, b, c, DMatrix::from_element(2, 2, 0.1)).unwrap();
+        let fe = FreqEval::new(&s);
+        let mut grid_max = 0.0f64;
+        for i in 0..20001 {
+            let w = 10f64.powf(-4.0 + 6.0 * i as f64 / 20000.0);
+            grid_max = grid_max.max(fe.sigma(w).unwrap());
+        }
+        let dense = s.freqresp(Complex::new(0.0, 3.0)).unwrap();
+        let hess = fe.sigma(3.0).unwrap();
+        assert!((SVD::new(dense, false, false).singular_values.max() - hess).abs() < 1e-9 * hess);
+        let got = hinf_norm(&s).unwrap();
+        assert!(got >= grid_max * (1.0 - 1e-12), "{got} < sweep {grid_max}");
+        assert!(got <= grid_max * 1.001, "{got} vs sweep {grid_max}");
+    }
+
+    #[test]
+    fn unstable_system_is_an_error() {
+        let s = StateSpace::new(
+            DMatrix::from_element(1, 1, 0.5),
+            DMatrix::from_element(1, 1, 1.0),
+            DMatrix::from_element(1, 1, 1.0),
+            DMatrix::zeros(1, 1),
+        )
+        .unwrap();
+        assert!(matches!(hinf_norm(&s), Err(SynthesisError::Unstable(_))));
     }
 
     #[test]
