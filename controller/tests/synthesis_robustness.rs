@@ -329,3 +329,26 @@ fn riccati_balancing_alone_copes_with_bad_scaling() {
         s2.gamma
     );
 }
+
+#[test]
+fn many_seeded_17_state_plants_all_verify() {
+    // The gain schedule will run thousands of nodes: no seed may produce an unstable loop, a
+    // norm above gamma or a gamma that a slightly smaller value also passes.
+    // Seed 193 has an X Hamiltonian whose imaginary pair (+-0.228i) reaches the axis at
+    // gamma ~ 2.51, above the coupling bound; a sign iteration that stalls there must not be
+    // taken for a solution (it once returned gamma 2.501 with A - G X eigenvalues at -2e-11).
+    for seed in (0..40u64).chain([193]) {
+        let c = aircraft_like_case(seed);
+        let gp = c.generalized_plant().unwrap();
+        let sol = hinfsyn(&gp.p, gp.nmeas, gp.ncon, &verified())
+            .unwrap_or_else(|e| panic!("seed {seed}: {e}"));
+        assert_good(&sol, &format!("seed {seed}"));
+        let below =
+            controller::synthesis::gamma_feasible(&gp.p, gp.nmeas, gp.ncon, sol.gamma_lower)
+                .unwrap();
+        assert!(
+            below.is_err() || sol.gamma_lower == 0.0,
+            "seed {seed}: lower end feasible"
+        );
+    }
+}

@@ -19,7 +19,7 @@
 use super::linalg::{
     chol_shifted, eigenvalues, inverse, is_hurwitz, sigma_max, state_scaling, symmetrize, InvWork,
 };
-use super::riccati::{solve_hamiltonian, Check, HomogeneousRiccati};
+use super::riccati::{solve_hamiltonian, HomogeneousRiccati};
 use super::statespace::{lft_lower, StateSpace};
 use super::{norm::hinf_norm, Result, SynthesisError};
 use nalgebra::{Complex, DMatrix, SVD};
@@ -390,7 +390,7 @@ impl Prepared {
             &self.c1t_c1 - self.d1dot_t_c1.transpose() * &rinv_dc,
             self.qx_scale,
         );
-        let x = solve_hamiltonian(&ax, &gx, &qx, Check::Residual, work)
+        let x = solve_hamiltonian(&ax, &gx, &qx, work)
             .map_err(|e| GammaFailure::Riccati("X", e.to_string()))?
             .x;
         let lx = psd_factor(&x).map_err(|_| GammaFailure::NotSemidefinite("X"))?;
@@ -411,8 +411,12 @@ impl Prepared {
             self.qy_scale,
         );
         let y = match &self.y_homog {
-            Some(h) if qy.iter().all(|&v| v == 0.0) && h.matches(&ay) => h.solve(&gy),
-            _ => solve_hamiltonian(&ay, &gy, &qy, Check::Residual, work).map(|s| s.x),
+            // The fast path is checked by its residual; should it ever miss, the general
+            // solver decides.
+            Some(h) if qy.iter().all(|&v| v == 0.0) && h.matches(&ay) => h
+                .solve(&gy)
+                .or_else(|_| solve_hamiltonian(&ay, &gy, &qy, work).map(|s| s.x)),
+            _ => solve_hamiltonian(&ay, &gy, &qy, work).map(|s| s.x),
         }
         .map_err(|e| GammaFailure::Riccati("Y", e.to_string()))?;
         psd_factor(&y).map_err(|_| GammaFailure::NotSemidefinite("Y"))?;

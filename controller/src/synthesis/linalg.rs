@@ -425,6 +425,14 @@ pub fn is_hurwitz(a: &DMatrix<f64>) -> Result<bool> {
         .all(|l| l.re + 1e-6 * l.norm() + 10.0 * f64::EPSILON * norm < 0.0))
 }
 
+/// Largest real part of the eigenvalues (`-inf` for an empty matrix).
+pub(crate) fn spectral_abscissa(a: &DMatrix<f64>) -> Result<f64> {
+    Ok(eigenvalues(a)?
+        .iter()
+        .map(|l| l.re)
+        .fold(f64::NEG_INFINITY, f64::max))
+}
+
 /// Symmetric part `(m + m^T)/2`, in place.
 pub(crate) fn symmetrize(m: &mut DMatrix<f64>) {
     let n = m.nrows();

@@ -4,7 +4,7 @@
 //! Hamiltonian is taken from `sign(H)`: Newton's iteration `W <- (cW + W^-1/c)/2` with
 //! determinant scaling, after a symplectic power-of-two balancing `diag(D, D^-1)`.
 
-use super::linalg::{invert_padded, is_hurwitz, sign_step, symmetrize, InvWork};
+use super::linalg::{invert_padded, sign_step, spectral_abscissa, symmetrize, InvWork};
 use super::{Result, SynthesisError};
 use nalgebra::DMatrix;
 
@@ -14,15 +14,6 @@ const MAX_SIGN_ITERS: usize = 60;
 
 /// Relative residual above which a computed solution is rejected rather than returned.
 const RESIDUAL_TOL: f64 = 1e-8;
-
-/// How much checking [`solve_hamiltonian`] does beyond the residual.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum Check {
-    /// Also compute the eigenvalues of `A - G X` and require them to be stable.
-    Eigenvalues,
-    /// Rely on the sign function having selected the stable subspace (inner gamma loop).
-    Residual,
-}
 
 /// Solution of a Riccati equation with the diagnostics the caller may want.
 #[derive(Debug, Clone)]
@@ -65,7 +56,7 @@ pub fn care_hamiltonian(
     let mut q = q.clone();
     symmetrize(&mut g);
     symmetrize(&mut q);
-    solve_hamiltonian(a, &g, &q, Check::Eigenvalues, &mut InvWork::default())
+    solve_hamiltonian(a, &g, &q, &mut InvWork::default())
 }
 
 /// Solves `A^T X + X A - (X B + S) R^-1 (B^T X + S^T) + Q = 0` for the stabilizing X and
@@ -124,7 +115,7 @@ pub fn care(
     let mut qt = q - &s * &rinv_st;
     symmetrize(&mut g);
     symmetrize(&mut qt);
-    let mut sol = solve_hamiltonian(&at, &g, &qt, Check::Eigenvalues, &mut InvWork::default())?;
+    let mut sol = solve_hamiltonian(&at, &g, &qt, &mut InvWork::default())?;
     sol.k = &rinv_bt * &sol.x + rinv_st;
     Ok(sol)
 }
@@ -252,7 +243,6 @@ pub(crate) fn solve_hamiltonian(
     a: &DMatrix<f64>,
     g: &DMatrix<f64>,
     q: &DMatrix<f64>,
-    check: Check,
     work: &mut InvWork,
 ) -> Result<CareSolution> {
     let n = a.nrows();
@@ -334,13 +324,18 @@ pub(crate) fn solve_hamiltonian(
             "Riccati residual {residual:.2e} too large (no stabilizing solution)"
         )));
     }
-    if check == Check::Eigenvalues {
-        let acl = &ab - &gx;
-        if !is_hurwitz(&acl)? {
-            return Err(SynthesisError::NoStabilizingSolution(
-                "closed-loop matrix A - G X is not stable".into(),
-            ));
-        }
+    // The sign function only *chooses* the stable subspace when no eigenvalue sits on the
+    // imaginary axis; with an imaginary pair its iteration can still stall at a small step and
+    // return an X with a small residual. The eigenvalues of A - G X (the stable half of H's)
+    // must keep the design notes' margin |Re l| > 1e-10 ||H||.
+    let hnorm = (2.0 * ab.norm_squared() + gb.norm_squared() + qb.norm_squared()).sqrt();
+    let acl = &ab - &gx;
+    let abscissa = spectral_abscissa(&acl)?;
+    if !(abscissa < -1e-10 * hnorm) {
+        return Err(SynthesisError::NoStabilizingSolution(format!(
+            "closed-loop matrix A - G X has an eigenvalue with real part {abscissa:.3e} \
+             (Hamiltonian eigenvalues on or at the imaginary axis)"
+        )));
     }
     // Undo the balancing: X = D^-1 X~ D^-1.
     let mut x = xb;
@@ -416,6 +411,16 @@ impl HomogeneousRiccati {
     /// (the caller then uses the general solver, which reports the problem properly).
     pub(crate) fn new(m: &DMatrix<f64>, work: &mut InvWork) -> Option<Self> {
         let n = m.nrows();
+        // Same imaginary-axis margin as the Hamiltonian path: M's eigenvalues are half of H's.
+        let (mb, _) = super::linalg::balance(m);
+        let margin = 1e-10 * mb.norm();
+        if super::linalg::eigenvalues(m)
+            .ok()?
+            .iter()
+            .any(|l| !(l.re.abs() > margin))
+        {
+            return None;
+        }
         let mut s = m.clone();
         sign_in_place(&mut s, work).ok()?;
         // (I + S^T)/2 projects onto the unstable invariant subspace of M^T, i.e. Vs^perp.
@@ -449,10 +454,43 @@ impl HomogeneousRiccati {
             return None;
         }
         let u = svd.u.as_ref()?;
-        let mut qu = DMatrix::zeros(n, nu);
-        for (k, &i) in idx.iter().take(nu).enumerate() {
-            qu.set_column(k, &u.column(i));
+        let mut basis = DMatrix::zeros(n, n);
+        for (k, &i) in idx.iter().enumerate() {
+            basis.set_column(k, &u.column(i));
         }
+        // The projector's range is only as accurate as sign(M) is conditioned (its norm grows
+        // as stable and unstable eigenvalues approach each other); Newton steps on the
+        // invariant-subspace equation (Stewart) bring it to the eigenvalue conditioning.
+        let mt = m.transpose();
+        for _ in 0..3 {
+            let (qu, qc) = (basis.columns(0, nu), basis.columns(nu, n - nu));
+            let e21 = qc.transpose() * &mt * qu;
+            if e21.norm() <= 1e-15 * mt.norm() {
+                break;
+            }
+            let t11 = qu.transpose() * &mt * qu;
+            let t22 = qc.transpose() * &mt * qc;
+            let nc = n - nu;
+            // (I_k (x) T22 - T11^T (x) I) vec P = -vec E21
+            let mut sys = DMatrix::zeros(nc * nu, nc * nu);
+            for j in 0..nu {
+                for i in 0..nc {
+                    for l in 0..nc {
+                        sys[(j * nc + i, j * nc + l)] += t22[(i, l)];
+                    }
+                    for l in 0..nu {
+                        sys[(j * nc + i, l * nc + i)] -= t11[(l, j)];
+                    }
+                }
+            }
+            let rhs = DMatrix::from_column_slice(nc * nu, 1, (-e21).as_slice());
+            let pvec = sys.lu().solve(&rhs)?;
+            let pm = DMatrix::from_column_slice(nc, nu, pvec.as_slice());
+            let mut cand = basis.clone();
+            cand.columns_mut(0, nu).copy_from(&(qu + qc * pm));
+            basis = cand.qr().q();
+        }
+        let qu = basis.columns(0, nu).into_owned();
         let tut = qu.transpose() * m * &qu; // = Tu^T
         let nn = nu * nu;
         let mut kron = DMatrix::zeros(nn, nn);
