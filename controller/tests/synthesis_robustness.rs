@@ -352,3 +352,22 @@ fn many_seeded_17_state_plants_all_verify() {
         );
     }
 }
+
+#[test]
+fn seed_193_optimum_is_where_slicot_controllers_bottom_out() {
+    // On this plant SB10AD job=4 accepts any gamma down to 1.06, but the closed-loop norms of
+    // its controllers never go below 2.513254 (2.513293 at gamma 2.4985, 2.513254 at 2.512);
+    // the optimum is set by the X Hamiltonian reaching the imaginary axis.
+    let gp = aircraft_like_case(193).generalized_plant().unwrap();
+    let opts = HinfOptions {
+        rtol: 1e-7,
+        ..verified()
+    };
+    let sol = hinfsyn(&gp.p, gp.nmeas, gp.ncon, &opts).unwrap();
+    assert_good(&sol, "seed 193");
+    assert!(
+        (sol.gamma_opt_estimate - 2.513254).abs() <= 2e-6,
+        "{}",
+        sol.gamma_opt_estimate
+    );
+}
