@@ -599,8 +599,8 @@ fn finish(
     ncon: usize,
     opts: &HinfOptions,
 ) -> Result<HinfSolution> {
-    // Inside the bisection the sign function's choice of the stable subspace stands in for
-    // an eigenvalue check; the gamma actually returned gets the explicit one.
+    // The bisection already required |Re l| > 1e-10 ||H|| of A - G X; the gamma actually
+    // returned must also pass the loop stability rule, for X and for the fast-path Y.
     for (name, acl) in [("X", &pt.acl_x), ("Y", &pt.acl_y)] {
         if !is_hurwitz(acl)? {
             return Err(SynthesisError::NoStabilizingSolution(format!(
