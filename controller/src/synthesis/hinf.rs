@@ -19,7 +19,7 @@
 use super::linalg::{
     chol_shifted, eigenvalues, inverse, is_hurwitz, sigma_max, state_scaling, symmetrize, InvWork,
 };
-use super::riccati::{solve_hamiltonian, HomogeneousRiccati};
+use super::riccati::{solve_hamiltonian_deferred, HomogeneousRiccati, PendingSpectrum};
 use super::statespace::{lft_lower, StateSpace};
 use super::{norm::hinf_norm, Result, SynthesisError};
 use nalgebra::{Complex, DMatrix, SVD};
@@ -138,9 +138,9 @@ struct GammaPoint {
     y: DMatrix<f64>,
     rinv: DMatrix<f64>,
     rtinv: DMatrix<f64>,
-    /// `A~ - G X` of both equations, for the explicit stability check at the final gamma.
-    acl_x: DMatrix<f64>,
-    acl_y: DMatrix<f64>,
+    /// `A~ - G Y` when Y came from the homogeneous fast path, which has no per-gamma
+    /// eigenvalue test; checked once at the returned gamma.
+    acl_y_fast: Option<DMatrix<f64>>,
 }
 
 fn full_orthonormal_completion(u: &DMatrix<f64>) -> DMatrix<f64> {
@@ -390,9 +390,9 @@ impl Prepared {
             &self.c1t_c1 - self.d1dot_t_c1.transpose() * &rinv_dc,
             self.qx_scale,
         );
-        let x = solve_hamiltonian(&ax, &gx, &qx, work)
-            .map_err(|e| GammaFailure::Riccati("X", e.to_string()))?
-            .x;
+        let (xs, x_spectrum) = solve_hamiltonian_deferred(&ax, &gx, &qx, work)
+            .map_err(|e| GammaFailure::Riccati("X", e.to_string()))?;
+        let x = xs.x;
         let lx = psd_factor(&x).map_err(|_| GammaFailure::NotSemidefinite("X"))?;
 
         // Y: R~ = D.1 D.1^T - diag(g^2 I, 0)
@@ -410,13 +410,16 @@ impl Prepared {
             &self.b1_b1t - self.ddot1_b1t.transpose() * &rtinv_db,
             self.qy_scale,
         );
-        let y = match &self.y_homog {
-            // The fast path is checked by its residual; should it ever miss, the general
-            // solver decides.
-            Some(h) if qy.iter().all(|&v| v == 0.0) && h.matches(&ay) => h
-                .solve(&gy)
-                .or_else(|_| solve_hamiltonian(&ay, &gy, &qy, work).map(|s| s.x)),
-            _ => solve_hamiltonian(&ay, &gy, &qy, work).map(|s| s.x),
+        let general = |work: &mut InvWork| {
+            solve_hamiltonian_deferred(&ay, &gy, &qy, work).map(|(s, p)| (s.x, Some(p)))
+        };
+        let (y, y_spectrum): (DMatrix<f64>, Option<PendingSpectrum>) = match &self.y_homog {
+            // The fast path is exact by construction and checked by its residual; should it
+            // ever miss, the general solver decides.
+            Some(h) if qy.iter().all(|&v| v == 0.0) && h.matches(&ay) => {
+                h.solve(&gy).map(|y| (y, None)).or_else(|_| general(work))
+            }
+            _ => general(work),
         }
         .map_err(|e| GammaFailure::Riccati("Y", e.to_string()))?;
         psd_factor(&y).map_err(|_| GammaFailure::NotSemidefinite("Y"))?;
@@ -433,16 +436,25 @@ impl Prepared {
                 }
             }
         }
-        let acl_x = ax - gx * &x;
-        let acl_y = ay - gy * &y;
+        // Last, as it is the most expensive test: only gammas passing all else pay for it.
+        x_spectrum
+            .check()
+            .map_err(|e| GammaFailure::Riccati("X", e.to_string()))?;
+        let acl_y_fast = match y_spectrum {
+            Some(p) => {
+                p.check()
+                    .map_err(|e| GammaFailure::Riccati("Y", e.to_string()))?;
+                None
+            }
+            None => Some(ay - gy * &y),
+        };
         Ok(GammaPoint {
             gamma,
             x,
             y,
             rinv,
             rtinv,
-            acl_x,
-            acl_y,
+            acl_y_fast,
         })
     }
 
@@ -599,12 +611,12 @@ fn finish(
     ncon: usize,
     opts: &HinfOptions,
 ) -> Result<HinfSolution> {
-    // The bisection already required |Re l| > 1e-10 ||H|| of A - G X; the gamma actually
-    // returned must also pass the loop stability rule, for X and for the fast-path Y.
-    for (name, acl) in [("X", &pt.acl_x), ("Y", &pt.acl_y)] {
+    // Every gamma test already required |Re l| > 1e-10 ||H|| for A - G X (and for a Y from
+    // the Hamiltonian solver); a fast-path Y gets its eigenvalue check here, once.
+    if let Some(acl) = &pt.acl_y_fast {
         if !is_hurwitz(acl)? {
             return Err(SynthesisError::NoStabilizingSolution(format!(
-                "the {name} Riccati closed-loop matrix is not stable at gamma = {}",
+                "the Y Riccati closed-loop matrix is not stable at gamma = {}",
                 pt.gamma
             )));
         }

@@ -238,21 +238,64 @@ pub(crate) fn sign_in_place(w: &mut DMatrix<f64>, work: &mut InvWork) -> Result<
     ))
 }
 
-/// Core solver for `A^T X + X A - X G X + Q = 0` with symmetric G, Q.
+/// The eigenvalue test of `A - G X` that [`solve_hamiltonian_deferred`] leaves to its caller.
+#[derive(Debug, Clone)]
+pub(crate) struct PendingSpectrum {
+    acl: DMatrix<f64>,
+    hnorm: f64,
+}
+
+impl PendingSpectrum {
+    /// The sign function only *chooses* the stable subspace when no eigenvalue sits on the
+    /// imaginary axis; with an imaginary pair its iteration can still stall at a small step
+    /// and return an X with a small residual. The eigenvalues of A - G X (the stable half of
+    /// H's) must keep the design notes' margin |Re l| > 1e-10 ||H||.
+    pub(crate) fn check(&self) -> Result<()> {
+        let abscissa = spectral_abscissa(&self.acl)?;
+        if !(abscissa < -1e-10 * self.hnorm) {
+            return Err(SynthesisError::NoStabilizingSolution(format!(
+                "closed-loop matrix A - G X has an eigenvalue with real part {abscissa:.3e} \
+                 (Hamiltonian eigenvalues on or at the imaginary axis)"
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Core solver for `A^T X + X A - X G X + Q = 0` with symmetric G, Q, fully checked.
 pub(crate) fn solve_hamiltonian(
     a: &DMatrix<f64>,
     g: &DMatrix<f64>,
     q: &DMatrix<f64>,
     work: &mut InvWork,
 ) -> Result<CareSolution> {
+    let (sol, pending) = solve_hamiltonian_deferred(a, g, q, work)?;
+    pending.check()?;
+    Ok(sol)
+}
+
+/// [`solve_hamiltonian`] without the eigenvalue test, which the gamma iteration runs only
+/// for gammas that pass the cheaper conditions first.
+pub(crate) fn solve_hamiltonian_deferred(
+    a: &DMatrix<f64>,
+    g: &DMatrix<f64>,
+    q: &DMatrix<f64>,
+    work: &mut InvWork,
+) -> Result<(CareSolution, PendingSpectrum)> {
     let n = a.nrows();
     if n == 0 {
-        return Ok(CareSolution {
-            x: DMatrix::zeros(0, 0),
-            k: DMatrix::zeros(0, 0),
-            residual: 0.0,
-            iterations: 0,
-        });
+        return Ok((
+            CareSolution {
+                x: DMatrix::zeros(0, 0),
+                k: DMatrix::zeros(0, 0),
+                residual: 0.0,
+                iterations: 0,
+            },
+            PendingSpectrum {
+                acl: DMatrix::zeros(0, 0),
+                hnorm: 0.0,
+            },
+        ));
     }
     // With Q = 0 and A stable the stabilizing solution is exactly 0 (a stable plant's Y);
     // recognizing it avoids returning rounding noise that a semidefiniteness test would trip on.
@@ -267,12 +310,19 @@ pub(crate) fn solve_hamiltonian(
                 }
             }
             if dev <= 1e-8 {
-                return Ok(CareSolution {
-                    x: DMatrix::zeros(n, n),
-                    k: DMatrix::zeros(0, 0),
-                    residual: 0.0,
-                    iterations: it,
-                });
+                let hnorm = (2.0 * a.norm_squared() + g.norm_squared()).sqrt();
+                return Ok((
+                    CareSolution {
+                        x: DMatrix::zeros(n, n),
+                        k: DMatrix::zeros(0, 0),
+                        residual: 0.0,
+                        iterations: it,
+                    },
+                    PendingSpectrum {
+                        acl: a.clone(),
+                        hnorm,
+                    },
+                ));
             }
         }
     }
@@ -324,19 +374,10 @@ pub(crate) fn solve_hamiltonian(
             "Riccati residual {residual:.2e} too large (no stabilizing solution)"
         )));
     }
-    // The sign function only *chooses* the stable subspace when no eigenvalue sits on the
-    // imaginary axis; with an imaginary pair its iteration can still stall at a small step and
-    // return an X with a small residual. The eigenvalues of A - G X (the stable half of H's)
-    // must keep the design notes' margin |Re l| > 1e-10 ||H||.
-    let hnorm = (2.0 * ab.norm_squared() + gb.norm_squared() + qb.norm_squared()).sqrt();
-    let acl = &ab - &gx;
-    let abscissa = spectral_abscissa(&acl)?;
-    if !(abscissa < -1e-10 * hnorm) {
-        return Err(SynthesisError::NoStabilizingSolution(format!(
-            "closed-loop matrix A - G X has an eigenvalue with real part {abscissa:.3e} \
-             (Hamiltonian eigenvalues on or at the imaginary axis)"
-        )));
-    }
+    let pending = PendingSpectrum {
+        hnorm: (2.0 * ab.norm_squared() + gb.norm_squared() + qb.norm_squared()).sqrt(),
+        acl: &ab - &gx,
+    };
     // Undo the balancing: X = D^-1 X~ D^-1.
     let mut x = xb;
     for j in 0..n {
@@ -344,12 +385,15 @@ pub(crate) fn solve_hamiltonian(
             x[(i, j)] /= d[i] * d[j];
         }
     }
-    Ok(CareSolution {
-        x,
-        k: DMatrix::zeros(0, 0),
-        residual,
-        iterations,
-    })
+    Ok((
+        CareSolution {
+            x,
+            k: DMatrix::zeros(0, 0),
+            residual,
+            iterations,
+        },
+        pending,
+    ))
 }
 
 #[cfg(test)]
