@@ -371,3 +371,15 @@ fn seed_193_optimum_is_where_slicot_controllers_bottom_out() {
         sol.gamma_opt_estimate
     );
 }
+
+#[test]
+fn pure_integrator_weight_is_rejected_clearly() {
+    // W1 = (0.5 s + 1)/s: its state is outside the loop (unobservable from y) and marginal,
+    // so no controller can stabilize the generalized plant.
+    let mut c = case("p1_siso_skogestad");
+    c.w1 = vec![Tf::new(vec![0.5, 1.0], vec![1.0, 0.0])];
+    let gp = c.generalized_plant().unwrap();
+    let err = hinfsyn(&gp.p, gp.nmeas, gp.ncon, &HinfOptions::default()).unwrap_err();
+    assert!(matches!(err, SynthesisError::NotStabilizable(_)), "{err}");
+    assert!(err.to_string().contains("not detectable"), "{err}");
+}
