@@ -290,6 +290,30 @@ pub fn sigma_max(m: &DMatrix<f64>) -> f64 {
     SVD::new(m.clone(), false, false).singular_values.max()
 }
 
+/// Power-of-two factor `f` that brings `grow * f` and `shrink / f` within `ratio` of each
+/// other (`f` bounded by `limit` either way); `None` unless it cuts their sum by 5 %.
+/// The one step shared by every diagonal balancing in this module and the Riccati solver.
+pub(crate) fn pow2_balance_factor(
+    mut grow: f64,
+    mut shrink: f64,
+    ratio: f64,
+    limit: f64,
+) -> Option<f64> {
+    let s = grow + shrink;
+    let mut f = 1.0f64;
+    while grow < shrink / ratio && f < limit {
+        grow *= 2.0;
+        shrink /= 2.0;
+        f *= 2.0;
+    }
+    while grow >= shrink * ratio && f > 1.0 / limit {
+        grow /= 2.0;
+        shrink *= 2.0;
+        f /= 2.0;
+    }
+    (f != 1.0 && grow + shrink < 0.95 * s).then_some(f)
+}
+
 /// Power-of-two diagonal balancing (Parlett-Reinsch with a bounded sweep count); returns
 /// the balanced matrix `D^-1 A D` and `D`.
 pub(crate) fn balance(a: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
@@ -310,19 +334,7 @@ pub(crate) fn balance(a: &DMatrix<f64>) -> (DMatrix<f64>, Vec<f64>) {
             if c == 0.0 || r == 0.0 || !c.is_finite() || !r.is_finite() {
                 continue;
             }
-            let s = c + r;
-            let mut f = 1.0;
-            while c < r / 2.0 && f < 1e300 {
-                c *= 2.0;
-                r /= 2.0;
-                f *= 2.0;
-            }
-            while c >= r * 2.0 && f > 1e-300 {
-                c /= 2.0;
-                r *= 2.0;
-                f /= 2.0;
-            }
-            if c + r < 0.95 * s {
+            if let Some(f) = pow2_balance_factor(c, r, 2.0, 1e300) {
                 converged = false;
                 d[i] *= f;
                 for k in 0..n {
@@ -359,19 +371,7 @@ pub(crate) fn state_scaling(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>
             if grow == 0.0 || shrink == 0.0 {
                 continue;
             }
-            let s = grow + shrink;
-            let mut f = 1.0f64;
-            while grow < shrink / 4.0 && f < 1e100 {
-                grow *= 2.0;
-                shrink /= 2.0;
-                f *= 2.0;
-            }
-            while grow >= shrink * 4.0 && f > 1e-100 {
-                grow /= 2.0;
-                shrink *= 2.0;
-                f /= 2.0;
-            }
-            if f != 1.0 && grow + shrink < 0.95 * s {
+            if let Some(f) = pow2_balance_factor(grow, shrink, 4.0, 1e100) {
                 converged = false;
                 t[i] *= f;
                 a.column_mut(i).scale_mut(f);

@@ -4,7 +4,9 @@
 //! Hamiltonian is taken from `sign(H)`: Newton's iteration `W <- (cW + W^-1/c)/2` with
 //! determinant scaling, after a symplectic power-of-two balancing `diag(D, D^-1)`.
 
-use super::linalg::{invert_padded, sign_step, spectral_abscissa, symmetrize, InvWork};
+use super::linalg::{
+    invert_padded, pow2_balance_factor, sign_step, spectral_abscissa, symmetrize, InvWork,
+};
 use super::{Result, SynthesisError};
 use nalgebra::DMatrix;
 
@@ -149,19 +151,7 @@ fn symplectic_balance(
             if c == 0.0 || r == 0.0 {
                 continue;
             }
-            let s = c + r;
-            let mut f = 1.0f64;
-            while c < r / 4.0 && f < 1e150 {
-                c *= 2.0;
-                r /= 2.0;
-                f *= 2.0;
-            }
-            while c >= r * 4.0 && f > 1e-150 {
-                c /= 2.0;
-                r *= 2.0;
-                f /= 2.0;
-            }
-            if f != 1.0 && c + r < 0.95 * s {
+            if let Some(f) = pow2_balance_factor(c, r, 4.0, 1e150) {
                 converged = false;
                 d[i] *= f;
                 let finv = 1.0 / f;
