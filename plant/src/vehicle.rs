@@ -253,12 +253,12 @@ pub struct MachSplinesOverEr {
     splines: Vec<Spline1>,
     machs: Vec<f64>,
     /// The raw curves (Mach, ER samples, values), for the linear reference path.
-    curves: Vec<(f64, Vec<f64>, Vec<f64>)>,
+    curves: Vec<Curve>,
 }
 
 impl MachSplinesOverEr {
     fn build(
-        curves: Vec<(f64, Vec<f64>, Vec<f64>)>,
+        curves: Vec<Curve>,
         file: &str,
         field: &str,
     ) -> Result<Self, DataError> {
@@ -434,6 +434,35 @@ fn check_values(
     Ok(())
 }
 
+/// One tabulated curve: Mach, equivalence-ratio samples, values.
+type Curve = (f64, Vec<f64>, Vec<f64>);
+
+/// Checks one propulsion table (per-Mach ER curves) and returns it as `(Mach, ER, values)`.
+fn validated_curves<'a>(
+    file: &str,
+    base: &str,
+    values_field: &str,
+    positive: bool,
+    curves: impl Iterator<Item = (f64, &'a Vec<f64>, &'a Vec<f64>)>,
+) -> Result<Vec<Curve>, DataError> {
+    let mut out = Vec::new();
+    for (i, (mach, er, values)) in curves.enumerate() {
+        let f = format!("{base}[{i}]");
+        check_axis(file, &format!("{f}.equivalence_ratio"), er, 2)?;
+        check_values(
+            file,
+            &format!("{f}.{values_field}"),
+            values,
+            er.len(),
+            positive,
+        )?;
+        out.push((mach, er.clone(), values.clone()));
+    }
+    let machs: Vec<f64> = out.iter().map(|c| c.0).collect();
+    check_axis(file, &format!("{base}[].mach"), &machs, 2)?;
+    Ok(out)
+}
+
 impl Vehicle {
     /// Parses and validates `vehicle.toml` text; `file` names it in errors.
     pub fn from_toml(
@@ -504,46 +533,24 @@ impl Vehicle {
         ]);
 
         let p = &vf.propulsion;
-        let mut ct_curves = Vec::new();
-        for (i, c) in p.thrust_coefficient.iter().enumerate() {
-            let f = format!("propulsion.thrust_coefficient[{i}]");
-            check_axis(
-                file,
-                &format!("{f}.equivalence_ratio"),
-                &c.equivalence_ratio,
-                2,
-            )?;
-            check_values(
-                file,
-                &format!("{f}.ct_ft2"),
-                &c.ct_ft2,
-                c.equivalence_ratio.len(),
-                false,
-            )?;
-            ct_curves.push((c.mach, c.equivalence_ratio.clone(), c.ct_ft2.clone()));
-        }
-        let mut isp_curves = Vec::new();
-        for (i, c) in p.specific_impulse.iter().enumerate() {
-            let f = format!("propulsion.specific_impulse[{i}]");
-            check_axis(
-                file,
-                &format!("{f}.equivalence_ratio"),
-                &c.equivalence_ratio,
-                2,
-            )?;
-            check_values(
-                file,
-                &format!("{f}.isp_s"),
-                &c.isp_s,
-                c.equivalence_ratio.len(),
-                true,
-            )?;
-            isp_curves.push((c.mach, c.equivalence_ratio.clone(), c.isp_s.clone()));
-        }
-        let ct_machs: Vec<f64> = ct_curves.iter().map(|c| c.0).collect();
-        check_axis(file, "propulsion.thrust_coefficient[].mach", &ct_machs, 2)?;
-        let isp_machs: Vec<f64> = isp_curves.iter().map(|c| c.0).collect();
-        check_axis(file, "propulsion.specific_impulse[].mach", &isp_machs, 2)?;
+        let ct_curves = validated_curves(
+            file,
+            "propulsion.thrust_coefficient",
+            "ct_ft2",
+            false,
+            p.thrust_coefficient
+                .iter()
+                .map(|c| (c.mach, &c.equivalence_ratio, &c.ct_ft2)),
+        )?;
+        let isp_curves = validated_curves(
+            file,
+            "propulsion.specific_impulse",
+            "isp_s",
+            true,
+            p.specific_impulse
+                .iter()
+                .map(|c| (c.mach, &c.equivalence_ratio, &c.isp_s)),
+        )?;
         let ct = MachSplinesOverEr::build(ct_curves, file, "propulsion.thrust_coefficient")?;
         let isp = MachSplinesOverEr::build(isp_curves, file, "propulsion.specific_impulse")?;
 
