@@ -28,6 +28,8 @@ enum Command {
     /// Analyses of the plant (chapter 4 mode analysis).
     #[command(subcommand)]
     Analyze(cmd::analyze::AnalyzeCommand),
+    /// Fly a scenario (in-process today; the process set is being built).
+    Run(cmd::run::RunArgs),
     /// Synthesize an H-infinity mixed-sensitivity controller for a case file.
     Hinfsyn(cmd::hinfsyn::HinfsynArgs),
 }
@@ -40,6 +42,7 @@ fn main() -> ExitCode {
         Command::Plant(cmd::plant::PlantCommand::Derivative(a)) => cmd::plant::derivative(a),
         Command::Vehicle(cmd::plant::VehicleCommand::Tables(a)) => cmd::plant::tables(a),
         Command::Analyze(a) => cmd::analyze::run(a),
+        Command::Run(a) => cmd::run::run(a),
         Command::Hinfsyn(args) => cmd::hinfsyn::run(args),
     };
     match result {

@@ -257,11 +257,7 @@ pub struct MachSplinesOverEr {
 }
 
 impl MachSplinesOverEr {
-    fn build(
-        curves: Vec<Curve>,
-        file: &str,
-        field: &str,
-    ) -> Result<Self, DataError> {
+    fn build(curves: Vec<Curve>, file: &str, field: &str) -> Result<Self, DataError> {
         let mut er: Vec<f64> = curves.iter().flat_map(|c| c.1.iter().copied()).collect();
         er.sort_by(f64::total_cmp);
         er.dedup();

@@ -3,3 +3,4 @@
 pub mod analyze;
 pub mod hinfsyn;
 pub mod plant;
+pub mod run;

@@ -1,0 +1,109 @@
+//! The in-process runner: the same plant, controller and guidance steps as the processes,
+//! called in one loop without IPC. The baseline for determinism and overhead.
+
+use crate::scenario::Scenario;
+use bus_schema::{Measurement, PlantState, SurfaceCommand};
+use controller::control::{build_controller, Controller};
+use guidance::{Guidance, HoldGuidance};
+use plant::sim::PlantStepper;
+use plant::{build_plant, AeroKind};
+use std::fmt::Write as _;
+
+/// Everything a run needs, built from a scenario.
+pub struct RunSetup {
+    /// The plant stepper at the initial trim.
+    pub plant: PlantStepper,
+    /// The inner-loop controller.
+    pub controller: Box<dyn Controller>,
+    /// The guidance law.
+    pub guidance: Box<dyn Guidance>,
+}
+
+/// Builds the plant (trimmed at the scenario's initial condition), controller and guidance.
+pub fn setup(scn: &Scenario, controller_name: &str) -> Result<RunSetup, String> {
+    let plant = build_plant(AeroKind::Ghv, None).map_err(|e| e.to_string())?;
+    let i = &scn.initial;
+    let t = plant::trim::trim(&plant, i.mach, i.alt_ft, i.weight_lb, &Default::default())
+        .map_err(|e| format!("scenario `{}`: initial condition: {e}", scn.name))?;
+    let mut x0 = t.state;
+    x0[plant::eom::ix::PSI] = i.heading_deg.to_radians();
+    let ctrl = build_controller(controller_name, &plant).map_err(|e| e.to_string())?;
+    let guidance = Box::new(HoldGuidance::new(
+        i.mach,
+        i.alt_ft,
+        x0[plant::eom::ix::PSI],
+        x0[plant::eom::ix::THETA],
+    ));
+    let stepper = PlantStepper::new(
+        plant,
+        x0,
+        t.input,
+        scn.rates.bus_hz,
+        scn.rates.plant_integration_hz,
+    )
+    .map_err(|e| format!("scenario `{}`: {e}", scn.name))?;
+    Ok(RunSetup {
+        plant: stepper,
+        controller: ctrl,
+        guidance,
+    })
+}
+
+/// What a run produced.
+#[derive(Debug, Default)]
+pub struct RunOutput {
+    /// Plant truth at every tick, including the final one.
+    pub history: Vec<PlantState>,
+    /// Surface command of every tick.
+    pub commands: Vec<SurfaceCommand>,
+}
+
+/// Runs `ticks` bus periods in one process.
+pub fn run_in_process(s: &mut RunSetup, ticks: u64) -> RunOutput {
+    let dt_s = s.plant.bus_period_ns() as f64 * 1e-9;
+    let mut out = RunOutput {
+        history: Vec::with_capacity(ticks as usize + 1),
+        commands: Vec::with_capacity(ticks as usize),
+    };
+    for _ in 0..ticks {
+        let truth = s.plant.truth();
+        let meas = Measurement::from_truth(&truth);
+        let (_cmd, refs) = s.guidance.step(&meas, dt_s);
+        let c = s.controller.step(&meas, &refs, dt_s);
+        s.plant.advance(&c);
+        out.history.push(truth);
+        out.commands.push(c);
+    }
+    out.history.push(s.plant.truth());
+    out
+}
+
+/// The state-history CSV every runner writes (`{:?}` prints each f64 so that it reads back
+/// bit for bit, so two files compare equal exactly when the histories do).
+pub fn history_csv(history: &[PlantState]) -> String {
+    let mut s = String::from("seq,sim_time_ns");
+    for n in plant::eom::STATE_NAMES {
+        s.push(',');
+        s.push_str(n);
+    }
+    s.push_str(",mach,alpha_rad,beta_rad,applied_aileron_deg,applied_elevator_deg,applied_rudder_deg,applied_equivalence_ratio\n");
+    for h in history {
+        let _ = write!(s, "{},{}", h.seq, h.sim_time_ns);
+        for v in h.state_vector() {
+            let _ = write!(s, ",{v:?}");
+        }
+        for v in [
+            h.mach,
+            h.alpha_rad,
+            h.beta_rad,
+            h.applied_aileron_deg,
+            h.applied_elevator_deg,
+            h.applied_rudder_deg,
+            h.applied_equivalence_ratio,
+        ] {
+            let _ = write!(s, ",{v:?}");
+        }
+        s.push('\n');
+    }
+    s
+}

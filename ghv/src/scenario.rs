@@ -1,0 +1,228 @@
+//! Scenario files (`configs/scenarios/*.toml`): what to fly, with which controller, at
+//! which rates, in which mode. Every problem names the file and the field.
+
+use serde::Deserialize;
+use std::path::Path;
+
+/// Embedded default scenario (`configs/scenarios/hold_m6.toml`).
+pub const DEFAULT_SCENARIO: &str = include_str!("../../configs/scenarios/hold_m6.toml");
+
+/// Run mode.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Plant waits for the command of each tick: deterministic, as fast as possible.
+    Lockstep,
+    /// Every loop on absolute wall-clock deadlines.
+    Realtime,
+}
+
+impl std::str::FromStr for Mode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "lockstep" => Ok(Mode::Lockstep),
+            "realtime" => Ok(Mode::Realtime),
+            o => Err(format!(
+                "unknown mode `{o}` (expected lockstep or realtime)"
+            )),
+        }
+    }
+}
+
+/// What the plant does when the controller stops publishing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FailsafePolicy {
+    /// Hold the trim command.
+    HoldTrim,
+    /// Hold the last command received.
+    HoldLast,
+}
+
+/// Bus and integration rates.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rates {
+    /// Bus (controller, guidance, publication) rate, Hz.
+    pub bus_hz: u32,
+    /// Plant integration rate, Hz (a whole multiple of the bus rate).
+    pub plant_integration_hz: u32,
+}
+
+/// Initial straight-and-level trim condition.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Initial {
+    /// Mach.
+    pub mach: f64,
+    /// Altitude, ft.
+    pub alt_ft: f64,
+    /// Weight, lb.
+    pub weight_lb: f64,
+    /// Heading, deg.
+    #[serde(default)]
+    pub heading_deg: f64,
+}
+
+/// Supervision settings.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Failsafe {
+    /// Policy once the controller is declared lost.
+    pub policy: FailsafePolicy,
+    /// Bus periods without a command before the controller is declared lost.
+    pub deadline_periods: u32,
+}
+
+/// A scenario file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name, used in logs.
+    pub name: String,
+    /// Simulated duration, s.
+    pub duration_s: f64,
+    /// Run mode.
+    pub mode: Mode,
+    /// Controller name.
+    pub controller: String,
+    /// Rates.
+    pub rates: Rates,
+    /// Initial condition.
+    pub initial: Initial,
+    /// Supervision.
+    pub failsafe: Failsafe,
+}
+
+impl Scenario {
+    /// Parses and validates scenario text; `file` names it in errors.
+    pub fn from_toml(text: &str, file: &str) -> Result<Self, String> {
+        let s: Scenario = toml::from_str(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|sp| text[..sp.start].lines().count().max(1))
+                .unwrap_or(0);
+            format!("{file}: line {line}: {}", e.message())
+        })?;
+        s.validate(file)?;
+        Ok(s)
+    }
+
+    /// Reads a scenario file.
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: {e}"))?;
+        Self::from_toml(&text, &file)
+    }
+
+    /// Number of bus ticks in the run.
+    pub fn ticks(&self) -> u64 {
+        (self.duration_s * self.rates.bus_hz as f64).round() as u64
+    }
+
+    fn validate(&self, file: &str) -> Result<(), String> {
+        let bad = |field: &str, msg: String| Err(format!("{file}: {field}: {msg}"));
+        if !(self.duration_s.is_finite() && self.duration_s > 0.0) {
+            return bad(
+                "duration_s",
+                format!(
+                    "must be a positive number of seconds, got {}",
+                    self.duration_s
+                ),
+            );
+        }
+        let i = &self.initial;
+        for (f, v) in [
+            ("initial.mach", i.mach),
+            ("initial.alt_ft", i.alt_ft),
+            ("initial.weight_lb", i.weight_lb),
+            ("initial.heading_deg", i.heading_deg),
+        ] {
+            if !v.is_finite() {
+                return bad(f, format!("must be a finite number, got {v}"));
+            }
+        }
+        if i.weight_lb <= 0.0 {
+            return bad(
+                "initial.weight_lb",
+                format!("must be positive, got {}", i.weight_lb),
+            );
+        }
+        let r = &self.rates;
+        if r.bus_hz == 0
+            || r.plant_integration_hz == 0
+            || !r.plant_integration_hz.is_multiple_of(r.bus_hz)
+        {
+            return bad(
+                "rates",
+                format!(
+                    "plant_integration_hz ({}) must be a positive whole multiple of bus_hz ({})",
+                    r.plant_integration_hz, r.bus_hz
+                ),
+            );
+        }
+        if !controller::control::CONTROLLERS.contains(&self.controller.as_str()) {
+            return bad(
+                "controller",
+                format!(
+                    "unknown controller `{}` (available: {})",
+                    self.controller,
+                    controller::control::CONTROLLERS.join(", ")
+                ),
+            );
+        }
+        if self.failsafe.deadline_periods == 0 {
+            return bad("failsafe.deadline_periods", "must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_scenario_parses() {
+        let s = Scenario::from_toml(DEFAULT_SCENARIO, "hold_m6.toml").unwrap();
+        assert_eq!(s.ticks(), 6000);
+        assert_eq!(s.mode, Mode::Lockstep);
+    }
+
+    #[test]
+    fn bad_scenarios_give_one_line_errors_naming_the_field() {
+        let cases = [
+            (
+                DEFAULT_SCENARIO.replace("duration_s = 60.0\n", ""),
+                "missing field `duration_s`",
+            ),
+            (
+                DEFAULT_SCENARIO.replace("mach = 6.0", "mach = nan"),
+                "initial.mach",
+            ),
+            (
+                DEFAULT_SCENARIO.replace("\"lqr-point\"", "\"pid-magic\""),
+                "unknown controller `pid-magic`",
+            ),
+            (
+                DEFAULT_SCENARIO
+                    .replace("plant_integration_hz = 1000", "plant_integration_hz = 1050"),
+                "rates",
+            ),
+            (
+                DEFAULT_SCENARIO.replace("heading_deg = 0.0", "heading_deg = 0.0\nwind = 3"),
+                "unknown field `wind`",
+            ),
+            (
+                DEFAULT_SCENARIO.replace("\"lockstep\"", "\"turbo\""),
+                "unknown variant `turbo`",
+            ),
+        ];
+        for (text, needle) in cases {
+            let e = Scenario::from_toml(&text, "s.toml").unwrap_err();
+            assert!(e.starts_with("s.toml: ") && e.contains(needle), "{e}");
+            assert_eq!(e.lines().count(), 1, "{e}");
+        }
+    }
+}
