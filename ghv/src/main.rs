@@ -30,6 +30,12 @@ enum Command {
     Analyze(cmd::analyze::AnalyzeCommand),
     /// Fly a scenario (in-process today; the process set is being built).
     Run(cmd::run::RunArgs),
+    /// Gain-schedule design: weights, schedule build, verification.
+    #[command(subcommand)]
+    Design(cmd::design::DesignCommand),
+    /// Log tools: info, export, recover.
+    #[command(subcommand)]
+    Log(cmd::log::LogCommand),
     /// Synthesize an H-infinity mixed-sensitivity controller for a case file.
     Hinfsyn(cmd::hinfsyn::HinfsynArgs),
 }
@@ -43,6 +49,8 @@ fn main() -> ExitCode {
         Command::Vehicle(cmd::plant::VehicleCommand::Tables(a)) => cmd::plant::tables(a),
         Command::Analyze(a) => cmd::analyze::run(a),
         Command::Run(a) => cmd::run::run(a),
+        Command::Design(a) => cmd::design::run(a),
+        Command::Log(a) => cmd::log::run(a),
         Command::Hinfsyn(args) => cmd::hinfsyn::run(args),
     };
     match result {

@@ -1,6 +1,8 @@
 //! One module per `ghv` subcommand; each parses its arguments and calls library code.
 
 pub mod analyze;
+pub mod design;
 pub mod hinfsyn;
+pub mod log;
 pub mod plant;
 pub mod run;
