@@ -71,8 +71,17 @@ pub struct Initial {
 pub struct Failsafe {
     /// Policy once the controller is declared lost.
     pub policy: FailsafePolicy,
-    /// Bus periods without a command before the controller is declared lost.
+    /// Bus periods without a command before the controller is declared lost (realtime).
     pub deadline_periods: u32,
+    /// Lockstep only: wall time to wait for the command of one tick before the controller is
+    /// declared lost. Simulated periods mean nothing when the run is as fast as possible, and a
+    /// wall timeout of a few periods would make the history depend on machine load.
+    #[serde(default = "default_lockstep_timeout_ms")]
+    pub lockstep_timeout_ms: u64,
+}
+
+fn default_lockstep_timeout_ms() -> u64 {
+    1000
 }
 
 /// A scenario file.
@@ -114,6 +123,32 @@ impl Scenario {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: {e}"))?;
         Self::from_toml(&text, &file)
+    }
+
+    /// The scenario at `path` (default: the embedded one) with the command-line overrides
+    /// applied and validated.
+    pub fn resolve(
+        path: Option<&Path>,
+        mode: Option<Mode>,
+        controller: Option<&str>,
+    ) -> Result<Self, String> {
+        let mut s = match path {
+            Some(p) => Self::load(p)?,
+            None => Self::from_toml(DEFAULT_SCENARIO, "<embedded hold_m6.toml>")?,
+        };
+        if let Some(m) = mode {
+            s.mode = m;
+        }
+        if let Some(c) = controller {
+            if !controller::control::CONTROLLERS.contains(&c) {
+                return Err(format!(
+                    "--controller: unknown controller `{c}` (available: {})",
+                    controller::control::CONTROLLERS.join(", ")
+                ));
+            }
+            s.controller = c.to_string();
+        }
+        Ok(s)
     }
 
     /// Number of bus ticks in the run.
@@ -174,6 +209,9 @@ impl Scenario {
         }
         if self.failsafe.deadline_periods == 0 {
             return bad("failsafe.deadline_periods", "must be at least 1".into());
+        }
+        if self.failsafe.lockstep_timeout_ms == 0 {
+            return bad("failsafe.lockstep_timeout_ms", "must be at least 1".into());
         }
         Ok(())
     }

@@ -1,9 +1,13 @@
 //! `ghv run [SCENARIO.toml] [--mode lockstep|realtime] [--controller NAME] [--out DIR] [--in-process]`.
+//!
+//! Without `--in-process` the launcher starts the plant, controller and guidance processes.
 
 use anyhow::{anyhow, bail, Context, Result};
+use ghv::launcher::{default_bin_dir, launch, LaunchOptions};
 use ghv::runner::{history_csv, run_in_process, setup};
-use ghv::scenario::{Mode, Scenario, DEFAULT_SCENARIO};
+use ghv::scenario::{Mode, Scenario};
 use std::path::PathBuf;
+use std::time::Duration;
 
 /// Arguments of `ghv run`.
 #[derive(clap::Args)]
@@ -22,35 +26,25 @@ pub struct RunArgs {
     /// Step plant, controller and guidance in this process, without the bus.
     #[arg(long)]
     pub in_process: bool,
+    /// iceoryx2 service prefix of the run (default: `ghv<pid>`, unique per run).
+    #[arg(long)]
+    pub prefix: Option<String>,
+    /// Seconds to wait for every process to connect before giving up.
+    #[arg(long, default_value_t = 30.0)]
+    pub ready_timeout_s: f64,
 }
 
 /// Loads the scenario named by the arguments, with overrides applied and validated.
 pub fn scenario(a: &RunArgs) -> Result<Scenario> {
-    let mut s = match &a.scenario {
-        Some(p) => Scenario::load(p).map_err(|e| anyhow!(e))?,
-        None => Scenario::from_toml(DEFAULT_SCENARIO, "<embedded hold_m6.toml>")
-            .map_err(|e| anyhow!(e))?,
-    };
-    if let Some(m) = a.mode {
-        s.mode = m;
-    }
-    if let Some(c) = &a.controller {
-        if !controller::control::CONTROLLERS.contains(&c.as_str()) {
-            bail!(
-                "--controller: unknown controller `{c}` (available: {})",
-                controller::control::CONTROLLERS.join(", ")
-            );
-        }
-        s.controller = c.clone();
-    }
-    Ok(s)
+    Scenario::resolve(a.scenario.as_deref(), a.mode, a.controller.as_deref())
+        .map_err(|e| anyhow!(e))
 }
 
 /// Runs `ghv run`.
 pub fn run(a: &RunArgs) -> Result<()> {
     let scn = scenario(a)?;
     if !a.in_process {
-        bail!("the multi-process runtime is not built yet; run with --in-process");
+        return run_processes(a, scn);
     }
     if scn.mode == Mode::Realtime {
         bail!("--in-process runs lockstep only (it has no wall-clock deadlines)");
@@ -84,6 +78,84 @@ pub fn run(a: &RunArgs) -> Result<()> {
     println!("  history: {}", hist.display());
     if !finite {
         bail!("the run produced non-finite states; see {}", hist.display());
+    }
+    Ok(())
+}
+
+/// Runs the process set through the launcher and reports how it went.
+fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
+    std::fs::create_dir_all(&a.out).with_context(|| format!("{}", a.out.display()))?;
+    // Stale per-role outputs of an earlier run must not be mistaken for this run's.
+    for f in [
+        "history.csv",
+        "realtime.json",
+        "realtime_plant.json",
+        "realtime_controller.json",
+        "realtime_guidance.json",
+    ] {
+        let _ = std::fs::remove_file(a.out.join(f));
+    }
+    let prefix = a
+        .prefix
+        .clone()
+        .unwrap_or_else(|| format!("ghv{}", std::process::id()));
+    let opts = LaunchOptions {
+        scenario_file: a.scenario.clone(),
+        scenario: scn.clone(),
+        prefix,
+        out: a.out.clone(),
+        bin_dir: default_bin_dir(),
+        ready_timeout: Duration::from_secs_f64(a.ready_timeout_s.clamp(0.1, 3600.0)),
+    };
+    let r = launch(&opts)?;
+    let mode = match scn.mode {
+        Mode::Lockstep => "lockstep",
+        Mode::Realtime => "realtime",
+    };
+    println!(
+        "{}: {} ticks, {mode}, {} processes, {:.1} s simulated in {:.3} s wall ({:.1}x real time)",
+        scn.name,
+        scn.ticks(),
+        r.children.len(),
+        scn.duration_s,
+        r.wall_s,
+        scn.duration_s / r.wall_s.max(1e-9)
+    );
+    for c in &r.children {
+        println!("  {}", c.describe());
+    }
+    for (who, text) in &r.faults {
+        println!("  fault from {who}: {text}");
+    }
+    for (role, loops) in &r.realtime {
+        for l in loops {
+            println!("  realtime {role}: {l}");
+        }
+    }
+    let hist = a.out.join("history.csv");
+    if hist.exists() {
+        println!("  history: {}", hist.display());
+    }
+    if !r.realtime.is_empty() {
+        println!(
+            "  realtime stats: {}",
+            a.out.join("realtime.json").display()
+        );
+    }
+    if let Some(e) = &r.start_error {
+        bail!("the process set did not start: {e}");
+    }
+    if r.interrupted {
+        bail!("interrupted");
+    }
+    let failed: Vec<String> = r
+        .children
+        .iter()
+        .filter(|c| !c.status.success())
+        .map(|c| c.describe())
+        .collect();
+    if !failed.is_empty() {
+        bail!("{}", failed.join("; "));
     }
     Ok(())
 }

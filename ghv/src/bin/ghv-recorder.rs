@@ -1,0 +1,78 @@
+//! `ghv-recorder`: the recorder process: every bus topic under `--prefix` to an MCAP file
+//! that Foxglove opens, finalized on SIGINT/SIGTERM (see the `recorder` crate).
+
+use clap::Parser;
+use recorder::{node, RecorderConfig};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Records every bus topic to MCAP until SIGINT or SIGTERM.
+#[derive(Parser)]
+#[command(version)]
+struct Args {
+    /// Scenario file (checked; its name is logged).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// iceoryx2 service-name prefix of the run to record.
+    #[arg(long, default_value = bus_schema::services::DEFAULT_PREFIX)]
+    prefix: String,
+    /// Output MCAP file.
+    #[arg(long, default_value = "runs/latest/run.mcap")]
+    out: PathBuf,
+    /// Latitude of the north/east origin for the Map panel, deg.
+    #[arg(long, default_value_t = RecorderConfig::default().origin_deg.0, allow_negative_numbers = true)]
+    origin_lat_deg: f64,
+    /// Longitude of the north/east origin for the Map panel, deg.
+    #[arg(long, default_value_t = RecorderConfig::default().origin_deg.1, allow_negative_numbers = true)]
+    origin_lon_deg: f64,
+}
+
+fn main() -> ExitCode {
+    let a = Args::parse();
+    let fail = |m: String| {
+        eprintln!("error: {m}");
+        ExitCode::FAILURE
+    };
+    if let Some(c) = &a.config {
+        if let Err(e) = ghv::scenario::Scenario::load(c) {
+            return fail(e);
+        }
+    }
+    if !(a.origin_lat_deg.abs() < 89.0 && a.origin_lon_deg.abs() <= 180.0) {
+        return fail(format!("--origin-lat-deg/--origin-lon-deg: ({}, {}) is not a usable origin", a.origin_lat_deg, a.origin_lon_deg));
+    }
+    if let Some(d) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if let Err(e) = std::fs::create_dir_all(d) {
+            return fail(format!("{}: {e}", d.display()));
+        }
+    }
+    let stop = match node::stop_on_signals() {
+        Ok(s) => s,
+        Err(e) => return fail(format!("installing signal handlers: {e}")),
+    };
+    let bus = match bus_schema::Bus::new("ghv-recorder", &a.prefix) {
+        Ok(b) => b,
+        Err(e) => return fail(e.to_string()),
+    };
+    let cfg = RecorderConfig {
+        origin_deg: (a.origin_lat_deg, a.origin_lon_deg),
+        ..Default::default()
+    };
+    // Readiness line: tests and the launcher wait for it before publishing.
+    eprintln!("recorder ready: prefix {}, writing {}", a.prefix, a.out.display());
+    match node::record(&bus, &a.out, cfg, &stop) {
+        Ok(s) => {
+            let total: u64 = s.counts.values().sum();
+            let missed: u64 = s.missed.values().sum();
+            eprintln!("recorder: {total} messages on {} channels to {}, {missed} samples missed", s.counts.len(), a.out.display());
+            for (t, n) in &s.counts {
+                eprintln!("  {t}: {n}");
+            }
+            if missed > 0 {
+                return fail(format!("{missed} samples were lost to full queues: {:?}", s.missed));
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(e.to_string()),
+    }
+}

@@ -1,0 +1,169 @@
+//! Real-time loop support: absolute-deadline sleeps on CLOCK_MONOTONIC and loop statistics
+//! (wake-up jitter, overruns) with storage reserved before the loop starts.
+
+use serde::{Deserialize, Serialize};
+
+/// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (absolute, so errors never accumulate).
+pub fn sleep_until_ns(deadline_ns: u64) {
+    let ts = libc::timespec {
+        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
+        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
+    };
+    loop {
+        // SAFETY: `ts` is a valid timespec; the remaining-time pointer may be null with
+        // TIMER_ABSTIME.
+        let rc = unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                std::ptr::null_mut(),
+            )
+        };
+        // EINTR (a signal): sleep on to the same absolute deadline; the loop checks the stop
+        // flag after waking.
+        if rc != libc::EINTR {
+            return;
+        }
+    }
+}
+
+/// Wake-up lateness and overruns of one periodic loop.
+#[derive(Debug)]
+pub struct LoopStats {
+    name: &'static str,
+    rate_hz: f64,
+    lateness_ns: Vec<u64>,
+    iterations: u64,
+    overruns: u64,
+}
+
+impl LoopStats {
+    /// A loop called `name` at `rate_hz`, with room for `iterations` samples (reserved now,
+    /// so the loop itself never allocates).
+    pub fn new(name: &'static str, rate_hz: f64, iterations: usize) -> Self {
+        Self {
+            name,
+            rate_hz,
+            lateness_ns: Vec::with_capacity(iterations),
+            iterations: 0,
+            overruns: 0,
+        }
+    }
+
+    /// Records a wake-up at `now_ns` for the deadline `deadline_ns`.
+    pub fn woke(&mut self, deadline_ns: u64, now_ns: u64) {
+        self.iterations += 1;
+        // Beyond the reserved capacity the sample is dropped rather than reallocating.
+        if self.lateness_ns.len() < self.lateness_ns.capacity() {
+            self.lateness_ns.push(now_ns.saturating_sub(deadline_ns));
+        }
+    }
+
+    /// Records the end of an iteration; finishing after the next deadline is an overrun.
+    pub fn finished(&mut self, next_deadline_ns: u64, now_ns: u64) {
+        if now_ns > next_deadline_ns {
+            self.overruns += 1;
+        }
+    }
+
+    /// Percentiles of the recorded lateness (sorts a copy; call after the loop).
+    pub fn summary(&self) -> LoopSummary {
+        let mut v = self.lateness_ns.clone();
+        v.sort_unstable();
+        let pct = |p: f64| -> f64 {
+            if v.is_empty() {
+                return 0.0;
+            }
+            let i = ((v.len() - 1) as f64 * p).round() as usize;
+            v[i] as f64 * 1e-3
+        };
+        LoopSummary {
+            name: self.name.to_string(),
+            rate_hz: self.rate_hz,
+            iterations: self.iterations,
+            overruns: self.overruns,
+            jitter_p50_us: pct(0.5),
+            jitter_p99_us: pct(0.99),
+            jitter_max_us: pct(1.0),
+        }
+    }
+}
+
+/// What a real-time loop reports at the end (also written to `realtime_<role>.json`).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LoopSummary {
+    /// Loop name, e.g. `plant integration`.
+    pub name: String,
+    /// Configured rate, Hz.
+    pub rate_hz: f64,
+    /// Iterations run.
+    pub iterations: u64,
+    /// Iterations that ended after the next deadline.
+    pub overruns: u64,
+    /// Median wake-up lateness, us.
+    pub jitter_p50_us: f64,
+    /// 99th-percentile wake-up lateness, us.
+    pub jitter_p99_us: f64,
+    /// Largest wake-up lateness, us.
+    pub jitter_max_us: f64,
+}
+
+impl std::fmt::Display for LoopSummary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} loop at {} Hz: {} iterations, jitter p50 {:.1} us, p99 {:.1} us, max {:.1} us, {} overruns",
+            self.name,
+            self.rate_hz,
+            self.iterations,
+            self.jitter_p50_us,
+            self.jitter_p99_us,
+            self.jitter_max_us,
+            self.overruns
+        )
+    }
+}
+
+/// Logs the summaries and writes them to `out/realtime_<role>.json` when `out` is set.
+pub fn report(
+    out: Option<&std::path::Path>,
+    role: &str,
+    loops: &[LoopSummary],
+) -> Result<(), super::NodeError> {
+    for l in loops {
+        tracing::info!("realtime: {l}");
+    }
+    if let Some(dir) = out {
+        let text = serde_json::to_string_pretty(loops).unwrap_or_default();
+        super::write_output(dir, &format!("realtime_{role}.json"), &text)?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stats_count_overruns_and_percentiles() {
+        let mut s = LoopStats::new("t", 100.0, 4);
+        for (i, late) in [0u64, 1000, 2000, 100_000].iter().enumerate() {
+            let d = i as u64 * 10_000_000;
+            s.woke(d, d + late);
+            s.finished(d + 10_000_000, d + if i == 3 { 20_000_000 } else { 5 });
+        }
+        s.woke(0, 5); // beyond capacity: counted, not stored
+        let r = s.summary();
+        assert_eq!((r.iterations, r.overruns), (5, 1));
+        assert_eq!(r.jitter_max_us, 100.0);
+        assert_eq!(r.jitter_p50_us, 2.0);
+    }
+
+    #[test]
+    fn sleep_until_waits_for_an_absolute_deadline() {
+        let t0 = bus_schema::clock::monotonic_ns();
+        sleep_until_ns(t0 + 2_000_000);
+        assert!(bus_schema::clock::monotonic_ns() >= t0 + 2_000_000);
+    }
+}
