@@ -21,6 +21,9 @@ pub enum ControlError {
     /// The designed loop is not stable.
     #[error("the designed loop is unstable: largest closed-loop real part {0:.3e}")]
     Unstable(f64),
+    /// The gain schedule could not be loaded or built.
+    #[error("{0}")]
+    Schedule(#[from] crate::schedule::ScheduleError),
     /// Unknown controller name.
     #[error("unknown controller `{0}` (available: {1})")]
     Unknown(String, String),
@@ -39,7 +42,7 @@ pub trait Controller: Send {
 }
 
 /// Names of the controllers this build provides.
-pub const CONTROLLERS: &[&str] = &["lqr-point"];
+pub const CONTROLLERS: &[&str] = &["lqr-point", "hinf-schedule"];
 
 /// Design states of the baseline: `[alt, u, v, w, phi, theta, p, q, r]` (position, heading
 /// and weight are not fed back).
@@ -258,8 +261,22 @@ impl Controller for LqrPoint {
     }
 }
 
-/// Builds the controller `name` for `plant`.
+/// Builds the controller `name` for `plant`. `hinf-schedule` loads its artifact from
+/// `$GHV_SCHEDULE` or `runs/schedule/ghv_schedule.bin` (see [`build_controller_with`]).
 pub fn build_controller(name: &str, plant: &Plant) -> Result<Box<dyn Controller>, ControlError> {
+    build_controller_with(name, plant, None)
+}
+
+/// Builds the controller `name`; `schedule_path` overrides the artifact of `hinf-schedule`
+/// (default: `$GHV_SCHEDULE`, else [`crate::schedule::DEFAULT_SCHEDULE_PATH`]). A missing
+/// or stale artifact (vehicle data or code changed since it was built) is rebuilt in place
+/// with its own weights and grid (Table 6 and the default weights when missing); a corrupt,
+/// truncated or foreign file is refused with a one-line error saying how to rebuild it.
+pub fn build_controller_with(
+    name: &str,
+    plant: &Plant,
+    schedule_path: Option<&std::path::Path>,
+) -> Result<Box<dyn Controller>, ControlError> {
     match name {
         "lqr-point" => {
             let (m, h, w) = LQR_POINT;
@@ -270,6 +287,16 @@ pub fn build_controller(name: &str, plant: &Plant) -> Result<Box<dyn Controller>
                 w,
                 &LqrWeights::default(),
             )?))
+        }
+        "hinf-schedule" => {
+            let path = match schedule_path {
+                Some(p) => p.to_path_buf(),
+                None => std::env::var_os(crate::schedule::SCHEDULE_ENV)
+                    .map(std::path::PathBuf::from)
+                    .unwrap_or_else(|| crate::schedule::DEFAULT_SCHEDULE_PATH.into()),
+            };
+            let s = crate::schedule::artifact::load_or_build(plant, &path, true)?;
+            Ok(Box::new(crate::schedule::HinfSchedule::new(&s, plant)?))
         }
         other => Err(ControlError::Unknown(
             other.to_string(),

@@ -1,13 +1,284 @@
-//! `ghv design ...` (being written).
+//! `ghv design ...`: gain-schedule build, verification, the frozen-controller experiment
+//! and the Monte Carlo weight search (library code in `controller::schedule`).
+
+use anyhow::{bail, Context};
+use controller::schedule::artifact;
+use controller::schedule::design::{build_schedule, BuildOptions};
+use controller::schedule::grid::Grid;
+use controller::schedule::search::{search_weights, SearchOptions};
+use controller::schedule::verify::{self, Summary, VerifyOptions};
+use controller::schedule::weights::{default_weights, Weights};
+use controller::schedule::DEFAULT_SCHEDULE_PATH;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Grid flags (Table 6 by default).
+#[derive(clap::Args, Clone)]
+pub struct GridArgs {
+    /// Mach axis START:STOP:STEP.
+    #[arg(long, default_value = "4.9:7.1:0.1")]
+    pub mach: String,
+    /// Weight axis (lb) START:STOP:STEP.
+    #[arg(long, default_value = "160000:230000:5000")]
+    pub weight: String,
+    /// Altitude axis (ft) START:STOP:STEP.
+    #[arg(long, default_value = "68000:92000:2000")]
+    pub alt: String,
+}
+
+impl GridArgs {
+    fn grid(&self) -> anyhow::Result<Grid> {
+        Ok(Grid::from_specs(&self.mach, &self.weight, &self.alt)?)
+    }
+}
 
 /// `ghv design` subcommands.
 #[derive(clap::Subcommand)]
 pub enum DesignCommand {
-    /// Not built yet.
-    Pending,
+    /// Build the gain schedule (trim, linearize, synthesize at every node) on all cores.
+    Schedule {
+        /// Weights file (default: the embedded configs/weights/default.toml).
+        #[arg(long)]
+        weights: Option<PathBuf>,
+        /// Output artifact.
+        #[arg(long, default_value = DEFAULT_SCHEDULE_PATH)]
+        out: PathBuf,
+        /// Grid.
+        #[command(flatten)]
+        grid: GridArgs,
+    },
+    /// Verify a schedule: interpolated controller on the fresh linear plant at every node and
+    /// at seeded random off-node points; exits non-zero if any point fails.
+    Verify {
+        /// Artifact.
+        #[arg(default_value = DEFAULT_SCHEDULE_PATH)]
+        schedule: PathBuf,
+        /// Random off-node points.
+        #[arg(long, default_value_t = 2000)]
+        off_node: usize,
+        /// Seed of the off-node points.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Write every point's figures as CSV.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+    },
+    /// Experiment: one node's controller, frozen, on the plant as Mach or altitude moves away.
+    Frozen {
+        /// Artifact.
+        #[arg(default_value = DEFAULT_SCHEDULE_PATH)]
+        schedule: PathBuf,
+        /// Node Mach.
+        #[arg(long, default_value_t = 6.0)]
+        mach: f64,
+        /// Node weight, lb.
+        #[arg(long, default_value_t = 195_000.0)]
+        weight: f64,
+        /// Node altitude, ft.
+        #[arg(long, default_value_t = 80_000.0)]
+        alt: f64,
+    },
+    /// Monte Carlo weight search (section 5.3, Figure 27) on a hard node.
+    SearchWeights {
+        /// Candidates to draw.
+        #[arg(long, default_value_t = 200)]
+        samples: usize,
+        /// Seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Base weights (formulation, scaling, backoff; the seven parameters per channel
+        /// are drawn).
+        #[arg(long)]
+        base: Option<PathBuf>,
+        /// Where to write the winner.
+        #[arg(long, default_value = "configs/weights/searched.toml")]
+        out: PathBuf,
+        /// Grid the best candidates are tested on.
+        #[command(flatten)]
+        grid: GridArgs,
+    },
+}
+
+fn load_weights(p: &Option<PathBuf>) -> anyhow::Result<Weights> {
+    Ok(match p {
+        Some(p) => Weights::load(p)?,
+        None => default_weights(),
+    })
+}
+
+fn plant() -> anyhow::Result<plant::Plant> {
+    plant::build_plant(plant::AeroKind::Ghv, None).context("building the plant")
 }
 
 /// Runs `ghv design`.
-pub fn run(_c: &DesignCommand) -> anyhow::Result<()> {
-    anyhow::bail!("ghv design is not built yet")
+pub fn run(c: &DesignCommand) -> anyhow::Result<()> {
+    match c {
+        DesignCommand::Schedule { weights, out, grid } => {
+            let (w, g, p) = (load_weights(weights)?, grid.grid()?, plant()?);
+            let t0 = Instant::now();
+            let s = build_schedule(
+                &p,
+                &g,
+                &w,
+                &BuildOptions {
+                    progress: true,
+                    ..Default::default()
+                },
+            )?;
+            let dt = t0.elapsed();
+            artifact::save(&s, out)?;
+            let size = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
+            println!(
+                "{}: {} nodes ({}x{}x{}), weights `{}` ({:?}), gamma {:.4} = {} x max gamma_opt {:.4} (node {}), built in {:.1} s, {} bytes, inputs {}",
+                out.display(),
+                g.len(),
+                g.mach.len(),
+                g.weight_lb.len(),
+                g.alt_ft.len(),
+                w.name,
+                w.formulation,
+                s.gamma,
+                w.gamma_backoff,
+                s.gamma_opt_max,
+                s.gamma_opt_argmax,
+                dt.as_secs_f64(),
+                size,
+                &artifact::hex(&s.input_hash)[..16]
+            );
+            Ok(())
+        }
+        DesignCommand::Verify {
+            schedule,
+            off_node,
+            seed,
+            csv,
+        } => {
+            let s = artifact::load(schedule, None)?;
+            let p = plant()?;
+            let t0 = Instant::now();
+            let r = verify::verify(
+                &p,
+                &s,
+                &VerifyOptions {
+                    off_node: *off_node,
+                    seed: *seed,
+                    progress: true,
+                    nodes: true,
+                },
+            )?;
+            if let Some(path) = csv {
+                let mut t = String::from("mach,weight_lb,alt_ft,on_node,abscissa,input_margin,input_w,output_margin,output_w,gain_abscissa,gain_channel,pass\n");
+                for x in &r {
+                    t.push_str(&format!(
+                        "{},{},{},{},{:.6e},{:.6},{:.4},{:.6},{:.4},{:.6e},{},{}\n",
+                        x.at[0],
+                        x.at[1],
+                        x.at[2],
+                        x.on_node,
+                        x.abscissa,
+                        x.input_margin.0,
+                        x.input_margin.1,
+                        x.output_margin.0,
+                        x.output_margin.1,
+                        x.gain_abscissa.0,
+                        x.gain_abscissa.1,
+                        x.pass()
+                    ));
+                }
+                std::fs::write(path, t).with_context(|| path.display().to_string())?;
+            }
+            let sum = Summary::of(&r).context("no points to verify")?;
+            println!(
+                "{} (weights `{}`, gamma {:.4}), verified in {:.1} s",
+                schedule.display(),
+                s.weights.name,
+                s.gamma,
+                t0.elapsed().as_secs_f64()
+            );
+            println!("{sum}");
+            if !sum.pass() {
+                bail!(
+                    "{}: {} of {} points fail the acceptance criteria",
+                    schedule.display(),
+                    sum.failed.0 + sum.failed.1,
+                    r.len()
+                );
+            }
+            println!("PASS");
+            Ok(())
+        }
+        DesignCommand::Frozen {
+            schedule,
+            mach,
+            weight,
+            alt,
+        } => {
+            let s = artifact::load(schedule, None)?;
+            let p = plant()?;
+            let node = s.grid.nearest([*mach, *weight, *alt]);
+            let (m0, w0, h0) = s.grid.point(node);
+            let mut pts = Vec::new();
+            for dm in [-0.2, -0.1, -0.05, -0.02, 0.02, 0.05, 0.1, 0.2] {
+                pts.push([m0 + dm, w0, h0]);
+            }
+            for dh in [
+                -4000.0, -2000.0, -1000.0, -500.0, 500.0, 1000.0, 2000.0, 4000.0,
+            ] {
+                pts.push([m0, w0, h0 + dh]);
+            }
+            let r = verify::frozen(&p, &s, node, &pts)?;
+            println!(
+                "controller of node {node} (M {m0}, {w0} lb, {h0} ft), frozen; weights `{}`",
+                s.weights.name
+            );
+            println!("   mach   alt_ft   abscissa    in_margin  out_margin  gain20%  stable");
+            for x in &r {
+                println!(
+                    "{:7.3} {:8.0} {:11.3e} {:10.4} {:10.4} {:10.3e}  {}",
+                    x.at[0],
+                    x.at[2],
+                    x.abscissa,
+                    x.input_margin.0,
+                    x.output_margin.0,
+                    x.gain_abscissa.0,
+                    if x.stable() { "yes" } else { "NO" }
+                );
+            }
+            Ok(())
+        }
+        DesignCommand::SearchWeights {
+            samples,
+            seed,
+            base,
+            out,
+            grid,
+        } => {
+            let b = load_weights(base)?;
+            let g = grid.grid()?;
+            let p = plant()?;
+            let res = search_weights(
+                &p,
+                &b,
+                &g,
+                &SearchOptions {
+                    samples: *samples,
+                    seed: *seed,
+                    progress: true,
+                    ..Default::default()
+                },
+            )?;
+            println!("{}", res.report);
+            let Some(win) = res.winner else {
+                bail!("no candidate stabilized every node of the grid; try more --samples");
+            };
+            if let Some(d) = out.parent() {
+                if !d.as_os_str().is_empty() {
+                    std::fs::create_dir_all(d).with_context(|| d.display().to_string())?;
+                }
+            }
+            std::fs::write(out, win.to_toml()).with_context(|| out.display().to_string())?;
+            println!("winner written to {}", out.display());
+            Ok(())
+        }
+    }
 }

@@ -1,0 +1,216 @@
+//! The `hinf-schedule` controller: the interpolated continuous controller, discretized by
+//! Tustin's method at every tick, plus the interpolated trim command.
+//!
+//! Per tick, with `T = dt`, `a = T / 2`, `M = I - a A_k` (A_k, B_k, C_k interpolated at the
+//! measured Mach, weight and altitude):
+//! `z = M^-1 (x + a B_k e)`, `u = C_k z`, `x <- 2 z - x`. This is the bilinear transform
+//! `s = (2/T)(z - 1)/(z + 1)` of `C_k (sI - A_k)^-1 B_k` (the state recursion matrix is
+//! `(I - aA)^-1 (I + aA)`), which maps every stable continuous pole inside the unit circle at
+//! any rate: a 1,000 rad/s pole at 100 Hz lands at -0.67. One 17x17 LU per tick, on the
+//! stack; the loop does not allocate.
+//!
+//! The error is `e = (r - y) / output_scale` with `y = [phi, theta, beta, mach]` measured and
+//! `r` the inner-loop references; the command is `u_trim(point) + input_scale * u`, then
+//! optional rate limits and the position limits ([`crate::control::limit_command`]).
+//! Outside the envelope the scheduling point is clamped and the status health is
+//! `DEGRADED`; a non-finite result holds the trim command with health `FAILED` and resets
+//! the controller state.
+
+use super::artifact::{self, Schedule};
+use super::interp::{Interpolator, NodeMatrices, SchedulePoint};
+use super::{ScheduleError, NIO, NK};
+use crate::control::{limit_command, Controller};
+use bus_schema::{health, ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
+use nalgebra::{SMatrix, SVector};
+use plant::eom::{Input, State};
+use plant::vehicle::Limits;
+use plant::Plant;
+use std::path::Path;
+
+/// The gain-scheduled H-infinity inner loop.
+#[derive(Debug, Clone)]
+pub struct HinfSchedule {
+    interp: Interpolator,
+    m: Box<NodeMatrices>,
+    x: SVector<f64, NK>,
+    input_scale: [f64; 4],
+    output_scale: [f64; 4],
+    limits: Limits,
+    rate_limit: Option<[f64; 4]>,
+    last_u: Option<Input>,
+    node_gamma: Vec<f64>,
+    gamma: f64,
+    point: SchedulePoint,
+    x_trim: State,
+    u_trim: Input,
+    status: ControllerStatus,
+}
+
+impl HinfSchedule {
+    /// Builds the controller from a loaded schedule; `plant` gives the limits and the trim
+    /// reported by [`Controller::trim`] (the envelope centre).
+    pub fn new(s: &Schedule, plant: &Plant) -> Result<Self, ScheduleError> {
+        let interp = Interpolator::new(s)?;
+        let g = &s.grid;
+        let centre = (
+            g.mach[g.mach.len() / 2],
+            g.weight_lb[g.weight_lb.len() / 2],
+            g.alt_ft[g.alt_ft.len() / 2],
+        );
+        let t = super::design::trim_point(plant, centre.0, centre.1, centre.2, None)?;
+        Ok(Self {
+            interp,
+            m: Box::default(),
+            x: SVector::zeros(),
+            input_scale: s.weights.input_scale,
+            output_scale: s.weights.output_scale,
+            limits: plant.vehicle.limits,
+            rate_limit: None,
+            last_u: None,
+            node_gamma: s.nodes.iter().map(|n| n.gamma).collect(),
+            gamma: s.gamma,
+            point: SchedulePoint {
+                at: [centre.0, centre.1, centre.2],
+                clamped: false,
+                nearest: 0,
+            },
+            x_trim: t.state,
+            u_trim: t.input,
+            status: ControllerStatus {
+                sched_index: u64::MAX,
+                ..Default::default()
+            },
+        })
+    }
+
+    /// Loads the artifact at `path` and builds the controller; refuses a corrupt, truncated
+    /// or stale file with a one-line error.
+    pub fn load(path: &Path, plant: &Plant) -> Result<Self, ScheduleError> {
+        let s = artifact::load(path, None)?;
+        if !artifact::is_current(&s) {
+            return Err(ScheduleError::Artifact(format!(
+                "{}: built from other vehicle data or code (input hash mismatch); rebuild it with `ghv design schedule --out {}`",
+                path.display(),
+                path.display()
+            )));
+        }
+        Self::new(&s, plant)
+    }
+
+    /// Sets per-channel rate limits (units per second) or removes them.
+    pub fn set_rate_limits(&mut self, r: Option<[f64; 4]>) {
+        self.rate_limit = r;
+    }
+
+    /// Gamma of the node nearest the last scheduling point.
+    pub fn nearest_gamma(&self) -> f64 {
+        self.node_gamma.get(self.point.nearest).copied().unwrap_or(self.gamma)
+    }
+
+    /// The last scheduling point (clamped) and whether it was clamped.
+    pub fn schedule_point(&self) -> SchedulePoint {
+        self.point
+    }
+
+    /// The controller state (scaled units, ZDG coordinates).
+    pub fn state(&self) -> &SVector<f64, NK> {
+        &self.x
+    }
+
+    /// Resets the controller state and the rate limiter.
+    pub fn reset(&mut self) {
+        self.x = SVector::zeros();
+        self.last_u = None;
+    }
+
+    /// One Tustin step of the controller `(a, b, c)` from state `x` with error `e`: returns
+    /// the output and advances `x`. `None` if `I - dt/2 A` is singular.
+    pub fn tustin_step(
+        a: &SMatrix<f64, NK, NK>,
+        b: &SMatrix<f64, NK, NIO>,
+        c: &SMatrix<f64, NIO, NK>,
+        x: &mut SVector<f64, NK>,
+        e: &SVector<f64, NIO>,
+        dt: f64,
+    ) -> Option<SVector<f64, NIO>> {
+        let h = 0.5 * dt;
+        let m = SMatrix::<f64, NK, NK>::identity() - a * h;
+        let rhs = *x + b * e * h;
+        let z = m.lu().solve(&rhs)?;
+        let u = c * z;
+        *x = z * 2.0 - *x;
+        Some(u)
+    }
+}
+
+impl Controller for HinfSchedule {
+    fn name(&self) -> &'static str {
+        "hinf-schedule"
+    }
+
+    fn trim(&self) -> (&State, &Input) {
+        (&self.x_trim, &self.u_trim)
+    }
+
+    fn step(&mut self, m: &Measurement, r: &InnerLoopRef, dt_s: f64) -> SurfaceCommand {
+        let t0 = std::time::Instant::now();
+        self.point = self.interp.eval_into(m.mach, m.weight_lb, m.alt_ft, &mut self.m);
+        let y = [m.phi_rad, m.theta_rad, m.beta_rad, m.mach];
+        let rf = [r.phi_ref_rad, r.theta_ref_rad, r.beta_ref_rad, r.mach_ref];
+        let e = SVector::<f64, NIO>::from_fn(|i, _| (rf[i] - y[i]) / self.output_scale[i]);
+        let mut health = if self.point.clamped {
+            health::DEGRADED
+        } else {
+            health::OK
+        };
+        let dt = if dt_s.is_finite() && dt_s > 0.0 { dt_s } else { 0.0 };
+        let out = Self::tustin_step(&self.m.a, &self.m.b, &self.m.c, &mut self.x, &e, dt);
+        let mut raw = self.m.trim_u;
+        match out {
+            Some(du) if du.iter().all(|v| v.is_finite()) && self.x.iter().all(|v| v.is_finite()) => {
+                for i in 0..4 {
+                    raw[i] += self.input_scale[i] * du[i];
+                }
+            }
+            _ => {
+                health = health::FAILED;
+                self.x = SVector::zeros();
+            }
+        }
+        if !raw.iter().all(|v| v.is_finite()) {
+            health = health::FAILED;
+            raw = self.u_trim;
+        }
+        if let (Some(rl), Some(last)) = (self.rate_limit, self.last_u) {
+            for i in 0..4 {
+                let d = rl[i] * dt;
+                raw[i] = raw[i].clamp(last[i] - d, last[i] + d);
+            }
+        }
+        let (u, flags) = limit_command(&raw, &self.limits);
+        self.last_u = Some(u);
+        let (mach, weight, alt) = (self.point.at[0], self.point.at[1], self.point.at[2]);
+        self.status = ControllerStatus {
+            seq: m.seq,
+            sim_time_ns: m.sim_time_ns,
+            plant_seq: m.source_seq,
+            sched_mach: mach,
+            sched_weight_lb: weight,
+            sched_alt_ft: alt,
+            sched_index: self.point.nearest as u64,
+            saturation_flags: flags,
+            health,
+            loop_time_ns: t0.elapsed().as_nanos() as u64,
+            deadline_misses: self.status.deadline_misses,
+            ..Default::default()
+        };
+        let mut c = SurfaceCommand::mixed(m.source_seq, u[0], u[1], u[2], u[3]);
+        c.seq = m.seq;
+        c.sim_time_ns = m.sim_time_ns;
+        c
+    }
+
+    fn status(&self) -> ControllerStatus {
+        self.status
+    }
+}
