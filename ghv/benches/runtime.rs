@@ -26,7 +26,7 @@ fn main() {
     };
     let ghv = env!("CARGO_BIN_EXE_ghv");
     let out = std::env::temp_dir().join(format!("ghv-bench-{}", std::process::id()));
-    let mut timed = |extra: &[&str]| -> f64 {
+    let timed = |extra: &[&str]| -> f64 {
         let t0 = Instant::now();
         let st = Command::new(ghv)
             .args(["run", &scenario, "--mode", "lockstep", "--out"])

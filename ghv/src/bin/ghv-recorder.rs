@@ -39,7 +39,10 @@ fn main() -> ExitCode {
         }
     }
     if !(a.origin_lat_deg.abs() < 89.0 && a.origin_lon_deg.abs() <= 180.0) {
-        return fail(format!("--origin-lat-deg/--origin-lon-deg: ({}, {}) is not a usable origin", a.origin_lat_deg, a.origin_lon_deg));
+        return fail(format!(
+            "--origin-lat-deg/--origin-lon-deg: ({}, {}) is not a usable origin",
+            a.origin_lat_deg, a.origin_lon_deg
+        ));
     }
     if let Some(d) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         if let Err(e) = std::fs::create_dir_all(d) {
@@ -59,17 +62,28 @@ fn main() -> ExitCode {
         ..Default::default()
     };
     // Readiness line: tests and the launcher wait for it before publishing.
-    eprintln!("recorder ready: prefix {}, writing {}", a.prefix, a.out.display());
+    eprintln!(
+        "recorder ready: prefix {}, writing {}",
+        a.prefix,
+        a.out.display()
+    );
     match node::record(&bus, &a.out, cfg, &stop) {
         Ok(s) => {
             let total: u64 = s.counts.values().sum();
             let missed: u64 = s.missed.values().sum();
-            eprintln!("recorder: {total} messages on {} channels to {}, {missed} samples missed", s.counts.len(), a.out.display());
+            eprintln!(
+                "recorder: {total} messages on {} channels to {}, {missed} samples missed",
+                s.counts.len(),
+                a.out.display()
+            );
             for (t, n) in &s.counts {
                 eprintln!("  {t}: {n}");
             }
             if missed > 0 {
-                return fail(format!("{missed} samples were lost to full queues: {:?}", s.missed));
+                return fail(format!(
+                    "{missed} samples were lost to full queues: {:?}",
+                    s.missed
+                ));
             }
             ExitCode::SUCCESS
         }

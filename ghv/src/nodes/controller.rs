@@ -109,6 +109,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
             }
         }
         Mode::Realtime => {
+            super::tighten_timer_slack();
             // The plant's tick k is published at epoch + k * period; run half a period
             // later so the measurement and the guidance's reference (a quarter period after
             // the tick) are both in.

@@ -76,6 +76,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
             }
         }
         Mode::Realtime => {
+            super::tighten_timer_slack();
             // A quarter period after the plant's tick: the measurement is in, and the
             // controller (half a period after the tick) finds this reference.
             let epoch = first.mono_ns.saturating_sub(first.sim_time_ns);

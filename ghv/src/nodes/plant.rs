@@ -198,10 +198,8 @@ fn lockstep(
                     s.plant.advance(&c);
                     continue;
                 }
-                Ok(None) => format!("no command for {} ms", timeout.as_millis()),
-                Err(NodeError::Bus(BusError::PublisherGone { how, .. })) => {
-                    format!("controller {how}")
-                }
+                Ok(None) => format!("no cmd in {} ms", timeout.as_millis()),
+                Err(NodeError::Bus(BusError::PublisherGone { how, .. })) => how.to_string(),
                 Err(NodeError::Interrupted) => {
                     interrupted = true;
                     break;
@@ -243,6 +241,7 @@ fn realtime(
     ports: &Ports,
     heart: &mut Heart,
 ) -> Result<PlantRun, NodeError> {
+    super::tighten_timer_slack();
     let ticks = scn.ticks();
     let ihz = scn.rates.plant_integration_hz;
     let substeps = u64::from(ihz / scn.rates.bus_hz);
@@ -299,7 +298,7 @@ fn realtime(
                 st.sim_time_ns(),
                 FAULT_CONTROLLER_LOST,
                 &format!(
-                    "controller lost: no command for {} periods; {}",
+                    "controller lost ({} periods): {}",
                     scn.failsafe.deadline_periods,
                     policy_name(scn.failsafe.policy)
                 ),

@@ -1,0 +1,313 @@
+//! End-to-end tests of the process set: they start the real `ghv` launcher and node binaries
+//! on unique iceoryx2 prefixes.
+
+use bus_schema::{Bus, SurfaceCommand};
+use ghv::scenario::DEFAULT_SCENARIO;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+const GHV: &str = env!("CARGO_BIN_EXE_ghv");
+const CONTROLLER: &str = env!("CARGO_BIN_EXE_ghv-controller");
+
+/// A fresh folder for one test.
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ghv-rt-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Unique iceoryx2 service prefix for one test.
+fn prefix(name: &str) -> String {
+    format!("ghvt{}{name}", std::process::id())
+}
+
+/// Writes the default scenario with another duration and mode.
+fn scenario(dir: &Path, duration_s: f64, mode: &str) -> PathBuf {
+    let text = DEFAULT_SCENARIO
+        .replace("duration_s = 60.0", &format!("duration_s = {duration_s:?}"))
+        .replace("mode = \"lockstep\"", &format!("mode = \"{mode}\""));
+    let p = dir.join("scenario.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn ghv_run(scn: &Path, pfx: &str, out: &Path, extra: &[&str]) -> Output {
+    Command::new(GHV)
+        .arg("run")
+        .arg(scn)
+        .args(["--prefix", pfx, "--out"])
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+#[test]
+fn lockstep_is_deterministic_and_equals_the_in_process_runner() {
+    let d = tmp("det");
+    let scn = scenario(&d, 10.0, "lockstep");
+    let mut hist = Vec::new();
+    for (i, extra) in [&[][..], &[][..], &["--in-process"][..]].iter().enumerate() {
+        let out = d.join(format!("run{i}"));
+        let o = ghv_run(&scn, &prefix(&format!("det{i}")), &out, extra);
+        assert!(o.status.success(), "{}", text(&o));
+        hist.push(std::fs::read_to_string(out.join("history.csv")).unwrap());
+    }
+    assert_eq!(
+        hist[0].lines().count(),
+        1 + 1001,
+        "header + 1000 ticks + final state"
+    );
+    assert!(hist[0] == hist[1], "two lockstep runs differ");
+    assert!(hist[0] == hist[2], "multi-process differs from in-process");
+}
+
+/// Reads the launcher's stderr on a thread so the test can react to lines as they come.
+fn spawn_run(scn: &Path, pfx: &str, out: &Path) -> (std::process::Child, mpsc::Receiver<String>) {
+    let mut child = Command::new(GHV)
+        .arg("run")
+        .arg(scn)
+        .args(["--prefix", pfx, "--out"])
+        .arg(out)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (tx, rx) = mpsc::channel();
+    let err = child.stderr.take().unwrap();
+    std::thread::spawn(move || {
+        for l in BufReader::new(err).lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                return;
+            }
+        }
+    });
+    (child, rx)
+}
+
+/// Collects lines until one contains `needle`; panics after `timeout`.
+fn wait_line(rx: &mpsc::Receiver<String>, seen: &mut Vec<String>, needle: &str, timeout: Duration) {
+    let end = std::time::Instant::now() + timeout;
+    loop {
+        let left = end.saturating_duration_since(std::time::Instant::now());
+        match rx.recv_timeout(left) {
+            Ok(l) => {
+                let hit = l.contains(needle);
+                seen.push(l);
+                if hit {
+                    return;
+                }
+            }
+            Err(_) => panic!("no line with `{needle}`; got:\n{}", seen.join("\n")),
+        }
+    }
+}
+
+fn pid_of(seen: &[String], role: &str) -> i32 {
+    let key = format!("[ghv] started {role} (pid ");
+    let l = seen.iter().find(|l| l.contains(&key)).unwrap();
+    l[l.find(&key).unwrap() + key.len()..]
+        .trim_end_matches(')')
+        .parse()
+        .unwrap()
+}
+
+#[test]
+fn killing_the_controller_engages_the_failsafe_and_is_reported() {
+    let d = tmp("kill");
+    let scn = scenario(&d, 4.0, "realtime");
+    let out = d.join("out");
+    let (mut child, rx) = spawn_run(&scn, &prefix("kill"), &out);
+    let mut seen = Vec::new();
+    wait_line(&rx, &mut seen, "clock started", Duration::from_secs(20));
+    let pid = pid_of(&seen, "controller");
+    // Mid-run in wall time: the flight lasts 4 s of real time.
+    std::thread::sleep(Duration::from_secs(1));
+    // SAFETY: kill(2) on the controller this run started.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
+    let st = child.wait().unwrap();
+    seen.extend(rx.iter());
+    let all = seen.join("\n");
+    assert!(
+        !st.success(),
+        "a killed controller must fail the run:\n{all}"
+    );
+    assert!(
+        all.contains(&format!(
+            "controller (pid {pid}) was killed by signal 9 (SIGKILL)"
+        )),
+        "{all}"
+    );
+    assert!(
+        all.contains("fault from plant") && all.contains("controller lost (3 periods): hold-trim"),
+        "{all}"
+    );
+    assert!(all.contains("failsafe hold-trim engaged"), "{all}");
+    // The plant flew to the end, and after the fault it held the trim input (tick 0's).
+    let h = std::fs::read_to_string(out.join("history.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = h.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 401);
+    fn applied(r: &[&str]) -> String {
+        r[r.len() - 4..].join(",")
+    }
+    assert_eq!(
+        applied(&rows[400]),
+        applied(&rows[0]),
+        "trim held at the end"
+    );
+    // Detected within 3 periods (+1 integration step) of the last command: the fault tick is
+    // at most 4 ticks after the controller's kill, which is before tick 400.
+    let fault_tick: u64 = all
+        .lines()
+        .find_map(|l| l.split("controller lost at tick ").nth(1))
+        .and_then(|t| t.split(',').next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (100..380).contains(&fault_tick),
+        "fault at tick {fault_tick}"
+    );
+}
+
+#[test]
+fn a_second_surface_command_publisher_is_refused() {
+    let d = tmp("twopub");
+    let scn = scenario(&d, 2.0, "lockstep");
+    let pfx = prefix("twopub");
+    let bus = Bus::new("intruder", &pfx).unwrap();
+    let _first = bus.publisher::<SurfaceCommand>().unwrap();
+    let o = ghv_run(&scn, &pfx, &d.join("out"), &[]);
+    let all = text(&o);
+    assert!(!o.status.success(), "{all}");
+    assert!(
+        all.contains(&format!(
+            "[controller] error: service '{pfx}/surface_cmd' refused another publisher: it allows at most 1 (command service)"
+        )),
+        "{all}"
+    );
+    assert!(
+        all.contains("controller (pid") && all.contains("failed with exit code 1"),
+        "{all}"
+    );
+}
+
+bus_schema::bus_payload! {
+    /// A future surface command with another layout (what an out-of-date peer would meet).
+    pub struct SurfaceCommandV2 as "SurfaceCommand", version 2, service bus_schema::services::SURFACE_CMD;
+    {
+        /// Tick answered.
+        pub plant_seq: u64 => "-",
+        /// A field v1 does not have.
+        pub spoiler_deg: f64 => "deg",
+    }
+}
+
+#[test]
+fn a_schema_version_mismatch_is_refused_with_a_clear_message() {
+    let d = tmp("schema");
+    let scn = scenario(&d, 2.0, "lockstep");
+    let pfx = prefix("schema");
+    let bus = Bus::new("future-peer", &pfx).unwrap();
+    let _v2 = bus.publisher::<SurfaceCommandV2>().unwrap();
+    let o = ghv_run(&scn, &pfx, &d.join("out"), &[]);
+    let all = text(&o);
+    assert!(!o.status.success(), "{all}");
+    let line = all
+        .lines()
+        .find(|l| l.starts_with("[plant] error: "))
+        .unwrap_or_else(|| panic!("{all}"));
+    assert!(
+        line.contains(&format!(
+            "service '{pfx}/surface_cmd' carries ghv.SurfaceCommand v2"
+        )) && line.contains("but this peer speaks ghv.SurfaceCommand v1"),
+        "{line}"
+    );
+}
+
+#[test]
+fn a_stale_resource_of_a_killed_run_does_not_block_the_next_run() {
+    let d = tmp("stale");
+    let scn = scenario(&d, 2.0, "lockstep");
+    let pfx = prefix("stale");
+    // A controller that owns the single surface_cmd publisher slot, then dies by SIGKILL.
+    let mut c = Command::new(CONTROLLER)
+        .arg("--config")
+        .arg(&scn)
+        .args(["--prefix", &pfx])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let err = c.stderr.take().unwrap();
+    let mut lines = BufReader::new(err).lines().map_while(Result::ok);
+    assert!(
+        lines.any(|l| l.contains("ready:")),
+        "controller did not get ready"
+    );
+    c.kill().unwrap();
+    c.wait().unwrap();
+    let o = ghv_run(&scn, &pfx, &d.join("out"), &[]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn a_short_realtime_flight_reports_its_jitter() {
+    let d = tmp("rt");
+    let scn = scenario(&d, 3.0, "realtime");
+    let out = d.join("out");
+    let o = ghv_run(&scn, &prefix("rt"), &out, &[]);
+    let all = text(&o);
+    assert!(o.status.success(), "{all}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("realtime.json")).unwrap()).unwrap();
+    for (role, iters) in [("plant", 3000), ("controller", 300), ("guidance", 300)] {
+        let l = &j[role][0];
+        assert_eq!(l["iterations"], iters, "{role}: {l}");
+        assert!(l["jitter_max_us"].as_f64().unwrap() >= l["jitter_p99_us"].as_f64().unwrap());
+        println!("{role}: {l}");
+    }
+    assert!(
+        all.contains("realtime plant: plant integration loop at 1000 Hz"),
+        "{all}"
+    );
+}
+
+#[test]
+fn bad_scenario_files_fail_with_one_line_errors() {
+    let d = tmp("bad");
+    let cases = [
+        (
+            DEFAULT_SCENARIO.replace("duration_s = 60.0\n", ""),
+            "missing field `duration_s`",
+        ),
+        (
+            DEFAULT_SCENARIO.replace("mach = 6.0", "mach = nan"),
+            "initial.mach: must be a finite number",
+        ),
+        (
+            DEFAULT_SCENARIO.replace("\"lqr-point\"", "\"pid-magic\""),
+            "unknown controller `pid-magic`",
+        ),
+    ];
+    for (i, (body, needle)) in cases.iter().enumerate() {
+        let p = d.join(format!("bad{i}.toml"));
+        std::fs::write(&p, body).unwrap();
+        let o = ghv_run(&p, &prefix("bad"), &d.join("out"), &[]);
+        assert!(!o.status.success());
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.starts_with("error: ") && err.contains(needle), "{err}");
+    }
+}
