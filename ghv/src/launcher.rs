@@ -254,6 +254,11 @@ struct Slot {
 
 async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
     let scn = &opts.scenario;
+    // Before anything is started, so a Ctrl-C during start-up is handled too.
+    let mut sigint = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())
+        .map_err(LaunchError::Runtime)?;
+    let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+        .map_err(LaunchError::Runtime)?;
     let (ev_tx, mut ev_rx) = mpsc::unbounded_channel();
     let (cmd_tx, cmd_rx) = std_mpsc::channel();
     let prefix = opts.prefix.clone();
@@ -333,10 +338,6 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
     }
     drop(exit_tx);
 
-    let mut sigint = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())
-        .map_err(LaunchError::Runtime)?;
-    let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-        .map_err(LaunchError::Runtime)?;
     let mut ready = 0usize;
     let mut started_at: Option<Instant> = None;
     let mut wall_s = 0.0;

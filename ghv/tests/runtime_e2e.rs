@@ -311,3 +311,25 @@ fn bad_scenario_files_fail_with_one_line_errors() {
         assert!(err.starts_with("error: ") && err.contains(needle), "{err}");
     }
 }
+
+#[test]
+fn ctrl_c_stops_the_process_set_cleanly() {
+    let d = tmp("intr");
+    let scn = scenario(&d, 30.0, "realtime");
+    let (mut child, rx) = spawn_run(&scn, &prefix("intr"), &d.join("out"));
+    let mut seen = Vec::new();
+    wait_line(&rx, &mut seen, "clock started", Duration::from_secs(20));
+    // SAFETY: kill(2) on the launcher this test started.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    let st = child.wait().unwrap();
+    seen.extend(rx.iter());
+    let all = seen.join("\n");
+    assert!(!st.success(), "{all}");
+    for role in ["plant", "controller", "guidance"] {
+        assert!(
+            all.contains(&format!("[ghv] {role} (pid ")) && all.contains("stopped on request"),
+            "{all}"
+        );
+    }
+    assert!(all.contains("error: interrupted"), "{all}");
+}

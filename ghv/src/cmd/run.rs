@@ -112,15 +112,24 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
         Mode::Lockstep => "lockstep",
         Mode::Realtime => "realtime",
     };
-    println!(
-        "{}: {} ticks, {mode}, {} processes, {:.1} s simulated in {:.3} s wall ({:.1}x real time)",
-        scn.name,
-        scn.ticks(),
-        r.children.len(),
-        scn.duration_s,
-        r.wall_s,
-        scn.duration_s / r.wall_s.max(1e-9)
-    );
+    if r.interrupted {
+        println!(
+            "{}: {mode}, {} processes, interrupted after {:.3} s wall",
+            scn.name,
+            r.children.len(),
+            r.wall_s
+        );
+    } else {
+        println!(
+            "{}: {} ticks, {mode}, {} processes, {:.1} s simulated in {:.3} s wall ({:.1}x real time)",
+            scn.name,
+            scn.ticks(),
+            r.children.len(),
+            scn.duration_s,
+            r.wall_s,
+            scn.duration_s / r.wall_s.max(1e-9)
+        );
+    }
     for c in &r.children {
         println!("  {}", c.describe());
     }
