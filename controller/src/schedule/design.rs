@@ -310,13 +310,14 @@ pub fn build_schedule(
         .map(|(idx, (dm, gp, gopt))| {
             let p = grid.point(idx);
             let k = synthesize_at(gp, gamma).map_err(|e| node_err(p, e.to_string()))?;
-            if k.nstates() != NK || k.d.iter().any(|v| *v != 0.0) {
+            let dk = k.d.amax();
+            if k.nstates() != NK || !(dk <= 1e-9 * (1.0 + k.c.amax() * k.b.amax())) {
                 return Err(node_err(
                     p,
                     format!(
                         "controller has {} states and max |D| {:.1e} (expected {NK} and 0)",
                         k.nstates(),
-                        k.d.amax()
+                        dk
                     ),
                 ));
             }

@@ -27,12 +27,10 @@ pub fn range(start: f64, stop: f64, step: f64) -> Result<Vec<f64>, ScheduleError
     if n > 10_000 {
         return Err(ScheduleError::Grid(format!("range {start}:{stop}:{step} has {n} sites")));
     }
-    // Round to 1e-9 of the step so 4.9 + 0.1 k prints and hashes as 5.0, 5.1, ...
+    // Round to 9 decimals so 4.9 + 0.1 k is the f64 nearest 5.0, 5.1, ... (prints and
+    // hashes as written).
     Ok((0..n)
-        .map(|k| {
-            let v = start + step * k as f64;
-            (v / step * 1e6).round() / 1e6 * step
-        })
+        .map(|k| ((start + step * k as f64) * 1e9).round() / 1e9)
         .collect())
 }
 
