@@ -198,6 +198,11 @@ impl BusError {
     }
 }
 
+/// Largest per-subscriber queue a service allows: sized for the recorder, which must keep
+/// every sample of a lockstep run while it compresses (about 80 s of bus traffic at 100 Hz
+/// per topic, far more than a lockstep burst between its drains).
+pub const RECORDER_BUFFER: usize = 8192;
+
 /// A bus endpoint: one iceoryx2 node plus the service-name prefix.
 ///
 /// `ipc::Service` ports are single-threaded; use one `Bus` per thread.
@@ -304,7 +309,7 @@ impl Bus {
                 .publish_subscribe::<T>()
                 .max_publishers(spec.max_publishers)
                 .max_subscribers(spec.max_subscribers)
-                .subscriber_max_buffer_size(spec.subscriber_buffer)
+                .subscriber_max_buffer_size(spec.subscriber_buffer.max(RECORDER_BUFFER))
                 .history_size(spec.history)
                 // Newest data wins: a slow reader must never stall the 1 kHz plant.
                 .enable_safe_overflow(true)
@@ -442,6 +447,12 @@ impl Bus {
 
     /// Opens a subscriber (and its listener) on `T`'s service.
     pub fn subscriber<T: BusPayload>(&self) -> Result<BusSubscriber<T>, BusError> {
+        self.subscriber_with_buffer::<T>(T::SERVICE.subscriber_buffer)
+    }
+
+    /// Opens a subscriber that queues up to `buffer` samples (at most [`RECORDER_BUFFER`]):
+    /// the recorder's, which must absorb bursts without losing a sample.
+    pub fn subscriber_with_buffer<T: BusPayload>(&self, buffer: usize) -> Result<BusSubscriber<T>, BusError> {
         let spec = T::SERVICE;
         let (ps, full) = self.open_pubsub::<T>()?;
         // Listener first: a sample published between the two creations then still wakes us
@@ -453,7 +464,7 @@ impl Bus {
             .map_err(|e| BusError::iox(&full, "create listener", e))?;
         let subscriber = ps
             .subscriber_builder()
-            .buffer_size(spec.subscriber_buffer)
+            .buffer_size(buffer.clamp(1, spec.subscriber_buffer.max(RECORDER_BUFFER)))
             .create()
             .map_err(|e| BusError::iox(&full, "create subscriber", e))?;
         Ok(BusSubscriber {

@@ -1,13 +1,92 @@
-//! `ghv log ...` (being written).
+//! `ghv log info | export | recover`.
+
+use anyhow::{anyhow, Result};
+use std::path::PathBuf;
 
 /// `ghv log` subcommands.
 #[derive(clap::Subcommand)]
 pub enum LogCommand {
-    /// Not built yet.
-    Pending,
+    /// Channels, message counts, duration and gaps of a log.
+    Info {
+        /// MCAP log.
+        log: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Export every topic of a log as CSV (one file per topic).
+    Export {
+        /// MCAP log.
+        log: PathBuf,
+        /// Output folder.
+        #[arg(long = "csv")]
+        csv: PathBuf,
+    },
+    /// Rewrite a truncated log (e.g. from a killed recorder) into a complete, indexed file.
+    Recover {
+        /// Possibly truncated MCAP log.
+        input: PathBuf,
+        /// Output MCAP file.
+        output: PathBuf,
+    },
 }
 
 /// Runs `ghv log`.
-pub fn run(_c: &LogCommand) -> anyhow::Result<()> {
-    anyhow::bail!("ghv log is not built yet")
+pub fn run(c: &LogCommand) -> Result<()> {
+    match c {
+        LogCommand::Info { log, json } => {
+            let i = recorder::tools::info(log).map_err(|e| anyhow!(e))?;
+            if *json {
+                println!("{}", serde_json::to_string_pretty(&i)?);
+                return Ok(());
+            }
+            println!(
+                "{}: {} messages, {:.3} s, {}",
+                log.display(),
+                i.messages,
+                i.duration_s,
+                if i.has_summary {
+                    "finalized"
+                } else {
+                    "no summary (not finalized)"
+                }
+            );
+            for ch in &i.channels {
+                println!(
+                    "  {:<20} {:<26} {:>9} msgs  {:>10.3} .. {:>10.3} s  gaps {} (longest {:.3} s)",
+                    ch.topic,
+                    ch.schema,
+                    ch.count,
+                    ch.first_ns as f64 * 1e-9,
+                    ch.last_ns as f64 * 1e-9,
+                    ch.gaps,
+                    ch.longest_interval_ns as f64 * 1e-9
+                );
+            }
+            Ok(())
+        }
+        LogCommand::Export { log, csv } => {
+            let files = recorder::tools::export_csv(log, csv).map_err(|e| anyhow!(e))?;
+            for (f, n) in files {
+                println!("{f}: {n} rows");
+            }
+            Ok(())
+        }
+        LogCommand::Recover { input, output } => {
+            let r = recorder::tools::recover(input, output).map_err(|e| anyhow!(e))?;
+            println!(
+                "{}: {} messages up to {:.3} s rewritten to {}{}",
+                input.display(),
+                r.messages,
+                r.last_ns as f64 * 1e-9,
+                output.display(),
+                if r.input_was_complete {
+                    " (input was already complete)"
+                } else {
+                    ""
+                }
+            );
+            Ok(())
+        }
+    }
 }

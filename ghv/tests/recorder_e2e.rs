@@ -1,0 +1,242 @@
+//! The recorder process against real bus traffic: every sample of a 700 s flight lands in
+//! a file an independent reader (PyPI `mcap`) decodes; a SIGKILLed recorder's file is
+//! recovered with at most one second lost; the log tools refuse bad files cleanly.
+
+use bus_schema::{
+    Bus, ControllerStatus, Fault, Heartbeat, InnerLoopRef, Measurement, PlantState, SurfaceCommand,
+};
+use ghv::runner::setup;
+use ghv::scenario::{Scenario, DEFAULT_SCENARIO};
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ghv-recorder-e2e-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn start_recorder(prefix: &str, out: &Path) -> Child {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ghv-recorder"))
+        .args(["--prefix", prefix, "--out", out.to_str().unwrap()])
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start ghv-recorder");
+    let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
+    let first = lines.next().expect("recorder output").unwrap();
+    assert!(first.contains("recorder ready"), "{first}");
+    // Keep draining its stderr so it never blocks on a full pipe.
+    std::thread::spawn(move || for _ in lines.by_ref() {});
+    child
+}
+
+/// Publishes `secs` of a real flight (in-process plant + LQR) tick by tick; returns counts.
+fn publish_flight(prefix: &str, secs: f64) -> Vec<(&'static str, u64)> {
+    let bus = Bus::new("test-publisher", prefix).unwrap();
+    let p_state = bus.publisher::<PlantState>().unwrap();
+    let p_meas = bus.publisher::<Measurement>().unwrap();
+    let p_ref = bus.publisher::<InnerLoopRef>().unwrap();
+    let p_cmd = bus.publisher::<SurfaceCommand>().unwrap();
+    let p_stat = bus.publisher::<ControllerStatus>().unwrap();
+    let p_hb = bus.publisher::<Heartbeat>().unwrap();
+    let p_fault = bus.publisher::<Fault>().unwrap();
+    let scn = Scenario::from_toml(DEFAULT_SCENARIO, "hold_m6.toml").unwrap();
+    let mut s = setup(&scn, "lqr-point").unwrap();
+    let ticks = (secs * 100.0) as u64;
+    p_hb.publish(&Heartbeat {
+        state: bus_schema::hb_state::RUNNING,
+        role: bus_schema::role::PLANT,
+        pid: 1,
+        ..Default::default()
+    })
+    .unwrap();
+    for _ in 0..ticks {
+        let truth = s.plant.truth();
+        let meas = Measurement::from_truth(&truth);
+        let (_, r) = s.guidance.step(&meas, 0.01);
+        let c = s.controller.step(&meas, &r, 0.01);
+        p_state.publish(&truth).unwrap();
+        p_meas.publish(&meas).unwrap();
+        p_ref.publish(&r).unwrap();
+        p_cmd.publish(&c).unwrap();
+        p_stat.publish(&s.controller.status()).unwrap();
+        s.plant.advance(&c);
+    }
+    let mut f = Fault {
+        severity: bus_schema::severity::WARNING,
+        role: bus_schema::role::PLANT,
+        sim_time_ns: s.plant.sim_time_ns(),
+        ..Default::default()
+    };
+    f.set_text("end of test flight");
+    p_fault.publish(&f).unwrap();
+    vec![
+        ("/plant_state", ticks),
+        ("/measurement", ticks),
+        ("/inner_ref", ticks),
+        ("/surface_cmd", ticks),
+        ("/controller_status", ticks),
+        ("/heartbeat", 1),
+        ("/fault", 1),
+        ("/tf", ticks),
+        ("/location", ticks),
+        ("/vehicle_model", 1),
+    ]
+}
+
+fn wait_until_file_settles(p: &Path) {
+    let mut last = 0;
+    let mut stable_since = Instant::now();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < deadline {
+        let n = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
+        if n != last {
+            last = n;
+            stable_since = Instant::now();
+        } else if stable_since.elapsed() > Duration::from_millis(700) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn python_check(log: &Path, expected: &[(&str, u64)]) -> String {
+    let exp = tmp("expected.json");
+    let map: serde_json::Map<String, serde_json::Value> = expected
+        .iter()
+        .map(|(k, v)| (k.to_string(), (*v).into()))
+        .collect();
+    std::fs::write(&exp, serde_json::Value::Object(map).to_string()).unwrap();
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../recorder/tests/check_mcap.py"
+    );
+    let out = Command::new("python3")
+        .args([script, log.to_str().unwrap(), exp.to_str().unwrap()])
+        .output()
+        .expect("python3");
+    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "independent reader rejected the log: {stdout} {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+#[test]
+fn a_700_s_flight_is_recorded_completely_and_decodes_independently() {
+    let prefix = format!("ghvrecA{}", std::process::id());
+    let log = tmp("flight.mcap");
+    let mut rec = start_recorder(&prefix, &log);
+    let expected = publish_flight(&prefix, 700.0);
+    wait_until_file_settles(&log);
+    unsafe { libc::kill(rec.id() as i32, libc::SIGTERM) };
+    let status = rec.wait().unwrap();
+    assert!(
+        status.success(),
+        "recorder reported lost samples or failed: {status:?}"
+    );
+    let report = python_check(&log, &expected);
+    assert!(report.contains("\"ok\": true"), "{report}");
+    // Our own tools agree.
+    let info = recorder::tools::info(&log).unwrap();
+    assert!(info.has_summary);
+    assert!(
+        (info.duration_s - 699.99).abs() < 0.02,
+        "duration {}",
+        info.duration_s
+    );
+    let ps = info
+        .channels
+        .iter()
+        .find(|c| c.topic == "/plant_state")
+        .unwrap();
+    assert_eq!((ps.count, ps.gaps), (70_000, 0));
+    let csv = recorder::tools::export_csv(&log, &tmp("csv")).unwrap();
+    assert!(csv
+        .iter()
+        .any(|(f, n)| f.ends_with("plant_state.csv") && *n == 70_000));
+}
+
+#[test]
+fn a_killed_recorder_loses_at_most_one_second() {
+    let prefix = format!("ghvrecB{}", std::process::id());
+    let log = tmp("killed.mcap");
+    let mut rec = start_recorder(&prefix, &log);
+    publish_flight(&prefix, 20.0);
+    wait_until_file_settles(&log);
+    unsafe { libc::kill(rec.id() as i32, libc::SIGKILL) };
+    rec.wait().unwrap();
+    // The file has no summary: info refuses it with a hint, recover rewrites it.
+    let e = recorder::tools::info(&log).unwrap_err().to_string();
+    assert!(
+        e.contains("ghv log recover") && e.lines().count() == 1,
+        "{e}"
+    );
+    let fixed = tmp("recovered.mcap");
+    let out = Command::new(env!("CARGO_BIN_EXE_ghv"))
+        .args([
+            "log",
+            "recover",
+            log.to_str().unwrap(),
+            fixed.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let info = recorder::tools::info(&fixed).unwrap();
+    let ps = info
+        .channels
+        .iter()
+        .find(|c| c.topic == "/plant_state")
+        .unwrap();
+    let last_s = ps.last_ns as f64 * 1e-9;
+    assert!(last_s >= 19.99 - 1.0, "only {last_s} s of 19.99 s survived");
+    assert_eq!(
+        ps.count,
+        (ps.last_ns / 10_000_000) + 1,
+        "no sample missing before the cut"
+    );
+}
+
+#[test]
+fn log_tools_refuse_malformed_input_with_one_line() {
+    let garbage = tmp("garbage.mcap");
+    std::fs::write(&garbage, b"this is not an mcap file at all").unwrap();
+    let missing = tmp("does-not-exist.mcap");
+    for args in [
+        vec!["log", "info", garbage.to_str().unwrap()],
+        vec!["log", "info", missing.to_str().unwrap()],
+        vec![
+            "log",
+            "export",
+            garbage.to_str().unwrap(),
+            "--csv",
+            tmp("x").to_str().unwrap(),
+        ],
+        vec![
+            "log",
+            "recover",
+            garbage.to_str().unwrap(),
+            tmp("y.mcap").to_str().unwrap(),
+        ],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_ghv"))
+            .args(&args)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert!(
+            err.trim().lines().count() == 1 && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+    }
+}

@@ -1,0 +1,216 @@
+//! The recorder process's loop: subscribe to every bus topic with recorder-sized queues,
+//! wake on any of them (iceoryx2 WaitSet), drain everything into the MCAP file, count any
+//! sample lost to a full queue (sequence gaps), and finalize on request.
+
+use crate::foxglove::Level;
+use crate::writer::{McapRecorder, RecordError, RecorderConfig};
+use bus_schema::iceoryx2::prelude::*;
+use bus_schema::transport::{Bus, BusError, BusSubscriber, RECORDER_BUFFER};
+use bus_schema::{
+    severity, BusPayload, ControllerStatus, Fault, GuidanceCommand, Heartbeat, InnerLoopRef,
+    Measurement, PlantState, SurfaceCommand,
+};
+use std::cell::Cell;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+/// Why the recorder stopped with an error.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    /// Bus problem.
+    #[error(transparent)]
+    Bus(#[from] BusError),
+    /// File problem.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// WaitSet problem.
+    #[error("recorder wait set: {0}")]
+    Wait(String),
+}
+
+/// What a recording run wrote.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RecordSummary {
+    /// Messages per MCAP topic.
+    pub counts: BTreeMap<String, u64>,
+    /// Samples lost per bus topic (sequence gaps: the queue overflowed).
+    pub missed: BTreeMap<String, u64>,
+}
+
+// Counters are Cells: the WaitSet guards borrow the subscribers' listeners for the whole run.
+struct Tap<T: BusPayload> {
+    sub: BusSubscriber<T>,
+    last_seq: Cell<Option<u64>>,
+    missed: Cell<u64>,
+    /// Per-tick topics have consecutive sequence numbers; gaps there are lost samples.
+    dense: bool,
+}
+
+impl<T: BusPayload> Tap<T> {
+    fn new(bus: &Bus, dense: bool) -> Result<Self, BusError> {
+        Ok(Self {
+            sub: bus.subscriber_with_buffer::<T>(RECORDER_BUFFER)?,
+            last_seq: Cell::new(None),
+            missed: Cell::new(0),
+            dense,
+        })
+    }
+
+    fn drain(&self, mut f: impl FnMut(&T) -> Result<(), RecordError>) -> Result<usize, NodeError> {
+        self.sub.drain_events()?;
+        let mut n = 0;
+        while let Some(s) = self.sub.try_recv()? {
+            if self.dense {
+                if let Some(prev) = self.last_seq.get() {
+                    self.missed
+                        .set(self.missed.get() + s.seq().saturating_sub(prev + 1));
+                }
+                self.last_seq.set(Some(s.seq()));
+            }
+            f(&s)?;
+            n += 1;
+        }
+        Ok(n)
+    }
+}
+
+/// Records everything published under `prefix` to `out` until `stop` is set, then drains
+/// the queues once more and finalizes the file (summary and indexes).
+pub fn record(
+    bus: &Bus,
+    out: &Path,
+    cfg: RecorderConfig,
+    stop: &AtomicBool,
+) -> Result<RecordSummary, NodeError> {
+    let mut rec = McapRecorder::create(out, cfg)?;
+    let plant = Tap::<PlantState>::new(bus, true)?;
+    let meas = Tap::<Measurement>::new(bus, true)?;
+    let gcmd = Tap::<GuidanceCommand>::new(bus, true)?;
+    let iref = Tap::<InnerLoopRef>::new(bus, true)?;
+    let scmd = Tap::<SurfaceCommand>::new(bus, true)?;
+    let stat = Tap::<ControllerStatus>::new(bus, true)?;
+    let hb = Tap::<Heartbeat>::new(bus, false)?;
+    let fault = Tap::<Fault>::new(bus, false)?;
+    let ws = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| NodeError::Wait(format!("{e:?}")))?;
+    let mut guards = Vec::new();
+    for l in [
+        plant.sub.listener(),
+        meas.sub.listener(),
+        gcmd.sub.listener(),
+        iref.sub.listener(),
+        scmd.sub.listener(),
+        stat.sub.listener(),
+        hb.sub.listener(),
+        fault.sub.listener(),
+    ] {
+        guards.push(
+            ws.attach_notification(l)
+                .map_err(|e| NodeError::Wait(format!("{e:?}")))?,
+        );
+    }
+    let mut last_sim_ns = 0u64;
+    let mut hb_state: BTreeMap<(u64, u64), u64> = BTreeMap::new();
+    let mut drain_all = |rec: &mut McapRecorder| -> Result<usize, NodeError> {
+        let mut n = plant.drain(|s| {
+            last_sim_ns = last_sim_ns.max(s.sim_time_ns);
+            rec.record_plant_state(s)
+        })?;
+        n += meas.drain(|s| rec.record(s))?;
+        n += gcmd.drain(|s| rec.record(s))?;
+        n += iref.drain(|s| rec.record(s))?;
+        n += scmd.drain(|s| rec.record(s))?;
+        n += stat.drain(|s| rec.record(s))?;
+        n += hb.drain(|s| {
+            rec.record(s)?;
+            // Lifecycle changes go to the Log panel too.
+            let key = (s.role, s.pid);
+            if hb_state.insert(key, s.state) != Some(s.state) {
+                let state = match s.state {
+                    bus_schema::hb_state::STARTING => "starting",
+                    bus_schema::hb_state::RUNNING => "running",
+                    bus_schema::hb_state::STOPPING => "stopping",
+                    _ => "unknown state",
+                };
+                rec.log(
+                    s.sim_time_ns,
+                    Level::Info,
+                    role_name(s.role),
+                    &format!("pid {} {state}", s.pid),
+                )?;
+            }
+            Ok(())
+        })?;
+        n += fault.drain(|s| {
+            rec.record(s)?;
+            let level = match s.severity {
+                severity::INFO => Level::Info,
+                severity::WARNING => Level::Warning,
+                severity::ERROR => Level::Error,
+                _ => Level::Fatal,
+            };
+            rec.log(
+                s.sim_time_ns,
+                level,
+                role_name(s.role),
+                &format!("fault {}: {}", s.code, s.text()),
+            )
+        })?;
+        Ok(n)
+    };
+    while !stop.load(Ordering::Relaxed) {
+        ws.wait_and_process_once_with_timeout(
+            |_| CallbackProgression::Stop,
+            Duration::from_millis(100),
+        )
+        .map_err(|e| NodeError::Wait(format!("{e:?}")))?;
+        drain_all(&mut rec)?;
+    }
+    // Whatever was published before the stop request is still queued: keep it.
+    while drain_all(&mut rec)? > 0 {}
+    let mut missed = BTreeMap::new();
+    for (topic, m) in [
+        (PlantState::SERVICE.topic, plant.missed.get()),
+        (Measurement::SERVICE.topic, meas.missed.get()),
+        (GuidanceCommand::SERVICE.topic, gcmd.missed.get()),
+        (InnerLoopRef::SERVICE.topic, iref.missed.get()),
+        (SurfaceCommand::SERVICE.topic, scmd.missed.get()),
+        (ControllerStatus::SERVICE.topic, stat.missed.get()),
+    ] {
+        missed.insert(topic.to_string(), m);
+    }
+    let total_missed: u64 = missed.values().sum();
+    if total_missed > 0 {
+        rec.log(
+            last_sim_ns,
+            Level::Error,
+            "recorder",
+            &format!("{total_missed} samples lost to full queues: {missed:?}"),
+        )?;
+    }
+    let counts = rec.finish()?;
+    Ok(RecordSummary { counts, missed })
+}
+
+fn role_name(role: u64) -> &'static str {
+    match role {
+        bus_schema::role::PLANT => "plant",
+        bus_schema::role::CONTROLLER => "controller",
+        bus_schema::role::GUIDANCE => "guidance",
+        bus_schema::role::RECORDER => "recorder",
+        bus_schema::role::SUPERVISOR => "supervisor",
+        _ => "unknown",
+    }
+}
+
+/// A flag set by SIGINT or SIGTERM, so the loop can finalize the file before exiting.
+pub fn stop_on_signals() -> std::io::Result<std::sync::Arc<AtomicBool>> {
+    let flag = std::sync::Arc::new(AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGINT, flag.clone())?;
+    signal_hook::flag::register(signal_hook::consts::SIGTERM, flag.clone())?;
+    Ok(flag)
+}

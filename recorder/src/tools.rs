@@ -1,0 +1,344 @@
+//! Log tools behind `ghv log info | export | recover`: every malformed or truncated input
+//! ends in a one-line error naming the file, never a panic.
+
+use crate::proto::{self, Value};
+use bus_schema::layout::FieldDesc;
+use mcap::read::Options;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// A problem with a log file.
+#[derive(Debug, thiserror::Error)]
+#[error("{file}: {message}")]
+pub struct LogError {
+    /// File at fault.
+    pub file: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+fn err(file: &Path, message: impl Into<String>) -> LogError {
+    LogError {
+        file: file.display().to_string(),
+        message: message.into(),
+    }
+}
+
+fn read(path: &Path) -> Result<Vec<u8>, LogError> {
+    std::fs::read(path).map_err(|e| err(path, e.to_string()))
+}
+
+/// Per-channel figures of a log.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ChannelInfo {
+    /// Topic.
+    pub topic: String,
+    /// Schema name.
+    pub schema: String,
+    /// Message encoding.
+    pub encoding: String,
+    /// Messages.
+    pub count: u64,
+    /// First and last log time, ns.
+    pub first_ns: u64,
+    /// Last log time, ns.
+    pub last_ns: u64,
+    /// Gaps: intervals longer than 2.5x the channel's median interval.
+    pub gaps: u64,
+    /// Longest interval between two messages, ns.
+    pub longest_interval_ns: u64,
+}
+
+/// Figures of a whole log.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LogInfo {
+    /// Channels by topic.
+    pub channels: Vec<ChannelInfo>,
+    /// Messages in all channels.
+    pub messages: u64,
+    /// First to last log time, s.
+    pub duration_s: f64,
+    /// True if the file has its summary section (finalized cleanly).
+    pub has_summary: bool,
+}
+
+/// Reads every message of `path` (a complete file, or with `lenient` a truncated one up to
+/// its last complete record) and hands `(topic, schema, encoding, log_time, data)` to `f`.
+fn for_each_message(
+    path: &Path,
+    buf: &[u8],
+    lenient: bool,
+    mut f: impl FnMut(&mcap::Message<'_>),
+) -> Result<(u64, bool), LogError> {
+    let opts = if lenient {
+        enumset_ignore_end()
+    } else {
+        Default::default()
+    };
+    let stream = mcap::MessageStream::new_with_options(buf, opts)
+        .map_err(|e| err(path, format!("not an MCAP file: {e}")))?;
+    let mut n = 0;
+    for m in stream {
+        match m {
+            Ok(m) => {
+                f(&m);
+                n += 1;
+            }
+            Err(e) if lenient => {
+                let _ = e;
+                return Ok((n, false));
+            }
+            Err(e) => {
+                return Err(err(
+                    path,
+                    format!("corrupt or truncated after {n} messages ({e}); `ghv log recover` can rewrite what is readable"),
+                ))
+            }
+        }
+    }
+    Ok((n, true))
+}
+
+fn enumset_ignore_end() -> enumset::EnumSet<Options> {
+    Options::IgnoreEndMagic.into()
+}
+
+/// `ghv log info`: channels, counts, duration, gaps.
+pub fn info(path: &Path) -> Result<LogInfo, LogError> {
+    let buf = read(path)?;
+    let has_summary = matches!(mcap::Summary::read(&buf), Ok(Some(_)));
+    let mut per: BTreeMap<String, (String, String, Vec<u64>)> = BTreeMap::new();
+    for_each_message(path, &buf, false, |m| {
+        let e = per.entry(m.channel.topic.clone()).or_insert_with(|| {
+            (
+                m.channel
+                    .schema
+                    .as_ref()
+                    .map(|s| s.name.clone())
+                    .unwrap_or_default(),
+                m.channel.message_encoding.clone(),
+                Vec::new(),
+            )
+        });
+        e.2.push(m.log_time);
+    })?;
+    let mut channels = Vec::new();
+    let (mut t0, mut t1, mut total) = (u64::MAX, 0u64, 0u64);
+    for (topic, (schema, encoding, mut times)) in per {
+        times.sort_unstable();
+        let mut d: Vec<u64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+        let longest = d.iter().copied().max().unwrap_or(0);
+        d.sort_unstable();
+        let median = d.get(d.len() / 2).copied().unwrap_or(0);
+        let gaps = times
+            .windows(2)
+            .filter(|w| median > 0 && (w[1] - w[0]) as f64 > 2.5 * median as f64)
+            .count() as u64;
+        let (first, last) = (times[0], *times.last().unwrap_or(&times[0]));
+        t0 = t0.min(first);
+        t1 = t1.max(last);
+        total += times.len() as u64;
+        channels.push(ChannelInfo {
+            topic,
+            schema,
+            encoding,
+            count: times.len() as u64,
+            first_ns: first,
+            last_ns: last,
+            gaps,
+            longest_interval_ns: longest,
+        });
+    }
+    Ok(LogInfo {
+        channels,
+        messages: total,
+        duration_s: if total > 0 {
+            (t1 - t0) as f64 * 1e-9
+        } else {
+            0.0
+        },
+        has_summary,
+    })
+}
+
+/// Field table of a recorded protobuf schema (`ghv.<Base>`), from the bus payload list.
+fn fields_of(schema: &str) -> Option<&'static [FieldDesc]> {
+    let base = schema.strip_prefix("ghv.")?;
+    bus_schema::doc::all_payloads()
+        .into_iter()
+        .find(|p| p.base == base)
+        .map(|p| p.fields)
+}
+
+fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, String)>) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                let p = if prefix.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{prefix}.{k}")
+                };
+                flatten(&p, x, out);
+            }
+        }
+        serde_json::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                flatten(&format!("{prefix}[{i}]"), x, out);
+            }
+        }
+        serde_json::Value::String(s) => out.push((prefix.to_string(), s.replace([',', '\n'], " "))),
+        other => out.push((prefix.to_string(), other.to_string())),
+    }
+}
+
+/// `ghv log export --csv DIR`: one CSV per topic (`log_time_ns` then every field).
+/// Returns the files written with their row counts.
+pub fn export_csv(path: &Path, dir: &Path) -> Result<Vec<(String, u64)>, LogError> {
+    let buf = read(path)?;
+    let mut files: BTreeMap<String, (String, u64)> = BTreeMap::new();
+    let mut bad: Option<String> = None;
+    for_each_message(path, &buf, false, |m| {
+        if bad.is_some() {
+            return;
+        }
+        let topic = m.channel.topic.clone();
+        let schema = m
+            .channel
+            .schema
+            .as_ref()
+            .map(|s| s.name.clone())
+            .unwrap_or_default();
+        let (header, row): (Vec<String>, Vec<String>) = match m.channel.message_encoding.as_str() {
+            "protobuf" => match fields_of(&schema) {
+                Some(fields) => match proto::decode_fields(fields, &m.data) {
+                    Ok(vals) => (
+                        fields.iter().map(|f| f.name.to_string()).collect(),
+                        vals.iter().map(Value::to_string).collect(),
+                    ),
+                    Err(e) => {
+                        bad = Some(format!("topic {topic}: {e}"));
+                        return;
+                    }
+                },
+                None => {
+                    bad = Some(format!("topic {topic}: unknown protobuf schema `{schema}`"));
+                    return;
+                }
+            },
+            "json" => match serde_json::from_slice::<serde_json::Value>(&m.data) {
+                Ok(v) => {
+                    let mut kv = Vec::new();
+                    flatten("", &v, &mut kv);
+                    kv.into_iter().unzip()
+                }
+                Err(e) => {
+                    bad = Some(format!("topic {topic}: invalid JSON message: {e}"));
+                    return;
+                }
+            },
+            other => {
+                bad = Some(format!(
+                    "topic {topic}: unsupported message encoding `{other}`"
+                ));
+                return;
+            }
+        };
+        let e = files
+            .entry(topic)
+            .or_insert_with(|| (format!("log_time_ns,{}\n", header.join(",")), 0));
+        let _ = writeln!(e.0, "{},{}", m.log_time, row.join(","));
+        e.1 += 1;
+    })?;
+    if let Some(b) = bad {
+        return Err(err(path, b));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| err(dir, e.to_string()))?;
+    let mut out = Vec::new();
+    for (topic, (text, rows)) in files {
+        let name = format!("{}.csv", topic.trim_start_matches('/').replace('/', "_"));
+        let p = dir.join(&name);
+        std::fs::write(&p, text).map_err(|e| err(&p, e.to_string()))?;
+        out.push((p.display().to_string(), rows));
+    }
+    Ok(out)
+}
+
+/// What `recover` did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recovered {
+    /// Messages rewritten.
+    pub messages: u64,
+    /// True if the input was already complete.
+    pub input_was_complete: bool,
+    /// Last log time recovered, ns.
+    pub last_ns: u64,
+}
+
+/// `ghv log recover IN OUT`: rewrites every readable message of a (possibly truncated)
+/// log into a complete, indexed file.
+pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
+    let buf = read(input)?;
+    let file = std::fs::File::create(output).map_err(|e| err(output, e.to_string()))?;
+    let mut w = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .profile("")
+        .library("ghv-log-recover")
+        .create(std::io::BufWriter::new(file))
+        .map_err(|e| err(output, e.to_string()))?;
+    let mut ids: BTreeMap<u16, u16> = BTreeMap::new();
+    let mut failure: Option<String> = None;
+    let mut last_ns = 0;
+    let (n, complete) = for_each_message(input, &buf, true, |m| {
+        if failure.is_some() {
+            return;
+        }
+        let cid = match ids.get(&m.channel.id) {
+            Some(c) => *c,
+            None => {
+                let sid = match &m.channel.schema {
+                    Some(s) => w.add_schema(&s.name, &s.encoding, &s.data),
+                    None => Ok(0),
+                };
+                let c = sid.and_then(|sid| {
+                    w.add_channel(
+                        sid,
+                        &m.channel.topic,
+                        &m.channel.message_encoding,
+                        &m.channel.metadata,
+                    )
+                });
+                match c {
+                    Ok(c) => {
+                        ids.insert(m.channel.id, c);
+                        c
+                    }
+                    Err(e) => {
+                        failure = Some(e.to_string());
+                        return;
+                    }
+                }
+            }
+        };
+        let h = mcap::records::MessageHeader {
+            channel_id: cid,
+            sequence: m.sequence,
+            log_time: m.log_time,
+            publish_time: m.publish_time,
+        };
+        if let Err(e) = w.write_to_known_channel(&h, &m.data) {
+            failure = Some(e.to_string());
+        }
+        last_ns = last_ns.max(m.log_time);
+    })?;
+    if let Some(f) = failure {
+        return Err(err(output, f));
+    }
+    w.finish().map_err(|e| err(output, e.to_string()))?;
+    Ok(Recovered {
+        messages: n,
+        input_was_complete: complete,
+        last_ns,
+    })
+}

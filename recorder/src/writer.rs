@@ -1,0 +1,292 @@
+//! The MCAP writer: one channel per bus topic (protobuf, schema from the payload's field
+//! table), the Foxglove well-known channels derived from the plant state, and log lines.
+//! Log time is simulation time. Chunks are closed and flushed to the OS at least every
+//! simulated second, so a killed recorder loses at most the last second.
+
+use crate::foxglove::{self, Level};
+use crate::proto;
+use bus_schema::{BusPayload, PlantState};
+use mcap::records::MessageHeader;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+
+/// Topic of the world -> vehicle transforms.
+pub const TOPIC_TF: &str = "/tf";
+/// Topic of the vehicle position fix.
+pub const TOPIC_LOCATION: &str = "/location";
+/// Topic of log lines (faults, lifecycle, supervision).
+pub const TOPIC_LOG: &str = "/log";
+/// Topic of the vehicle scene entity.
+pub const TOPIC_SCENE: &str = "/vehicle_model";
+
+/// Why recording failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// File could not be created or written.
+    #[error("{path}: {source}")]
+    Io {
+        /// File.
+        path: String,
+        /// Cause.
+        source: std::io::Error,
+    },
+    /// The MCAP library refused a record.
+    #[error("{path}: {source}")]
+    Mcap {
+        /// File.
+        path: String,
+        /// Cause.
+        source: mcap::McapError,
+    },
+}
+
+/// Recorder settings.
+#[derive(Debug, Clone, Copy)]
+pub struct RecorderConfig {
+    /// Latitude and longitude (deg) of the north/east origin for the Map panel.
+    pub origin_deg: (f64, f64),
+    /// Longest simulated time between chunk flushes, ns.
+    pub flush_interval_ns: u64,
+    /// Target uncompressed chunk size, bytes.
+    pub chunk_size: u64,
+}
+
+impl Default for RecorderConfig {
+    fn default() -> Self {
+        Self {
+            // Edwards AFB, a fitting place for a hypersonic test flight.
+            origin_deg: (34.905, -117.884),
+            flush_interval_ns: 1_000_000_000,
+            chunk_size: 256 * 1024,
+        }
+    }
+}
+
+/// An open MCAP log.
+pub struct McapRecorder {
+    w: mcap::Writer<BufWriter<File>>,
+    path: String,
+    cfg: RecorderConfig,
+    /// Per channel key (service topic or well-known topic): channel id and MCAP topic.
+    channels: BTreeMap<&'static str, (u16, String)>,
+    counts: BTreeMap<String, u64>,
+    seqs: BTreeMap<u16, u32>,
+    buf: Vec<u8>,
+    last_flush_ns: u64,
+    scene_written: bool,
+}
+
+impl McapRecorder {
+    /// Creates `path` and writes the header.
+    pub fn create(path: &Path, cfg: RecorderConfig) -> Result<Self, RecordError> {
+        let p = path.display().to_string();
+        let file = File::create(path).map_err(|source| RecordError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        let opts = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .chunk_size(Some(cfg.chunk_size))
+            .profile("")
+            .library("ghv-recorder");
+        let w = opts
+            .create(BufWriter::new(file))
+            .map_err(|source| RecordError::Mcap {
+                path: p.clone(),
+                source,
+            })?;
+        Ok(Self {
+            w,
+            path: p,
+            cfg,
+            channels: BTreeMap::new(),
+            counts: BTreeMap::new(),
+            seqs: BTreeMap::new(),
+            buf: Vec::with_capacity(1024),
+            last_flush_ns: 0,
+            scene_written: false,
+        })
+    }
+
+    fn err(&self, source: mcap::McapError) -> RecordError {
+        RecordError::Mcap {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    fn channel(
+        &mut self,
+        key: &'static str,
+        topic: String,
+        schema: &str,
+        schema_enc: &str,
+        data: &[u8],
+        msg_enc: &str,
+    ) -> Result<u16, RecordError> {
+        let sid = self
+            .w
+            .add_schema(schema, schema_enc, data)
+            .map_err(|e| self.err(e))?;
+        let cid = self
+            .w
+            .add_channel(sid, &topic, msg_enc, &BTreeMap::new())
+            .map_err(|e| self.err(e))?;
+        self.counts.insert(topic.clone(), 0);
+        self.channels.insert(key, (cid, topic));
+        Ok(cid)
+    }
+
+    fn write(
+        &mut self,
+        key: &'static str,
+        cid: u16,
+        time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), RecordError> {
+        let seq = self.seqs.entry(cid).or_insert(0);
+        *seq = seq.wrapping_add(1);
+        let header = MessageHeader {
+            channel_id: cid,
+            sequence: *seq,
+            log_time: time_ns,
+            publish_time: time_ns,
+        };
+        self.w
+            .write_to_known_channel(&header, data)
+            .map_err(|e| self.err(e))?;
+        if let Some((_, topic)) = self.channels.get(key) {
+            if let Some(c) = self.counts.get_mut(topic) {
+                *c += 1;
+            }
+        }
+        if time_ns >= self.last_flush_ns + self.cfg.flush_interval_ns {
+            self.flush()?;
+            self.last_flush_ns = time_ns;
+        }
+        Ok(())
+    }
+
+    fn write_json(
+        &mut self,
+        topic: &'static str,
+        schema: &str,
+        schema_json: serde_json::Value,
+        time_ns: u64,
+        v: &serde_json::Value,
+    ) -> Result<(), RecordError> {
+        let cid = match self.channels.get(topic) {
+            Some((c, _)) => *c,
+            None => {
+                let s = schema_json.to_string();
+                self.channel(
+                    topic,
+                    topic.to_string(),
+                    schema,
+                    "jsonschema",
+                    s.as_bytes(),
+                    "json",
+                )?
+            }
+        };
+        let text = v.to_string();
+        self.write(topic, cid, time_ns, text.as_bytes())
+    }
+
+    /// Records one bus sample on its topic (`/` + the service topic).
+    pub fn record<T: BusPayload>(&mut self, p: &T) -> Result<(), RecordError> {
+        let key = T::SERVICE.topic;
+        let cid = match self.channels.get(key) {
+            Some((c, _)) => *c,
+            None => {
+                let d = proto::descriptor_set::<T>();
+                self.channel(
+                    key,
+                    topic_of::<T>(),
+                    &proto::schema_name::<T>(),
+                    "protobuf",
+                    &d,
+                    "protobuf",
+                )?
+            }
+        };
+        let mut buf = std::mem::take(&mut self.buf);
+        proto::encode(p, &mut buf);
+        let r = self.write(key, cid, p.sim_time_ns(), &buf);
+        self.buf = buf;
+        r
+    }
+
+    /// Records a plant state plus its transform, position fix (and the vehicle model once).
+    pub fn record_plant_state(&mut self, s: &PlantState) -> Result<(), RecordError> {
+        self.record(s)?;
+        if !self.scene_written {
+            self.write_json(
+                TOPIC_SCENE,
+                "foxglove.SceneUpdate",
+                foxglove::scene_update_schema(),
+                s.sim_time_ns,
+                &foxglove::vehicle_scene(s.sim_time_ns),
+            )?;
+            self.scene_written = true;
+        }
+        self.write_json(
+            TOPIC_TF,
+            "foxglove.FrameTransforms",
+            foxglove::frame_transforms_schema(),
+            s.sim_time_ns,
+            &foxglove::frame_transforms(s),
+        )?;
+        let origin = self.cfg.origin_deg;
+        self.write_json(
+            TOPIC_LOCATION,
+            "foxglove.LocationFix",
+            foxglove::location_fix_schema(),
+            s.sim_time_ns,
+            &foxglove::location_fix(s, origin),
+        )
+    }
+
+    /// Records a log line at simulated time `sim_time_ns`.
+    pub fn log(
+        &mut self,
+        sim_time_ns: u64,
+        level: Level,
+        name: &str,
+        message: &str,
+    ) -> Result<(), RecordError> {
+        self.write_json(
+            TOPIC_LOG,
+            "foxglove.Log",
+            foxglove::log_schema(),
+            sim_time_ns,
+            &foxglove::log(sim_time_ns, level, name, message),
+        )
+    }
+
+    /// Closes the current chunk and flushes it to the OS.
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        self.w.flush().map_err(|e| self.err(e))
+    }
+
+    /// Messages written per topic so far.
+    pub fn counts(&self) -> &BTreeMap<String, u64> {
+        &self.counts
+    }
+
+    /// Writes the summary and indexes and closes the file; returns per-topic counts.
+    pub fn finish(mut self) -> Result<BTreeMap<String, u64>, RecordError> {
+        self.w.finish().map_err(|e| RecordError::Mcap {
+            path: self.path.clone(),
+            source: e,
+        })?;
+        Ok(self.counts)
+    }
+}
+
+/// MCAP topic of payload `T`: `/` + its service topic.
+pub fn topic_of<T: BusPayload>() -> String {
+    format!("/{}", T::SERVICE.topic)
+}
