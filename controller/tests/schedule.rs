@@ -2,7 +2,7 @@
 //! verification of the default weights on a reduced grid, Tustin stability, the controller.
 
 use bus_schema::{health, InnerLoopRef, Measurement};
-use controller::control::{build_controller_with, Controller};
+use controller::control::build_controller_with;
 use controller::schedule::artifact::{self, decode, encode};
 use controller::schedule::design::{build_schedule, BuildOptions};
 use controller::schedule::verify::{verify, Summary, VerifyOptions};
@@ -24,8 +24,13 @@ fn small_grid() -> Grid {
 fn schedule() -> &'static Schedule {
     static S: OnceLock<Schedule> = OnceLock::new();
     S.get_or_init(|| {
-        build_schedule(plant(), &small_grid(), &default_weights(), &BuildOptions::default())
-            .unwrap()
+        build_schedule(
+            plant(),
+            &small_grid(),
+            &default_weights(),
+            &BuildOptions::default(),
+        )
+        .unwrap()
     })
 }
 
@@ -38,11 +43,17 @@ fn tmp(name: &str) -> std::path::PathBuf {
 #[test]
 fn table6_has_4485_nodes() {
     let g = Grid::table6();
-    assert_eq!((g.mach.len(), g.weight_lb.len(), g.alt_ft.len()), (23, 15, 13));
+    assert_eq!(
+        (g.mach.len(), g.weight_lb.len(), g.alt_ft.len()),
+        (23, 15, 13)
+    );
     assert_eq!(g.len(), 4485);
     assert_eq!(g.mach[1], 5.0);
     assert_eq!(*g.alt_ft.last().unwrap(), 92_000.0);
-    assert!(Grid::from_specs("5:4:0.1", "1:2:1", "1:2:1").unwrap_err().to_string().contains("--mach"));
+    assert!(Grid::from_specs("5:4:0.1", "1:2:1", "1:2:1")
+        .unwrap_err()
+        .to_string()
+        .contains("--mach"));
 }
 
 #[test]
@@ -60,7 +71,9 @@ fn artifact_round_trips_and_rejects_bad_files() {
         e
     };
     // Truncated.
-    let e = decode(&bytes[..bytes.len() - 10], "t.bin").unwrap_err().to_string();
+    let e = decode(&bytes[..bytes.len() - 10], "t.bin")
+        .unwrap_err()
+        .to_string();
     assert!(one_line(e.clone()).contains("truncated"), "{e}");
     let e = decode(&bytes[..20], "t.bin").unwrap_err().to_string();
     assert!(one_line(e.clone()).contains("truncated"), "{e}");
@@ -71,16 +84,21 @@ fn artifact_round_trips_and_rejects_bad_files() {
     let e = decode(&c, "c.bin").unwrap_err().to_string();
     assert!(one_line(e.clone()).contains("checksum"), "{e}");
     // Foreign file, other format version.
-    let e = decode(b"PK\x03\x04 this is a zip file, not a schedule at all......", "z.bin")
-        .unwrap_err()
-        .to_string();
+    let e = decode(
+        b"PK\x03\x04 this is a zip file, not a schedule at all......",
+        "z.bin",
+    )
+    .unwrap_err()
+    .to_string();
     assert!(one_line(e.clone()).contains("bad magic"), "{e}");
     let mut v = bytes.clone();
     v[8] = 99;
     let e = decode(&v, "v.bin").unwrap_err().to_string();
     assert!(one_line(e.clone()).contains("format version 99"), "{e}");
     // Built from other inputs.
-    let e = artifact::load(&p, Some(&[7u8; 32])).unwrap_err().to_string();
+    let e = artifact::load(&p, Some(&[7u8; 32]))
+        .unwrap_err()
+        .to_string();
     assert!(one_line(e.clone()).contains("other inputs"), "{e}");
     let mut stale = s.clone();
     stale.input_hash[0] ^= 1;
@@ -89,12 +107,16 @@ fn artifact_round_trips_and_rejects_bad_files() {
     let e = HinfSchedule::load(&ps, plant()).unwrap_err().to_string();
     assert!(one_line(e.clone()).contains("hash mismatch"), "{e}");
     // Missing file.
-    let e = artifact::load(&tmp("missing.bin"), None).unwrap_err().to_string();
+    let e = artifact::load(&tmp("missing.bin"), None)
+        .unwrap_err()
+        .to_string();
     assert!(one_line(e.clone()).contains("missing.bin"), "{e}");
     // A consistent payload with a wrong shape is refused too.
     let mut bad = s.clone();
     bad.nodes[3].ak.pop();
-    let e = decode(&encode(&bad).unwrap(), "s.bin").unwrap_err().to_string();
+    let e = decode(&encode(&bad).unwrap(), "s.bin")
+        .unwrap_err()
+        .to_string();
     assert!(one_line(e.clone()).contains("node 3"), "{e}");
 }
 
@@ -129,7 +151,9 @@ fn interpolation_equals_nodes_and_is_smooth_between() {
         for i in 1..=n {
             let m = 4.9 + 2.2 * i as f64 / n as f64;
             let cur = it.eval(m, 195_000.0, 80_000.0).0;
-            worst = worst.max((cur.a - prev.a).amax()).max((cur.c - prev.c).amax());
+            worst = worst
+                .max((cur.a - prev.a).amax())
+                .max((cur.c - prev.c).amax());
             prev = cur;
         }
         worst
@@ -165,7 +189,15 @@ fn verify_passes_on_the_default_weights() {
 fn thesis_weights_stabilize_but_lack_input_margin() {
     let g = Grid::from_specs("6.0:6.0:0.1", "195000:195000:5000", "80000:80000:2000").unwrap();
     let s = build_schedule(plant(), &g, &thesis_weights(), &BuildOptions::default()).unwrap();
-    let r = verify(plant(), &s, &VerifyOptions { off_node: 0, ..Default::default() }).unwrap();
+    let r = verify(
+        plant(),
+        &s,
+        &VerifyOptions {
+            off_node: 0,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert!(r[0].stable());
     assert!(r[0].input_margin.0 < 0.05, "{:?}", r[0]);
     assert!(!r[0].pass());
@@ -193,12 +225,16 @@ fn tustin_keeps_a_1000_rad_s_pole_stable_at_100_hz() {
         HinfSchedule::tustin_step(&a, &b, &c, &mut x, &e, dt).unwrap();
     }
     // The -1000 rad/s mode maps to (1 - 5)/(1 + 5) = -2/3 per step.
-    assert!((x14(&x) - (2.0f64 / 3.0).powi(5)).abs() < 1e-12, "{}", x14(&x));
+    assert!(
+        (x14(&x) - (2.0f64 / 3.0).powi(5)).abs() < 1e-12,
+        "{}",
+        x14(&x)
+    );
     for _ in 0..20_000 {
         HinfSchedule::tustin_step(&a, &b, &c, &mut x, &e, dt).unwrap();
     }
     assert!(x.amax() < 1e-6 + 0.82, "{}", x.amax()); // slowest pole -1e-3: e^-0.2
-    // Step response converges to the DC gain -C A^-1 B.
+                                                     // Step response converges to the DC gain -C A^-1 B.
     let mut x = SVector::<f64, NK>::zeros();
     let e = SVector::<f64, 4>::new(1.0, 0.0, 0.0, 0.0);
     let fast = {
@@ -220,7 +256,14 @@ fn tustin_keeps_a_1000_rad_s_pole_stable_at_100_hz() {
 
 fn trim_measurement(s: &Schedule, node: usize) -> (Measurement, InnerLoopRef) {
     let n = &s.nodes[node];
-    let t = plant::trim::trim(plant(), n.point.0, n.point.2, n.point.1, &Default::default()).unwrap();
+    let t = plant::trim::trim(
+        plant(),
+        n.point.0,
+        n.point.2,
+        n.point.1,
+        &Default::default(),
+    )
+    .unwrap();
     let x = t.state;
     let y = plant().outputs(&x);
     let m = Measurement {
@@ -255,7 +298,12 @@ fn controller_holds_trim_flags_clamping_and_survives_nan() {
     let (m, r) = trim_measurement(s, node);
     let cmd = c.step(&m, &r, 0.01);
     let n = &s.nodes[node];
-    assert!((cmd.elevator_deg - n.trim_u[1]).abs() < 1e-6, "{} {}", cmd.elevator_deg, n.trim_u[1]);
+    assert!(
+        (cmd.elevator_deg - n.trim_u[1]).abs() < 1e-6,
+        "{} {}",
+        cmd.elevator_deg,
+        n.trim_u[1]
+    );
     assert!((cmd.equivalence_ratio - n.trim_u[3]).abs() < 1e-6);
     let st = c.status();
     assert_eq!(st.sched_index, node as u64);
@@ -284,25 +332,39 @@ fn controller_holds_trim_flags_clamping_and_survives_nan() {
     assert_eq!(c.status().health, health::FAILED);
     assert!(k.elevator_deg.is_finite() && k.equivalence_ratio.is_finite());
     // Unknown names still list both controllers.
-    let e = build_controller_with("nope", plant(), None).err().unwrap().to_string();
-    assert!(e.contains("hinf-schedule") && e.contains("lqr-point"), "{e}");
+    let e = build_controller_with("nope", plant(), None)
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("hinf-schedule") && e.contains("lqr-point"),
+        "{e}"
+    );
 }
 
 #[test]
 fn weights_files_are_valid_and_errors_name_the_field() {
     for f in ["default.toml", "thesis.toml"] {
-        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../configs/weights").join(f);
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../configs/weights")
+            .join(f);
         Weights::load(&p).unwrap();
     }
     let mut t = controller::schedule::weights::DEFAULT_WEIGHTS_TOML.to_string();
     t = t.replacen("gain = 0.5, zero = 2.0", "gain = 0.5, zero = 0.0001", 1);
     let e = Weights::from_toml(&t, "w.toml").unwrap_err().to_string();
     assert!(e.contains("w.toml") && e.contains("channels[0].w1"), "{e}");
-    let t = controller::schedule::weights::DEFAULT_WEIGHTS_TOML.replace("input_weight", "#input_weight");
+    let t = controller::schedule::weights::DEFAULT_WEIGHTS_TOML
+        .replace("input_weight", "#input_weight");
     let e = Weights::from_toml(&t, "w.toml").unwrap_err().to_string();
     assert!(e.contains("input_weight"), "{e}");
-    let e = Weights::from_toml("name = 3", "w.toml").unwrap_err().to_string();
-    assert!(e.starts_with("weights: w.toml:") && !e.contains('\n'), "{e}");
+    let e = Weights::from_toml("name = 3", "w.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.starts_with("weights: w.toml:") && !e.contains('\n'),
+        "{e}"
+    );
 }
 
 #[test]

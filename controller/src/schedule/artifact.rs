@@ -51,7 +51,13 @@ pub struct ScheduleNode {
 
 impl ScheduleNode {
     /// Packs a node.
-    pub fn new(p: (f64, f64, f64), dm: &DesignModel, k: &StateSpace, gamma: f64, gamma_opt: f64) -> Self {
+    pub fn new(
+        p: (f64, f64, f64),
+        dm: &DesignModel,
+        k: &StateSpace,
+        gamma: f64,
+        gamma_opt: f64,
+    ) -> Self {
         let rm = |m: &nalgebra::DMatrix<f64>| {
             let mut v = Vec::with_capacity(m.len());
             for i in 0..m.nrows() {
@@ -112,7 +118,10 @@ pub struct Schedule {
 
 /// `controller <crate version> / <algorithm version>`.
 pub fn code_version() -> String {
-    format!("controller {} / {ALGORITHM_VERSION}", env!("CARGO_PKG_VERSION"))
+    format!(
+        "controller {} / {ALGORITHM_VERSION}",
+        env!("CARGO_PKG_VERSION")
+    )
 }
 
 /// SHA-256 over the vehicle data (embedded vehicle.toml and polynomials), a probe of the
@@ -140,7 +149,11 @@ pub fn input_hash(grid: &Grid, weights: &Weights) -> [u8; 32] {
         }
     }
     h.update(b"weights\0");
-    h.update(serde_json::to_string(weights).unwrap_or_default().as_bytes());
+    h.update(
+        serde_json::to_string(weights)
+            .unwrap_or_default()
+            .as_bytes(),
+    );
     h.update(b"grid\0");
     for axis in [&grid.mach, &grid.weight_lb, &grid.alt_ft] {
         h.update((axis.len() as u64).to_le_bytes());
@@ -178,7 +191,8 @@ fn rebuild_hint(origin: &str) -> String {
 /// Parses the file format; `origin` names the file in errors. Checks magic, version,
 /// length, checksum, then the shapes of every node.
 pub fn decode(bytes: &[u8], origin: &str) -> Result<Schedule, ScheduleError> {
-    let fail = |why: String| ScheduleError::Artifact(format!("{origin}: {why}; {}", rebuild_hint(origin)));
+    let fail =
+        |why: String| ScheduleError::Artifact(format!("{origin}: {why}; {}", rebuild_hint(origin)));
     if bytes.len() < HEADER || &bytes[..8] != MAGIC {
         return Err(fail(if bytes.len() >= 8 && &bytes[..8] != MAGIC {
             "not a GHV schedule artifact (bad magic)".into()
@@ -232,13 +246,22 @@ fn validate(s: &Schedule) -> Result<(), String> {
         if n.ak.len() != NK * NK || n.bk.len() != NK * NIO || n.ck.len() != NIO * NK {
             return Err(format!("node {i}: controller matrices have the wrong size"));
         }
-        let finite = n.ak.iter().chain(&n.bk).chain(&n.ck).chain(&n.trim_u).chain(&n.trim_y).all(|v| v.is_finite());
+        let finite =
+            n.ak.iter()
+                .chain(&n.bk)
+                .chain(&n.ck)
+                .chain(&n.trim_u)
+                .chain(&n.trim_y)
+                .all(|v| v.is_finite());
         if !finite {
             return Err(format!("node {i}: non-finite entry"));
         }
         let p = s.grid.point(i);
         if n.point != p {
-            return Err(format!("node {i}: point {:?} is not grid point {p:?}", n.point));
+            return Err(format!(
+                "node {i}: point {:?} is not grid point {p:?}",
+                n.point
+            ));
         }
     }
     Ok(())
@@ -290,7 +313,11 @@ pub fn is_current(s: &Schedule) -> bool {
 
 /// Loads the artifact at `path`, building it first when it is missing (Table 6, default
 /// weights) or stale (rebuilt from its own grid and weights); refuses corrupt files.
-pub fn load_or_build(plant: &plant::Plant, path: &Path, progress: bool) -> Result<Schedule, ScheduleError> {
+pub fn load_or_build(
+    plant: &plant::Plant,
+    path: &Path,
+    progress: bool,
+) -> Result<Schedule, ScheduleError> {
     let (grid, weights) = if path.exists() {
         let s = load(path, None)?;
         if is_current(&s) {

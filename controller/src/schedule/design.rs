@@ -28,9 +28,7 @@ use super::weights::{Formulation, Weights};
 use super::{ScheduleError, NG, NIO, NK};
 use crate::control::DESIGN_STATES;
 use crate::synthesis::statespace::block_diag;
-use crate::synthesis::{
-    hinfsyn, hinfsyn_gamma, mixsyn, GeneralizedPlant, HinfOptions, StateSpace,
-};
+use crate::synthesis::{hinfsyn, hinfsyn_gamma, mixsyn, GeneralizedPlant, HinfOptions, StateSpace};
 use nalgebra::DMatrix;
 use plant::eom::ix;
 use plant::linearize::LinearModel;
@@ -176,13 +174,15 @@ pub fn input_channel_plant(
     let a = {
         let mut a = block_diag(&block_diag(&g.a, &w1.a), &w3.a);
         a.view_mut((ng, 0), (n1, ng)).copy_from(&(-&w1.b * &g.c));
-        a.view_mut((ng + n1, 0), (n3, ng)).copy_from(&(&w3.b * &g.c));
+        a.view_mut((ng + n1, 0), (n3, ng))
+            .copy_from(&(&w3.b * &g.c));
         a
     };
     let mut b = DMatrix::zeros(n, nin);
     b.view_mut((0, 0), (ng, nin)).copy_from(&(&g.b * &mug));
     b.view_mut((ng, 0), (n1, nin)).copy_from(&(&w1.b * &de));
-    b.view_mut((ng + n1, 0), (n3, nin)).copy_from(&(&w3.b * &dyg));
+    b.view_mut((ng + n1, 0), (n3, nin))
+        .copy_from(&(&w3.b * &dyg));
     let (q1, q2, q3) = (w1.noutputs(), w2.noutputs(), w3.noutputs());
     let p = q1 + q2 + q3 + ny;
     let mut c = DMatrix::zeros(p, n);
@@ -243,7 +243,10 @@ pub fn synthesize_at(
 }
 
 /// gamma_opt of one generalized plant (bisection to `rtol`).
-pub fn gamma_opt(gp: &GeneralizedPlant, rtol: f64) -> Result<f64, crate::synthesis::SynthesisError> {
+pub fn gamma_opt(
+    gp: &GeneralizedPlant,
+    rtol: f64,
+) -> Result<f64, crate::synthesis::SynthesisError> {
     let o = HinfOptions {
         rtol,
         backoff: 1.0,

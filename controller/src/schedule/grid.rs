@@ -17,15 +17,16 @@ pub struct Grid {
 
 /// `start, start + step, ..., stop` (inclusive, rounded to the step).
 pub fn range(start: f64, stop: f64, step: f64) -> Result<Vec<f64>, ScheduleError> {
-    if !(start.is_finite() && stop.is_finite() && step.is_finite() && step > 0.0 && stop >= start)
-    {
+    if !(start.is_finite() && stop.is_finite() && step.is_finite() && step > 0.0 && stop >= start) {
         return Err(ScheduleError::Grid(format!(
             "bad range {start}:{stop}:{step} (need start <= stop and step > 0)"
         )));
     }
     let n = ((stop - start) / step + 1e-9).floor() as usize + 1;
     if n > 10_000 {
-        return Err(ScheduleError::Grid(format!("range {start}:{stop}:{step} has {n} sites")));
+        return Err(ScheduleError::Grid(format!(
+            "range {start}:{stop}:{step} has {n} sites"
+        )));
     }
     // Round to 9 decimals so 4.9 + 0.1 k is the f64 nearest 5.0, 5.1, ... (prints and
     // hashes as written).

@@ -104,10 +104,20 @@ impl Interpolator {
     }
 
     /// Evaluates at `(mach, weight_lb, alt_ft)`, clamped into the envelope. No allocation.
-    pub fn eval_into(&self, mach: f64, weight_lb: f64, alt_ft: f64, out: &mut NodeMatrices) -> SchedulePoint {
+    pub fn eval_into(
+        &self,
+        mach: f64,
+        weight_lb: f64,
+        alt_ft: f64,
+        out: &mut NodeMatrices,
+    ) -> SchedulePoint {
         let (p, clamped) = self.grid.clamp(mach, weight_lb, alt_ft);
         let axes = self.a[0].axes();
-        let w: [AxisWeights; 3] = [axes[0].weights(p[0]), axes[1].weights(p[1]), axes[2].weights(p[2])];
+        let w: [AxisWeights; 3] = [
+            axes[0].weights(p[0]),
+            axes[1].weights(p[1]),
+            axes[2].weights(p[2]),
+        ];
         for i in 0..NK {
             for j in 0..NK {
                 out.a[(i, j)] = self.a[i * NK + j].eval_weights(&w);

@@ -10,6 +10,11 @@
 //! margins and single-channel gain changes on and between the nodes). [`search`] is the
 //! Monte Carlo weight search of section 5.3.
 
+// `!(x < tol)` is deliberate: a NaN must fail every acceptance test.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Index loops mirror the matrix formulas.
+#![allow(clippy::needless_range_loop)]
+
 pub mod artifact;
 pub mod design;
 pub mod grid;

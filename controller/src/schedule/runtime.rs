@@ -104,7 +104,10 @@ impl HinfSchedule {
 
     /// Gamma of the node nearest the last scheduling point.
     pub fn nearest_gamma(&self) -> f64 {
-        self.node_gamma.get(self.point.nearest).copied().unwrap_or(self.gamma)
+        self.node_gamma
+            .get(self.point.nearest)
+            .copied()
+            .unwrap_or(self.gamma)
     }
 
     /// The last scheduling point (clamped) and whether it was clamped.
@@ -154,7 +157,9 @@ impl Controller for HinfSchedule {
 
     fn step(&mut self, m: &Measurement, r: &InnerLoopRef, dt_s: f64) -> SurfaceCommand {
         let t0 = std::time::Instant::now();
-        self.point = self.interp.eval_into(m.mach, m.weight_lb, m.alt_ft, &mut self.m);
+        self.point = self
+            .interp
+            .eval_into(m.mach, m.weight_lb, m.alt_ft, &mut self.m);
         let y = [m.phi_rad, m.theta_rad, m.beta_rad, m.mach];
         let rf = [r.phi_ref_rad, r.theta_ref_rad, r.beta_ref_rad, r.mach_ref];
         let e = SVector::<f64, NIO>::from_fn(|i, _| (rf[i] - y[i]) / self.output_scale[i]);
@@ -163,11 +168,17 @@ impl Controller for HinfSchedule {
         } else {
             health::OK
         };
-        let dt = if dt_s.is_finite() && dt_s > 0.0 { dt_s } else { 0.0 };
+        let dt = if dt_s.is_finite() && dt_s > 0.0 {
+            dt_s
+        } else {
+            0.0
+        };
         let out = Self::tustin_step(&self.m.a, &self.m.b, &self.m.c, &mut self.x, &e, dt);
         let mut raw = self.m.trim_u;
         match out {
-            Some(du) if du.iter().all(|v| v.is_finite()) && self.x.iter().all(|v| v.is_finite()) => {
+            Some(du)
+                if du.iter().all(|v| v.is_finite()) && self.x.iter().all(|v| v.is_finite()) =>
+            {
                 for i in 0..4 {
                     raw[i] += self.input_scale[i] * du[i];
                 }

@@ -192,7 +192,11 @@ pub fn step_cost(g: &crate::synthesis::StateSpace, k: &NodeMatrices, o: &SearchO
             }
         }
         for i in 0..NIO {
-            let (ideal, c) = if i == j { (1.0, o.cost.0) } else { (0.0, o.cost.1) };
+            let (ideal, c) = if i == j {
+                (1.0, o.cost.0)
+            } else {
+                (0.0, o.cost.1)
+            };
             cost += (mean[i] - ideal).abs() * c;
         }
         t_settle = t_settle.max(last_out);

@@ -120,7 +120,12 @@ pub fn abscissa(a: &DMatrix<f64>) -> (f64, f64) {
     (worst, alt)
 }
 
-fn freq(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>, w: f64) -> Option<DMatrix<Complex<f64>>> {
+fn freq(
+    a: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    c: &DMatrix<f64>,
+    w: f64,
+) -> Option<DMatrix<Complex<f64>>> {
     let n = a.nrows();
     let m = DMatrix::from_fn(n, n, |i, j| {
         Complex::new(-a[(i, j)], if i == j { w } else { 0.0 })
@@ -153,7 +158,9 @@ pub fn margins(g: &StateSpace, k: &NodeMatrices) -> ((f64, f64), (f64, f64)) {
         }
     };
     let n = 141;
-    let ws: Vec<f64> = (0..n).map(|i| 10f64.powf(-4.0 + 7.0 * i as f64 / (n - 1) as f64)).collect();
+    let ws: Vec<f64> = (0..n)
+        .map(|i| 10f64.powf(-4.0 + 7.0 * i as f64 / (n - 1) as f64))
+        .collect();
     let vals: Vec<(f64, f64)> = ws.iter().map(|&w| eval(w)).collect();
     let refine = |pick: &dyn Fn(&(f64, f64)) -> f64| -> (f64, f64) {
         let (mut bi, mut bv) = (0, f64::INFINITY);
@@ -177,7 +184,11 @@ pub fn margins(g: &StateSpace, k: &NodeMatrices) -> ((f64, f64), (f64, f64)) {
                 }
             }
             let step = (hi - lo) / m as f64;
-            let c = if bj == 0 { best.1.ln() } else { lo + step * bj as f64 };
+            let c = if bj == 0 {
+                best.1.ln()
+            } else {
+                lo + step * bj as f64
+            };
             lo = c - step;
             hi = c + step;
         }
@@ -187,7 +198,13 @@ pub fn margins(g: &StateSpace, k: &NodeMatrices) -> ((f64, f64), (f64, f64)) {
 }
 
 /// Checks one point with the interpolated controller `k` and design model `dm`.
-pub fn check(dm: &DesignModel, k: &NodeMatrices, at: [f64; 3], on_node: bool, gamma: f64) -> PointReport {
+pub fn check(
+    dm: &DesignModel,
+    k: &NodeMatrices,
+    at: [f64; 3],
+    on_node: bool,
+    gamma: f64,
+) -> PointReport {
     let g = &dm.g_true;
     let (abs, alt) = abscissa(&closed_loop(g, k, &[1.0; 4]));
     let (im, om) = margins(g, k);
@@ -198,7 +215,14 @@ pub fn check(dm: &DesignModel, k: &NodeMatrices, at: [f64; 3], on_node: bool, ga
             gains[ch] = f;
             let (a, _) = abscissa(&closed_loop(g, k, &gains));
             if a > ga.0 {
-                ga = (a, if sgn > 0 { ch as i32 + 1 } else { -(ch as i32) - 1 });
+                ga = (
+                    a,
+                    if sgn > 0 {
+                        ch as i32 + 1
+                    } else {
+                        -(ch as i32) - 1
+                    },
+                );
             }
         }
     }
@@ -256,7 +280,11 @@ pub fn random_points(s: &Schedule, n: usize, seed: u64) -> Vec<[f64; 3]> {
 }
 
 /// Verifies a schedule at its nodes and at random off-node points (in parallel).
-pub fn verify(plant: &Plant, s: &Schedule, opts: &VerifyOptions) -> Result<Vec<PointReport>, ScheduleError> {
+pub fn verify(
+    plant: &Plant,
+    s: &Schedule,
+    opts: &VerifyOptions,
+) -> Result<Vec<PointReport>, ScheduleError> {
     let interp = Interpolator::new(s)?;
     let mut pts: Vec<([f64; 3], bool)> = Vec::new();
     if opts.nodes {
@@ -285,7 +313,12 @@ pub fn verify(plant: &Plant, s: &Schedule, opts: &VerifyOptions) -> Result<Vec<P
 
 /// Checks a fixed controller (one node's, not interpolated) at other points: the
 /// frozen-controller experiment.
-pub fn frozen(plant: &Plant, s: &Schedule, node: usize, points: &[[f64; 3]]) -> Result<Vec<PointReport>, ScheduleError> {
+pub fn frozen(
+    plant: &Plant,
+    s: &Schedule,
+    node: usize,
+    points: &[[f64; 3]],
+) -> Result<Vec<PointReport>, ScheduleError> {
     let n = &s.nodes[node];
     let kss = n.controller();
     let k = NodeMatrices {
@@ -393,7 +426,12 @@ impl std::fmt::Display for Summary {
         let chan = |c: i32| {
             let names = ["aileron", "elevator", "rudder", "ER"];
             let i = (c.unsigned_abs() as usize).saturating_sub(1).min(3);
-            format!("{} {}{:.0} %", names[i], if c > 0 { "+" } else { "-" }, GAIN_CHANGE * 100.0)
+            format!(
+                "{} {}{:.0} %",
+                names[i],
+                if c > 0 { "+" } else { "-" },
+                GAIN_CHANGE * 100.0
+            )
         };
         writeln!(
             f,
@@ -401,7 +439,12 @@ impl std::fmt::Display for Summary {
             self.counts.0, self.counts.1, self.failed.0, self.failed.1, self.unstable.0, self.unstable.1
         )?;
         let w = &self.worst_abscissa;
-        writeln!(f, "worst closed-loop real part: {:.3e} at {}", w.abscissa, at(w))?;
+        writeln!(
+            f,
+            "worst closed-loop real part: {:.3e} at {}",
+            w.abscissa,
+            at(w)
+        )?;
         let w = &self.worst_input;
         writeln!(
             f,

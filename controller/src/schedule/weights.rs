@@ -142,7 +142,10 @@ impl Weights {
             for (n, f) in [("w1", &c.w1), ("w3", &c.w3)] {
                 for (p, v) in [("gain", f.gain), ("zero", f.zero), ("pole", f.pole)] {
                     if !(v.is_finite() && v > 0.0) {
-                        return bad(format!("channels[{i}].{n}.{p}"), "must be positive and finite");
+                        return bad(
+                            format!("channels[{i}].{n}.{p}"),
+                            "must be positive and finite",
+                        );
                     }
                 }
             }
@@ -201,12 +204,14 @@ pub const DEFAULT_WEIGHTS_TOML: &str = include_str!("../../../configs/weights/de
 
 /// The shipped default weights.
 pub fn default_weights() -> Weights {
-    Weights::from_toml(DEFAULT_WEIGHTS_TOML, "configs/weights/default.toml")
-        .unwrap_or_else(|e| unreachable!("the embedded default weights are valid (a test checks): {e}"))
+    Weights::from_toml(DEFAULT_WEIGHTS_TOML, "configs/weights/default.toml").unwrap_or_else(|e| {
+        unreachable!("the embedded default weights are valid (a test checks): {e}")
+    })
 }
 
 /// The thesis-style (three-block) weights.
 pub fn thesis_weights() -> Weights {
-    Weights::from_toml(THESIS_WEIGHTS_TOML, "configs/weights/thesis.toml")
-        .unwrap_or_else(|e| unreachable!("the embedded thesis weights are valid (a test checks): {e}"))
+    Weights::from_toml(THESIS_WEIGHTS_TOML, "configs/weights/thesis.toml").unwrap_or_else(|e| {
+        unreachable!("the embedded thesis weights are valid (a test checks): {e}")
+    })
 }

@@ -78,6 +78,25 @@ pub enum DesignCommand {
         #[arg(long, default_value_t = 80_000.0)]
         alt: f64,
     },
+    /// Write one node's design model and weights as a case file (shared/hinf-cases format,
+    /// plus the generalized plant under "P"), e.g. for scripts/slycot_baseline.py.
+    ExportCase {
+        /// Weights file (default: the embedded default).
+        #[arg(long)]
+        weights: Option<PathBuf>,
+        /// Mach.
+        #[arg(long, default_value_t = 6.0)]
+        mach: f64,
+        /// Weight, lb.
+        #[arg(long, default_value_t = 195_000.0)]
+        weight: f64,
+        /// Altitude, ft.
+        #[arg(long, default_value_t = 80_000.0)]
+        alt: f64,
+        /// Output JSON.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Monte Carlo weight search (section 5.3, Figure 27) on a hard node.
     SearchWeights {
         /// Candidates to draw.
@@ -244,6 +263,47 @@ pub fn run(c: &DesignCommand) -> anyhow::Result<()> {
                     if x.stable() { "yes" } else { "NO" }
                 );
             }
+            Ok(())
+        }
+        DesignCommand::ExportCase {
+            weights,
+            mach,
+            weight,
+            alt,
+            out,
+        } => {
+            let w = load_weights(weights)?;
+            let p = plant()?;
+            let dm =
+                controller::schedule::design::design_model(&p, *mach, *weight, *alt, &w, None)?;
+            let gp = controller::schedule::design::generalized_plant(&dm.g, &w)?;
+            let m = |x: &nalgebra::DMatrix<f64>| {
+                serde_json::Value::Array(
+                    (0..x.nrows())
+                        .map(|i| (0..x.ncols()).map(|j| x[(i, j)]).collect::<Vec<_>>().into())
+                        .collect(),
+                )
+            };
+            let tf = |f: &controller::schedule::weights::FirstOrder| {
+                let t = f.tf();
+                serde_json::json!({"num": t.num, "den": t.den})
+            };
+            let v = serde_json::json!({
+                "name": format!("ghv_m{mach}_w{weight}_h{alt}_{}", w.name),
+                "description": format!("GHV design model (scaled, altitude shift {}) at Mach {mach}, {weight} lb, {alt} ft; weights `{}` ({:?}); P is the generalized plant the schedule synthesizes", controller::schedule::design::INTEGRATOR_SHIFT, w.name, w.formulation),
+                "G": {"A": m(&dm.g.a), "B": m(&dm.g.b), "C": m(&dm.g.c), "D": m(&dm.g.d)},
+                "W1": w.channels.iter().map(|c| tf(&c.w1)).collect::<Vec<_>>(),
+                "W2": w.channels.iter().map(|c| serde_json::json!({"num": [c.w2], "den": [1.0]})).collect::<Vec<_>>(),
+                "W3": w.channels.iter().map(|c| tf(&c.w3)).collect::<Vec<_>>(),
+                "P": {"A": m(&gp.p.a), "B": m(&gp.p.b), "C": m(&gp.p.c), "D": m(&gp.p.d), "nmeas": gp.nmeas, "ncon": gp.ncon},
+            });
+            std::fs::write(out, serde_json::to_string_pretty(&v)?)
+                .with_context(|| out.display().to_string())?;
+            println!(
+                "{}: {}",
+                out.display(),
+                v["description"].as_str().unwrap_or("")
+            );
             Ok(())
         }
         DesignCommand::SearchWeights {
