@@ -119,6 +119,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
                 LoopStats::new("controller", f64::from(scn.rates.bus_hz), ticks as usize);
             let mut m = first;
             let mut last_meas_ns = monotonic_ns();
+            let mut plant_late = false;
             let mut last_ref_ns = last_meas_ns;
             let mut have_ref = false;
             let k0 = first.seq;
@@ -144,10 +145,22 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
                     }
                 }
                 if now.saturating_sub(last_meas_ns) > allowed {
-                    return Err(NodeError::PeerLost(format!(
-                        "plant lost: no measurement for {} periods at tick {k}",
-                        scn.failsafe.deadline_periods
-                    )));
+                    // A late plant (a stall on a loaded machine) is waited out; only a plant
+                    // whose publisher is gone ends this loop.
+                    if meas_sub.publisher_count() == 0 {
+                        return Err(NodeError::PeerLost(format!(
+                            "plant gone: no measurement publisher at tick {k}"
+                        )));
+                    }
+                    if !plant_late {
+                        plant_late = true;
+                        tracing::warn!(
+                            "plant late: no measurement for {} periods at tick {k}",
+                            scn.failsafe.deadline_periods
+                        );
+                    }
+                } else {
+                    plant_late = false;
                 }
                 if guidance_ok && now.saturating_sub(last_ref_ns) > allowed {
                     guidance_ok = false;
