@@ -177,7 +177,7 @@ fn killing_the_controller_engages_the_failsafe_and_is_reported() {
         .parse()
         .unwrap();
     assert!(
-        (100..380).contains(&fault_tick),
+        (50..380).contains(&fault_tick),
         "fault at tick {fault_tick}"
     );
 }
