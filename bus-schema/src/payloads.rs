@@ -525,6 +525,17 @@ bus_payload! {
     }
 }
 
+bus_payload! {
+    /// The recorder's progress: everything up to `recorded_plant_seq` is in the log.
+    pub struct RecorderProgress as "RecorderProgress", version SCHEMA_VERSION, service services::RECORDER_PROGRESS;
+    {
+        /// `seq` of the newest PlantState written to the log.
+        pub recorded_plant_seq: u64 => "-",
+        /// Samples lost to full queues so far (0 in a healthy run).
+        pub missed: u64 => "-",
+    }
+}
+
 /// Capacity of [`Fault::text`] in bytes.
 pub const FAULT_TEXT_LEN: usize = 48;
 

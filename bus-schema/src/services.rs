@@ -68,7 +68,21 @@ pub struct ServiceSpec {
     pub history: usize,
 }
 
+/// Largest per-subscriber queue a service allows: sized for the recorder, which must keep
+/// every sample while it compresses; a lockstep plant stays within
+/// [`RECORDER_MAX_LAG_TICKS`] of it, half this queue.
+pub const RECORDER_BUFFER: usize = 8192;
+
 impl ServiceSpec {
+    /// `subscriber_max_buffer_size` of the service: room for a recorder-sized queue.
+    pub const fn max_queue(&self) -> usize {
+        if self.subscriber_buffer > RECORDER_BUFFER {
+            self.subscriber_buffer
+        } else {
+            RECORDER_BUFFER
+        }
+    }
+
     /// Full iceoryx2 service name under `prefix`.
     pub fn service_name(&self, prefix: &str) -> String {
         format!("{prefix}/{}", self.topic)
@@ -168,6 +182,22 @@ pub const FAULT: ServiceSpec = ServiceSpec {
     history: 0,
 };
 
+/// How far the recorder has got (recorder -> plant). In lockstep the plant lets itself run
+/// at most [`RECORDER_MAX_LAG_TICKS`] ticks ahead of it, so the recorder's queues never
+/// overflow however fast the loop is.
+pub const RECORDER_PROGRESS: ServiceSpec = ServiceSpec {
+    topic: "recorder_progress",
+    kind: ServiceKind::Telemetry,
+    rate_hz: 0,
+    max_publishers: 1,
+    max_subscribers: 8,
+    subscriber_buffer: 4,
+    history: 1,
+};
+
+/// Ticks a lockstep plant may run ahead of the recorder's progress (half its queue).
+pub const RECORDER_MAX_LAG_TICKS: u64 = 4096;
+
 /// Every service, in README order.
 pub const ALL: &[ServiceSpec] = &[
     PLANT_STATE,
@@ -178,6 +208,7 @@ pub const ALL: &[ServiceSpec] = &[
     CONTROLLER_STATUS,
     HEARTBEAT,
     FAULT,
+    RECORDER_PROGRESS,
 ];
 
 #[cfg(test)]

@@ -198,10 +198,7 @@ impl BusError {
     }
 }
 
-/// Largest per-subscriber queue a service allows: sized for the recorder, which must keep
-/// every sample of a lockstep run while it compresses (about 80 s of bus traffic at 100 Hz
-/// per topic, far more than a lockstep burst between its drains).
-pub const RECORDER_BUFFER: usize = 8192;
+pub use crate::services::RECORDER_BUFFER;
 
 /// A bus endpoint: one iceoryx2 node plus the service-name prefix.
 ///
@@ -309,7 +306,7 @@ impl Bus {
                 .publish_subscribe::<T>()
                 .max_publishers(spec.max_publishers)
                 .max_subscribers(spec.max_subscribers)
-                .subscriber_max_buffer_size(spec.subscriber_buffer.max(RECORDER_BUFFER))
+                .subscriber_max_buffer_size(spec.max_queue())
                 .history_size(spec.history)
                 // Newest data wins: a slow reader must never stall the 1 kHz plant.
                 .enable_safe_overflow(true)
@@ -452,7 +449,10 @@ impl Bus {
 
     /// Opens a subscriber that queues up to `buffer` samples (at most [`RECORDER_BUFFER`]):
     /// the recorder's, which must absorb bursts without losing a sample.
-    pub fn subscriber_with_buffer<T: BusPayload>(&self, buffer: usize) -> Result<BusSubscriber<T>, BusError> {
+    pub fn subscriber_with_buffer<T: BusPayload>(
+        &self,
+        buffer: usize,
+    ) -> Result<BusSubscriber<T>, BusError> {
         let spec = T::SERVICE;
         let (ps, full) = self.open_pubsub::<T>()?;
         // Listener first: a sample published between the two creations then still wakes us
@@ -464,7 +464,7 @@ impl Bus {
             .map_err(|e| BusError::iox(&full, "create listener", e))?;
         let subscriber = ps
             .subscriber_builder()
-            .buffer_size(buffer.clamp(1, spec.subscriber_buffer.max(RECORDER_BUFFER)))
+            .buffer_size(buffer.clamp(1, spec.max_queue()))
             .create()
             .map_err(|e| BusError::iox(&full, "create subscriber", e))?;
         Ok(BusSubscriber {
@@ -783,4 +783,45 @@ pub fn cleanup_dead_nodes(config: &Config, timeout: Duration) -> Result<CleanupR
         }
     }
     Ok(report)
+}
+
+/// Keeps a lockstep publisher within [`crate::services::RECORDER_MAX_LAG_TICKS`] of the
+/// recorder, so the recorder's queues cannot overflow however fast the loop runs.
+pub struct RecorderGate {
+    progress: BusSubscriber<crate::RecorderProgress>,
+    acked: Option<u64>,
+}
+
+impl RecorderGate {
+    /// Subscribes to the recorder's progress.
+    pub fn new(bus: &Bus) -> Result<Self, BusError> {
+        Ok(Self {
+            progress: bus.subscriber::<crate::RecorderProgress>()?,
+            acked: None,
+        })
+    }
+
+    /// Blocks (event-driven) until publishing tick `seq` keeps within the allowed lag; gives
+    /// up after `timeout` and returns false (the recorder is gone or stuck).
+    pub fn wait_room(&mut self, seq: u64, timeout: Duration) -> Result<bool, BusError> {
+        let lag = crate::services::RECORDER_MAX_LAG_TICKS;
+        let room = |a: Option<u64>| seq < lag || a.is_some_and(|a| a + lag >= seq);
+        if let Some(p) = self.progress.latest()? {
+            self.acked = Some(p.recorded_plant_seq);
+        }
+        if room(self.acked) {
+            return Ok(true);
+        }
+        match self
+            .progress
+            .wait_for(timeout, |p| room(Some(p.recorded_plant_seq)))
+        {
+            Ok(Some(p)) => {
+                self.acked = Some(p.recorded_plant_seq);
+                Ok(true)
+            }
+            Ok(None) | Err(BusError::PublisherGone { .. }) => Ok(false),
+            Err(e) => Err(e),
+        }
+    }
 }

@@ -290,7 +290,7 @@ fn command_service_created_with_several_publishers_is_refused() {
         .service_builder(&name)
         .publish_subscribe::<SurfaceCommand>()
         .max_publishers(4)
-        .subscriber_max_buffer_size(services::SURFACE_CMD.subscriber_buffer)
+        .subscriber_max_buffer_size(services::SURFACE_CMD.max_queue())
         .enable_safe_overflow(true)
         .create()
         .expect("rogue service");

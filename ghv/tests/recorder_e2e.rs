@@ -18,18 +18,41 @@ fn tmp(name: &str) -> PathBuf {
     d.join(name)
 }
 
-fn start_recorder(prefix: &str, out: &Path) -> Child {
+/// Kills the recorder if a test panics before stopping it.
+struct Recorder(Child);
+
+impl Drop for Recorder {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn start_recorder(prefix: &str, out: &Path) -> Recorder {
     let mut child = Command::new(env!("CARGO_BIN_EXE_ghv-recorder"))
         .args(["--prefix", prefix, "--out", out.to_str().unwrap()])
         .stderr(Stdio::piped())
         .spawn()
         .expect("start ghv-recorder");
     let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
-    let first = lines.next().expect("recorder output").unwrap();
-    assert!(first.contains("recorder ready"), "{first}");
+    let mut seen = Vec::new();
+    loop {
+        let line = lines
+            .next()
+            .unwrap_or_else(|| panic!("recorder exited before it was ready: {seen:?}"))
+            .unwrap();
+        if line.contains("recorder ready") {
+            break;
+        }
+        seen.push(line);
+    }
     // Keep draining its stderr so it never blocks on a full pipe.
-    std::thread::spawn(move || for _ in lines.by_ref() {});
-    child
+    std::thread::spawn(move || {
+        for l in lines.map_while(Result::ok) {
+            eprintln!("[recorder] {l}");
+        }
+    });
+    Recorder(child)
 }
 
 /// Publishes `secs` of a real flight (in-process plant + LQR) tick by tick; returns counts.
@@ -52,7 +75,14 @@ fn publish_flight(prefix: &str, secs: f64) -> Vec<(&'static str, u64)> {
         ..Default::default()
     })
     .unwrap();
+    // Lockstep publishers respect the recorder's progress, as the plant process does.
+    let mut gate = bus_schema::transport::RecorderGate::new(&bus).unwrap();
     for _ in 0..ticks {
+        assert!(
+            gate.wait_room(s.plant.seq(), Duration::from_secs(10))
+                .unwrap(),
+            "recorder stopped acknowledging"
+        );
         let truth = s.plant.truth();
         let meas = Measurement::from_truth(&truth);
         let (_, r) = s.guidance.step(&meas, 0.01);
@@ -133,8 +163,8 @@ fn a_700_s_flight_is_recorded_completely_and_decodes_independently() {
     let mut rec = start_recorder(&prefix, &log);
     let expected = publish_flight(&prefix, 700.0);
     wait_until_file_settles(&log);
-    unsafe { libc::kill(rec.id() as i32, libc::SIGTERM) };
-    let status = rec.wait().unwrap();
+    unsafe { libc::kill(rec.0.id() as i32, libc::SIGTERM) };
+    let status = rec.0.wait().unwrap();
     assert!(
         status.success(),
         "recorder reported lost samples or failed: {status:?}"
@@ -168,8 +198,8 @@ fn a_killed_recorder_loses_at_most_one_second() {
     let mut rec = start_recorder(&prefix, &log);
     publish_flight(&prefix, 20.0);
     wait_until_file_settles(&log);
-    unsafe { libc::kill(rec.id() as i32, libc::SIGKILL) };
-    rec.wait().unwrap();
+    unsafe { libc::kill(rec.0.id() as i32, libc::SIGKILL) };
+    rec.0.wait().unwrap();
     // The file has no summary: info refuses it with a hint, recover rewrites it.
     let e = recorder::tools::info(&log).unwrap_err().to_string();
     assert!(

@@ -8,7 +8,7 @@ use bus_schema::iceoryx2::prelude::*;
 use bus_schema::transport::{Bus, BusError, BusSubscriber, RECORDER_BUFFER};
 use bus_schema::{
     severity, BusPayload, ControllerStatus, Fault, GuidanceCommand, Heartbeat, InnerLoopRef,
-    Measurement, PlantState, SurfaceCommand,
+    Measurement, PlantState, RecorderProgress, SurfaceCommand,
 };
 use std::cell::Cell;
 use std::collections::BTreeMap;
@@ -162,13 +162,38 @@ pub fn record(
         })?;
         Ok(n)
     };
+    let progress = bus.publisher::<RecorderProgress>()?;
+    let mut acked: Option<u64> = None;
+    let mut last_idle_flush = std::time::Instant::now();
     while !stop.load(Ordering::Relaxed) {
         ws.wait_and_process_once_with_timeout(
             |_| CallbackProgression::Stop,
             Duration::from_millis(100),
         )
         .map_err(|e| NodeError::Wait(format!("{e:?}")))?;
-        drain_all(&mut rec)?;
+        // Quiet bus: put what is buffered on disk, but at most every 200 ms of wall time so
+        // a bursty lockstep run is not cut into tiny chunks.
+        if drain_all(&mut rec)? == 0 && last_idle_flush.elapsed() > Duration::from_millis(200) {
+            rec.flush_if_dirty()?;
+            last_idle_flush = std::time::Instant::now();
+        }
+        // Tell a lockstep plant how far it may run ahead (see RecorderGate).
+        if plant.last_seq.get() != acked {
+            acked = plant.last_seq.get();
+            if let Some(seq) = acked {
+                let missed = plant.missed.get()
+                    + meas.missed.get()
+                    + iref.missed.get()
+                    + scmd.missed.get()
+                    + stat.missed.get()
+                    + gcmd.missed.get();
+                progress.publish(&RecorderProgress {
+                    recorded_plant_seq: seq,
+                    missed,
+                    ..Default::default()
+                })?;
+            }
+        }
     }
     // Whatever was published before the stop request is still queued: keep it.
     while drain_all(&mut rec)? > 0 {}

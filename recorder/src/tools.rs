@@ -71,6 +71,9 @@ fn for_each_message(
     lenient: bool,
     mut f: impl FnMut(&mcap::Message<'_>),
 ) -> Result<(u64, bool), LogError> {
+    if !buf.starts_with(mcap::MAGIC) {
+        return Err(err(path, "not an MCAP file (no MCAP magic at the start)"));
+    }
     let opts = if lenient {
         enumset_ignore_end()
     } else {

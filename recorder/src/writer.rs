@@ -74,7 +74,12 @@ pub struct McapRecorder {
     counts: BTreeMap<String, u64>,
     seqs: BTreeMap<u16, u32>,
     buf: Vec<u8>,
-    last_flush_ns: u64,
+    /// Per channel: newest log time written, and newest log time already flushed. A flush
+    /// happens when any channel runs a flush interval past its own flushed time, so no
+    /// channel can lose more than one interval, however the drains interleave topics.
+    written_ns: BTreeMap<u16, u64>,
+    flushed_ns: BTreeMap<u16, u64>,
+    dirty: bool,
     scene_written: bool,
 }
 
@@ -105,7 +110,9 @@ impl McapRecorder {
             counts: BTreeMap::new(),
             seqs: BTreeMap::new(),
             buf: Vec::with_capacity(1024),
-            last_flush_ns: 0,
+            written_ns: BTreeMap::new(),
+            flushed_ns: BTreeMap::new(),
+            dirty: false,
             scene_written: false,
         })
     }
@@ -162,9 +169,12 @@ impl McapRecorder {
                 *c += 1;
             }
         }
-        if time_ns >= self.last_flush_ns + self.cfg.flush_interval_ns {
+        self.dirty = true;
+        let w = self.written_ns.entry(cid).or_insert(time_ns);
+        *w = (*w).max(time_ns);
+        let flushed = *self.flushed_ns.entry(cid).or_insert(time_ns);
+        if time_ns >= flushed + self.cfg.flush_interval_ns {
             self.flush()?;
-            self.last_flush_ns = time_ns;
         }
         Ok(())
     }
@@ -268,7 +278,19 @@ impl McapRecorder {
 
     /// Closes the current chunk and flushes it to the OS.
     pub fn flush(&mut self) -> Result<(), RecordError> {
-        self.w.flush().map_err(|e| self.err(e))
+        self.w.flush().map_err(|e| self.err(e))?;
+        self.flushed_ns.clone_from(&self.written_ns);
+        self.dirty = false;
+        Ok(())
+    }
+
+    /// Flushes if anything was written since the last flush (the recorder calls this when
+    /// the bus goes quiet, so an idle or finished run sits safely on disk).
+    pub fn flush_if_dirty(&mut self) -> Result<(), RecordError> {
+        if self.dirty {
+            self.flush()?;
+        }
+        Ok(())
     }
 
     /// Messages written per topic so far.
