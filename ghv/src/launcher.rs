@@ -41,7 +41,7 @@ pub struct LaunchOptions {
 /// How one process ended.
 #[derive(Debug, Clone)]
 pub struct ChildOutcome {
-    /// Role name (`plant`, `controller`, `guidance`).
+    /// Role name (`recorder`, `plant`, `controller`, `guidance`).
     pub role: &'static str,
     /// OS process id.
     pub pid: u32,
@@ -275,7 +275,9 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
         Mode::Lockstep => "lockstep",
         Mode::Realtime => "realtime",
     };
-    let roles: [(&'static str, u64); 3] = [
+    // The recorder first, so it is subscribed to everything before anyone publishes.
+    let roles: [(&'static str, u64); 4] = [
+        ("recorder", role::RECORDER),
         ("guidance", role::GUIDANCE),
         ("controller", role::CONTROLLER),
         ("plant", role::PLANT),
@@ -289,11 +291,15 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
         if let Some(f) = &opts.scenario_file {
             cmd.arg("--config").arg(f);
         }
-        cmd.args(["--mode", mode, "--controller", &scn.controller])
-            .args(["--prefix", &opts.prefix])
-            .arg("--out")
-            .arg(&opts.out)
-            .stdin(Stdio::null())
+        cmd.args(["--prefix", &opts.prefix]);
+        if *name == "recorder" {
+            cmd.arg("--out").arg(opts.out.join("run.mcap"));
+        } else {
+            cmd.args(["--mode", mode, "--controller", &scn.controller])
+                .arg("--out")
+                .arg(&opts.out);
+        }
+        cmd.stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             // Own process group: a terminal's Ctrl-C reaches only the launcher, which then
@@ -301,7 +307,7 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
             .process_group(0)
             .kill_on_drop(true);
         if *name == "plant" {
-            cmd.arg("--wait-start");
+            cmd.args(["--wait-start", "--recorder"]);
         }
         let mut child = match cmd.spawn() {
             Ok(c) => c,
@@ -389,6 +395,14 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
                 if slots[i].role == "plant" {
                     if let Some(t) = started_at {
                         wall_s = t.elapsed().as_secs_f64();
+                    }
+                }
+                // Once plant, controller and guidance are gone, nothing more will be
+                // published: let the recorder drain its queues and finalize the log.
+                let flying = slots.iter().filter(|s| s.role != "recorder" && s.status.is_none()).count();
+                if flying == 0 {
+                    for s in slots.iter().filter(|s| s.role == "recorder" && s.status.is_none()) {
+                        send_signal(s.pid, libc::SIGTERM);
                     }
                 }
                 if started_at.is_none() && int_deadline.is_none() && kill_deadline.is_none() {

@@ -87,7 +87,8 @@ pub fn record(
     let mut rec = McapRecorder::create(out, cfg)?;
     let plant = Tap::<PlantState>::new(bus, true)?;
     let meas = Tap::<Measurement>::new(bus, true)?;
-    let gcmd = Tap::<GuidanceCommand>::new(bus, true)?;
+    // Guidance commands change at the outer-loop rate, a fraction of the ticks: no gap check.
+    let gcmd = Tap::<GuidanceCommand>::new(bus, false)?;
     let iref = Tap::<InnerLoopRef>::new(bus, true)?;
     let scmd = Tap::<SurfaceCommand>::new(bus, true)?;
     let stat = Tap::<ControllerStatus>::new(bus, true)?;
@@ -163,6 +164,18 @@ pub fn record(
         Ok(n)
     };
     let progress = bus.publisher::<RecorderProgress>()?;
+    // Every subscription exists now: announce it, so a launcher may start the clock.
+    let hb_pub = bus.publisher::<Heartbeat>()?;
+    let beat = |state: u64| {
+        hb_pub.publish(&Heartbeat {
+            role: bus_schema::role::RECORDER,
+            pid: u64::from(std::process::id()),
+            state,
+            schema_version: u64::from(bus_schema::SCHEMA_VERSION),
+            ..Default::default()
+        })
+    };
+    beat(bus_schema::hb_state::RUNNING)?;
     let mut acked: Option<u64> = None;
     let mut last_idle_flush = std::time::Instant::now();
     while !stop.load(Ordering::Relaxed) {
@@ -217,6 +230,7 @@ pub fn record(
             &format!("{total_missed} samples lost to full queues: {missed:?}"),
         )?;
     }
+    let _ = beat(bus_schema::hb_state::STOPPING);
     let counts = rec.finish()?;
     Ok(RecordSummary { counts, missed })
 }

@@ -28,6 +28,9 @@ pub const FAULT_CONTROLLER_LOST: u64 = 1;
 /// Fault code: the guidance stopped publishing inner-loop references (raised by the controller).
 pub const FAULT_GUIDANCE_LOST: u64 = 2;
 
+/// Fault code: the recorder stopped acknowledging its progress (raised by the plant).
+pub const FAULT_RECORDER_LOST: u64 = 3;
+
 /// Exit code of a node stopped by SIGINT/SIGTERM (128 + SIGINT, the shell convention).
 pub const EXIT_INTERRUPTED: u8 = 130;
 
@@ -53,6 +56,10 @@ pub struct NodeArgs {
     /// Plant only: also wait for the supervisor's start heartbeat (set by the launcher).
     #[arg(long)]
     pub wait_start: bool,
+    /// Plant only: a recorder is running; in lockstep stay within
+    /// `RECORDER_MAX_LAG_TICKS` of its progress so it never loses a sample.
+    #[arg(long)]
+    pub recorder: bool,
     /// Seconds to wait for the peers (or the start signal) before giving up.
     #[arg(long, default_value_t = 30.0)]
     pub start_timeout_s: f64,

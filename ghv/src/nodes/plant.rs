@@ -9,10 +9,12 @@
 use super::rt::{self, LoopStats};
 use super::{
     cleanup, wait_sample, write_output, Heart, NodeArgs, NodeError, FAULT_CONTROLLER_LOST,
+    FAULT_RECORDER_LOST,
 };
 use crate::runner::{history_csv, setup, RunSetup};
 use crate::scenario::{FailsafePolicy, Mode, Scenario};
 use bus_schema::clock::monotonic_ns;
+use bus_schema::transport::RecorderGate;
 use bus_schema::{hb_state, role, Bus, BusError, BusPublisher, BusSubscriber};
 use bus_schema::{Heartbeat, Measurement, PlantState, SurfaceCommand};
 use plant::eom::Input;
@@ -45,6 +47,12 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
         cmd: bus.subscriber::<SurfaceCommand>()?,
     };
     let mut heart = Heart::new(&bus, role::PLANT)?;
+    // Subscribed before the RUNNING heartbeat, like every other port.
+    let mut gate = if args.recorder {
+        Some(RecorderGate::new(&bus)?)
+    } else {
+        None
+    };
     {
         // Dropped once the run starts: nobody would drain its listener afterwards.
         let hb_sub = bus.subscriber::<Heartbeat>()?;
@@ -63,7 +71,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     tracing::info!("clock started");
     let t0 = Instant::now();
     let r = match scn.mode {
-        Mode::Lockstep => lockstep(&mut s, &scn, &ports, &mut heart)?,
+        Mode::Lockstep => lockstep(&mut s, &scn, &ports, &mut heart, &mut gate)?,
         Mode::Realtime => realtime(&s, &scn, &ports, &mut heart)?,
     };
     let wall = t0.elapsed().as_secs_f64();
@@ -172,6 +180,7 @@ fn lockstep(
     scn: &Scenario,
     ports: &Ports,
     heart: &mut Heart,
+    gate: &mut Option<RecorderGate>,
 ) -> Result<PlantRun, NodeError> {
     let ticks = scn.ticks();
     let trim_u = *s.plant.applied();
@@ -187,6 +196,17 @@ fn lockstep(
         }
         let truth = s.plant.truth();
         let k = truth.seq;
+        if let Some(g) = gate.as_mut() {
+            if !g.wait_room(k, timeout)? {
+                heart.fault(
+                    k,
+                    truth.sim_time_ns,
+                    FAULT_RECORDER_LOST,
+                    "recorder stopped acknowledging; running on unrecorded",
+                );
+                *gate = None;
+            }
+        }
         publish_tick(ports, &truth)?;
         history.push(truth);
         heart.beat(truth.sim_time_ns)?;
