@@ -92,8 +92,19 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
         "realtime_plant.json",
         "realtime_controller.json",
         "realtime_guidance.json",
+        "run.mcap",
     ] {
         let _ = std::fs::remove_file(a.out.join(f));
+    }
+    if scn.controller == "hinf-schedule" {
+        // Build (with a progress bar) or validate the schedule once here, so the controller
+        // process only loads it and the start barrier is not spent synthesizing.
+        let plant = plant::build_plant(plant::AeroKind::Ghv, None).map_err(|e| anyhow!("{e}"))?;
+        let path = std::env::var_os(controller::schedule::SCHEDULE_ENV)
+            .map(std::path::PathBuf::from)
+            .unwrap_or_else(|| controller::schedule::DEFAULT_SCHEDULE_PATH.into());
+        controller::schedule::artifact::load_or_build(&plant, &path, true)
+            .map_err(|e| anyhow!("{e}"))?;
     }
     let prefix = a
         .prefix
