@@ -108,7 +108,9 @@ fn publish_flight(prefix: &str, secs: f64) -> Vec<(&'static str, u64)> {
         ("/inner_ref", ticks),
         ("/surface_cmd", ticks),
         ("/controller_status", ticks),
-        ("/heartbeat", 1),
+        // Ours plus the recorder's own RUNNING heartbeat (its STOPPING one comes after the
+        // final drain).
+        ("/heartbeat", 2),
         ("/fault", 1),
         ("/tf", ticks),
         ("/location", ticks),
@@ -269,4 +271,47 @@ fn log_tools_refuse_malformed_input_with_one_line() {
             "{args:?}: {err}"
         );
     }
+}
+
+#[test]
+fn ghv_run_records_every_sample_of_a_700_s_lockstep_flight() {
+    let out = tmp("run700");
+    let scn = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../configs/scenarios/bench_700s.toml"
+    );
+    let prefix = format!("ghvrecC{}", std::process::id());
+    let o = Command::new(env!("CARGO_BIN_EXE_ghv"))
+        .args([
+            "run",
+            scn,
+            "--prefix",
+            &prefix,
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let all = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(o.status.success(), "{all}");
+    assert!(all.contains("0 samples missed"), "{all}");
+    // What the processes published: the plant 70,000 answered ticks plus the final state,
+    // the others one sample per tick, guidance commands every tenth tick.
+    let expected = [
+        ("/plant_state", 70_001),
+        ("/measurement", 70_000),
+        ("/inner_ref", 70_000),
+        ("/surface_cmd", 70_000),
+        ("/controller_status", 70_000),
+        ("/guidance_cmd", 7_000),
+        ("/tf", 70_001),
+        ("/location", 70_001),
+        ("/vehicle_model", 1),
+    ];
+    let report = python_check(&out.join("run.mcap"), &expected);
+    assert!(report.contains("\"ok\": true"), "{report}");
 }

@@ -87,11 +87,13 @@ pub fn record(
     let mut rec = McapRecorder::create(out, cfg)?;
     let plant = Tap::<PlantState>::new(bus, true)?;
     let meas = Tap::<Measurement>::new(bus, true)?;
-    // Guidance commands change at the outer-loop rate, a fraction of the ticks: no gap check.
+    // Only the plant numbers its samples by tick and publishes every tick; the other
+    // topics carry the tick they answered, which a real-time peer may skip legitimately,
+    // so a gap there is no loss (their counts are checked against what was published).
     let gcmd = Tap::<GuidanceCommand>::new(bus, false)?;
-    let iref = Tap::<InnerLoopRef>::new(bus, true)?;
-    let scmd = Tap::<SurfaceCommand>::new(bus, true)?;
-    let stat = Tap::<ControllerStatus>::new(bus, true)?;
+    let iref = Tap::<InnerLoopRef>::new(bus, false)?;
+    let scmd = Tap::<SurfaceCommand>::new(bus, false)?;
+    let stat = Tap::<ControllerStatus>::new(bus, false)?;
     let hb = Tap::<Heartbeat>::new(bus, false)?;
     let fault = Tap::<Fault>::new(bus, false)?;
     let ws = WaitSetBuilder::new()

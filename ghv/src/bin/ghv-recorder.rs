@@ -67,10 +67,18 @@ fn main() -> ExitCode {
         a.prefix,
         a.out.display()
     );
+    let t0 = std::time::Instant::now();
     match node::record(&bus, &a.out, cfg, &stop) {
         Ok(s) => {
             let total: u64 = s.counts.values().sum();
             let missed: u64 = s.missed.values().sum();
+            let wall = t0.elapsed().as_secs_f64();
+            let cpu = cpu_seconds();
+            let bytes = std::fs::metadata(&a.out).map(|m| m.len()).unwrap_or(0);
+            eprintln!(
+                "recorder: cpu {cpu:.3} s over {wall:.3} s wall ({:.1} % of one core), {bytes} bytes",
+                100.0 * cpu / wall.max(1e-9)
+            );
             eprintln!(
                 "recorder: {total} messages on {} channels to {}, {missed} samples missed",
                 s.counts.len(),
@@ -89,4 +97,15 @@ fn main() -> ExitCode {
         }
         Err(e) => fail(e.to_string()),
     }
+}
+
+/// User + system CPU time of this process, s.
+fn cpu_seconds() -> f64 {
+    // SAFETY: getrusage only writes into the struct we pass.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
+        return f64::NAN;
+    }
+    let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
+    t(u.ru_utime) + t(u.ru_stime)
 }
