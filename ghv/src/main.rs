@@ -28,7 +28,7 @@ enum Command {
     /// Analyses of the plant (chapter 4 mode analysis).
     #[command(subcommand)]
     Analyze(cmd::analyze::AnalyzeCommand),
-    /// Fly a scenario (in-process today; the process set is being built).
+    /// Fly a scenario: the process set on the bus (or --in-process).
     Run(cmd::run::RunArgs),
     /// Gain-schedule design: weights, schedule build, verification.
     #[command(subcommand)]
@@ -36,6 +36,8 @@ enum Command {
     /// Log tools: info, export, recover.
     #[command(subcommand)]
     Log(cmd::log::LogCommand),
+    /// Republish a recorded flight's measurements and guidance on the bus (open-loop re-run).
+    Replay(cmd::replay::ReplayArgs),
     /// Synthesize an H-infinity mixed-sensitivity controller for a case file.
     Hinfsyn(cmd::hinfsyn::HinfsynArgs),
 }
@@ -51,6 +53,7 @@ fn main() -> ExitCode {
         Command::Run(a) => cmd::run::run(a),
         Command::Design(a) => cmd::design::run(a),
         Command::Log(a) => cmd::log::run(a),
+        Command::Replay(a) => cmd::replay::run(a),
         Command::Hinfsyn(args) => cmd::hinfsyn::run(args),
     };
     match result {

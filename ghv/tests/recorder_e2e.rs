@@ -315,3 +315,77 @@ fn ghv_run_records_every_sample_of_a_700_s_lockstep_flight() {
     let report = python_check(&out.join("run.mcap"), &expected);
     assert!(report.contains("\"ok\": true"), "{report}");
 }
+
+#[test]
+fn replay_republishes_the_recorded_measurements_on_the_recorded_clock() {
+    let out = tmp("replay_src");
+    let scn = tmp("short.toml");
+    std::fs::write(
+        &scn,
+        DEFAULT_SCENARIO.replace("duration_s = 60.0", "duration_s = 5.0"),
+    )
+    .unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_ghv"))
+        .args([
+            "run",
+            scn.to_str().unwrap(),
+            "--prefix",
+            &format!("ghvrecD{}", std::process::id()),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = out.join("run.mcap");
+    let recorded = recorder::tools::read_payloads::<Measurement>(&log).unwrap();
+    assert_eq!(recorded.len(), 500);
+    let prefix = format!("ghvrecE{}", std::process::id());
+    let bus = Bus::new("replay-listener", &prefix).unwrap();
+    let sub = bus
+        .subscriber_with_buffer::<Measurement>(bus_schema::services::RECORDER_BUFFER)
+        .unwrap();
+    let t0 = Instant::now();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_ghv"))
+        .args([
+            "replay",
+            log.to_str().unwrap(),
+            "--speed",
+            "10",
+            "--prefix",
+            &prefix,
+        ])
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Receive while the replay runs: a sample leaves with its publisher's process.
+    let mut got = Vec::new();
+    let status = loop {
+        while let Some(mut m) = sub.try_recv().unwrap() {
+            m.mono_ns = 0;
+            got.push(m);
+        }
+        if let Some(st) = child.try_wait().unwrap() {
+            break st;
+        }
+        let _ = sub.wait_event(Duration::from_millis(20));
+    };
+    let wall = t0.elapsed().as_secs_f64();
+    assert!(status.success());
+    let recorded: Vec<Measurement> = recorded
+        .into_iter()
+        .map(|mut m| {
+            m.mono_ns = 0;
+            m
+        })
+        .collect();
+    assert_eq!(got.len(), 500, "every recorded measurement republished");
+    assert_eq!(got, recorded, "republished bit for bit (wall stamps aside)");
+    // 4.99 s of flight at 10x takes about half a second.
+    assert!(wall >= 0.45, "replayed too fast: {wall} s");
+    let bad = Command::new(env!("CARGO_BIN_EXE_ghv"))
+        .args(["replay", log.to_str().unwrap(), "--speed", "0"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("--speed"));
+}

@@ -255,6 +255,40 @@ pub fn decode_fields(fields: &[FieldDesc], b: &[u8]) -> Result<Vec<Value>, Decod
         .collect())
 }
 
+/// Builds payload `T` from decoded field values (the inverse of [`encode`]).
+pub fn payload_from_values<T: BusPayload>(vals: &[Value]) -> T {
+    let mut p = T::default();
+    // SAFETY: T is a dense #[repr(C)] payload of plain numbers and byte arrays (checked by
+    // bus_payload!), so every bit pattern written below is a valid value of its field.
+    let bytes = unsafe {
+        std::slice::from_raw_parts_mut((&mut p as *mut T).cast::<u8>(), std::mem::size_of::<T>())
+    };
+    for (f, v) in T::FIELDS.iter().zip(vals) {
+        let sz = s_size(f.scalar);
+        let put = |bytes: &mut [u8], off: usize, v: &Value| {
+            let raw = match (v, f.scalar) {
+                (Value::F64(x), _) => x.to_bits(),
+                (Value::U64(x), _) => *x,
+                _ => 0,
+            };
+            bytes[off..off + sz].copy_from_slice(&raw.to_le_bytes()[..sz]);
+        };
+        match v {
+            Value::Text(t) => {
+                let n = t.len().min(f.count);
+                bytes[f.offset..f.offset + n].copy_from_slice(&t.as_bytes()[..n]);
+            }
+            Value::List(l) => {
+                for (k, x) in l.iter().take(f.count).enumerate() {
+                    put(bytes, f.offset + k * sz, x);
+                }
+            }
+            one => put(bytes, f.offset, one),
+        }
+    }
+    p
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -279,6 +313,7 @@ mod tests {
         assert_eq!(v[idx("mach")], Value::F64(6.01));
         assert_eq!(v[idx("phi_rad")], Value::F64(-1e-9));
         assert_eq!(v[idx("weight_lb")], Value::F64(199_000.25));
+        assert_eq!(payload_from_values::<PlantState>(&v), s);
         // prost decodes our descriptor: the schema is well-formed.
         let set = FileDescriptorSet::decode(descriptor_set::<PlantState>().as_slice()).unwrap();
         assert_eq!(

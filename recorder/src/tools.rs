@@ -345,3 +345,27 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
         last_ns,
     })
 }
+
+/// Every recorded sample of payload `T` in `path` (channel schema `ghv.<T>`), in log order,
+/// decoded back into the bus payload. `ghv replay` republishes these.
+pub fn read_payloads<T: bus_schema::BusPayload>(path: &Path) -> Result<Vec<T>, LogError> {
+    let buf = read(path)?;
+    let schema = proto::schema_name::<T>();
+    let mut out = Vec::new();
+    let mut bad = None;
+    for_each_message(path, &buf, false, |m| {
+        if bad.is_some()
+            || m.channel.schema.as_ref().map(|s| s.name.as_str()) != Some(schema.as_str())
+        {
+            return;
+        }
+        match proto::decode_fields(T::FIELDS, &m.data) {
+            Ok(vals) => out.push(proto::payload_from_values::<T>(&vals)),
+            Err(e) => bad = Some(format!("topic {}: {e}", m.channel.topic)),
+        }
+    })?;
+    match bad {
+        Some(b) => Err(err(path, b)),
+        None => Ok(out),
+    }
+}

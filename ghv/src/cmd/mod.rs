@@ -5,4 +5,5 @@ pub mod design;
 pub mod hinfsyn;
 pub mod log;
 pub mod plant;
+pub mod replay;
 pub mod run;

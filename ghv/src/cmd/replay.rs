@@ -1,0 +1,99 @@
+//! `ghv replay LOG.mcap [--speed X] [--prefix P]`: republishes a recorded flight's
+//! measurements, inner-loop references and guidance commands on the bus, on the recorded
+//! clock, so any controller can be re-run open-loop against it (and its new commands
+//! recorded by a `ghv-recorder` on the same prefix, for comparison).
+
+use anyhow::{anyhow, bail, Result};
+use bus_schema::{Bus, BusPayload, GuidanceCommand, InnerLoopRef, Measurement};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Arguments of `ghv replay`.
+#[derive(clap::Args)]
+pub struct ReplayArgs {
+    /// Recorded MCAP log.
+    pub log: PathBuf,
+    /// Playback speed relative to the recorded clock (2 = twice as fast).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// iceoryx2 service prefix to publish on.
+    #[arg(long, default_value = bus_schema::services::DEFAULT_PREFIX)]
+    pub prefix: String,
+}
+
+/// One sample to republish, in time order.
+enum Sample {
+    Meas(Measurement),
+    Ref(InnerLoopRef),
+    Cmd(GuidanceCommand),
+}
+
+impl Sample {
+    fn time_ns(&self) -> u64 {
+        match self {
+            Sample::Meas(m) => m.sim_time_ns(),
+            Sample::Ref(r) => r.sim_time_ns(),
+            Sample::Cmd(c) => c.sim_time_ns(),
+        }
+    }
+}
+
+/// Runs `ghv replay`.
+pub fn run(a: &ReplayArgs) -> Result<()> {
+    if !(a.speed.is_finite() && a.speed > 0.0) {
+        bail!("--speed: must be a positive number, got {}", a.speed);
+    }
+    let meas = recorder::tools::read_payloads::<Measurement>(&a.log).map_err(|e| anyhow!(e))?;
+    if meas.is_empty() {
+        bail!("{}: no /measurement samples to replay", a.log.display());
+    }
+    let refs = recorder::tools::read_payloads::<InnerLoopRef>(&a.log).map_err(|e| anyhow!(e))?;
+    let cmds = recorder::tools::read_payloads::<GuidanceCommand>(&a.log).map_err(|e| anyhow!(e))?;
+    let mut all: Vec<Sample> = meas.into_iter().map(Sample::Meas).collect();
+    all.extend(refs.into_iter().map(Sample::Ref));
+    all.extend(cmds.into_iter().map(Sample::Cmd));
+    // Stable: at equal times guidance samples stay after the measurement they answered.
+    all.sort_by_key(Sample::time_ns);
+    let bus = Bus::new("ghv-replay", &a.prefix).map_err(|e| anyhow!("{e}"))?;
+    let p_meas = bus.publisher::<Measurement>().map_err(|e| anyhow!("{e}"))?;
+    let p_ref = bus
+        .publisher::<InnerLoopRef>()
+        .map_err(|e| anyhow!("{e}"))?;
+    let p_cmd = bus
+        .publisher::<GuidanceCommand>()
+        .map_err(|e| anyhow!("{e}"))?;
+    let t0_ns = all[0].time_ns();
+    let start = Instant::now();
+    let mut counts = [0u64; 3];
+    for s in &all {
+        let due = Duration::from_secs_f64((s.time_ns() - t0_ns) as f64 * 1e-9 / a.speed);
+        if let Some(wait) = due.checked_sub(start.elapsed()) {
+            std::thread::sleep(wait);
+        }
+        match s {
+            Sample::Meas(m) => {
+                p_meas.publish(m).map_err(|e| anyhow!("{e}"))?;
+                counts[0] += 1;
+            }
+            Sample::Ref(r) => {
+                p_ref.publish(r).map_err(|e| anyhow!("{e}"))?;
+                counts[1] += 1;
+            }
+            Sample::Cmd(c) => {
+                p_cmd.publish(c).map_err(|e| anyhow!("{e}"))?;
+                counts[2] += 1;
+            }
+        }
+    }
+    println!(
+        "replayed {} measurements, {} inner-loop references, {} guidance commands from {} at {}x in {:.2} s on prefix {}",
+        counts[0],
+        counts[1],
+        counts[2],
+        a.log.display(),
+        a.speed,
+        start.elapsed().as_secs_f64(),
+        a.prefix
+    );
+    Ok(())
+}
