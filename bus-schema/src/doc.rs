@@ -2,8 +2,8 @@
 
 use crate::layout::FieldDesc;
 use crate::payloads::{
-    ControllerStatus, Fault, GuidanceCommand, Heartbeat, InnerLoopRef, Measurement, PlantState,
-    RecorderProgress, SurfaceCommand, CODES,
+    ControllerStatus, Fault, GuidanceCommand, Heartbeat, InnerLoopRef, LogLine, Measurement,
+    PlantState, RecorderProgress, SurfaceCommand, CODES,
 };
 use crate::services::{self, ServiceSpec};
 use crate::{BusPayload, SCHEMA_VERSION};
@@ -63,6 +63,7 @@ pub fn all_payloads() -> Vec<PayloadInfo> {
         info::<ControllerStatus>(),
         info::<Heartbeat>(),
         info::<Fault>(),
+        info::<LogLine>(),
         info::<RecorderProgress>(),
     ]
 }

@@ -525,6 +525,54 @@ bus_payload! {
     }
 }
 
+/// Capacity of [`LogLine::text`] in bytes.
+pub const LOG_TEXT_LEN: usize = 160;
+
+bus_payload! {
+    /// One line of a process's log output (levels as foxglove.Log: 1 debug .. 5 fatal).
+    pub struct LogLine as "LogLine", version SCHEMA_VERSION, service services::LOG;
+    {
+        /// One of `role::*`: the process that wrote the line.
+        pub role: u64 => "-",
+        /// 1 debug, 2 info, 3 warning, 4 error, 5 fatal.
+        pub level: u64 => "-",
+        /// The line, ASCII, NUL-padded (longer lines are cut).
+        pub text: [u8; LOG_TEXT_LEN] => "-",
+    }
+}
+
+impl LogLine {
+    /// Sets the text (non-ASCII characters become `?`, the rest is cut at the capacity).
+    pub fn set_text(&mut self, s: &str) {
+        write_ascii(&mut self.text, s);
+    }
+
+    /// The text up to the first NUL.
+    pub fn text(&self) -> String {
+        read_ascii(&self.text)
+    }
+}
+
+/// Writes `s` into a NUL-padded ASCII buffer (non-ASCII becomes `?`, the rest is cut).
+fn write_ascii(buf: &mut [u8], s: &str) {
+    buf.fill(0);
+    for (dst, c) in buf.iter_mut().zip(s.chars()) {
+        *dst = if c.is_ascii() && c != '\0' {
+            c as u8
+        } else {
+            b'?'
+        };
+    }
+}
+
+/// Reads a NUL-padded ASCII buffer.
+fn read_ascii(buf: &[u8]) -> String {
+    buf.iter()
+        .take_while(|&&b| b != 0)
+        .map(|&b| if b.is_ascii() { b as char } else { '?' })
+        .collect()
+}
+
 bus_payload! {
     /// The recorder's progress: everything up to `recorded_plant_seq` is in the log.
     pub struct RecorderProgress as "RecorderProgress", version SCHEMA_VERSION, service services::RECORDER_PROGRESS;
@@ -560,23 +608,12 @@ impl Fault {
     /// Stores `s` as ASCII, replacing other characters by `?` and truncating to
     /// [`FAULT_TEXT_LEN`] bytes.
     pub fn set_text(&mut self, s: &str) {
-        self.text = [0; FAULT_TEXT_LEN];
-        for (dst, c) in self.text.iter_mut().zip(s.chars()) {
-            *dst = if c.is_ascii() && c != '\0' {
-                c as u8
-            } else {
-                b'?'
-            };
-        }
+        write_ascii(&mut self.text, s);
     }
 
     /// The text up to the first NUL; non-ASCII bytes from a foreign peer become `?`.
     pub fn text(&self) -> String {
-        self.text
-            .iter()
-            .take_while(|&&b| b != 0)
-            .map(|&b| if b.is_ascii() { b as char } else { '?' })
-            .collect()
+        read_ascii(&self.text)
     }
 }
 

@@ -182,6 +182,17 @@ pub const FAULT: ServiceSpec = ServiceSpec {
     history: 0,
 };
 
+/// Log lines of every process (the launcher forwards their tracing output; -> recorder).
+pub const LOG: ServiceSpec = ServiceSpec {
+    topic: "log",
+    kind: ServiceKind::Broadcast,
+    rate_hz: 0,
+    max_publishers: 8,
+    max_subscribers: 8,
+    subscriber_buffer: 256,
+    history: 0,
+};
+
 /// How far the recorder has got (recorder -> plant). In lockstep the plant lets itself run
 /// at most [`RECORDER_MAX_LAG_TICKS`] ticks ahead of it, so the recorder's queues never
 /// overflow however fast the loop is.
@@ -208,6 +219,7 @@ pub const ALL: &[ServiceSpec] = &[
     CONTROLLER_STATUS,
     HEARTBEAT,
     FAULT,
+    LOG,
     RECORDER_PROGRESS,
 ];
 

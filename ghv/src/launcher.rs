@@ -10,7 +10,7 @@
 use crate::nodes::rt::LoopSummary;
 use crate::nodes::{role_name, EXIT_INTERRUPTED};
 use crate::scenario::{Mode, Scenario};
-use bus_schema::{hb_state, role, Bus, CleanupReport, Fault, Heartbeat, SCHEMA_VERSION};
+use bus_schema::{hb_state, role, Bus, CleanupReport, Fault, Heartbeat, LogLine, SCHEMA_VERSION};
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
@@ -137,6 +137,8 @@ enum BusCmd {
     Start,
     Cleanup,
     Stop,
+    /// A child's output line, forwarded to the recorder: (role, foxglove level, text).
+    Log(u64, u64, String),
 }
 
 /// The node binaries next to the running executable (`ghv` and `ghv-*` are built together).
@@ -172,6 +174,9 @@ fn bus_thread(
         let hb_sub = bus.subscriber::<Heartbeat>()?;
         let fault_sub = bus.subscriber::<Fault>()?;
         let hb_pub = bus.publisher::<Heartbeat>()?;
+        let log_pub = bus.publisher::<LogLine>()?;
+        // Log lines carry the newest simulated time any heartbeat reported.
+        let mut sim_ns = 0u64;
         let mut started = false;
         let mut seen = 0u64;
         let beat = |state| {
@@ -186,6 +191,17 @@ fn bus_thread(
         let mut last_beat = std::time::Instant::now();
         loop {
             match cmds.try_recv() {
+                Ok(BusCmd::Log(r, level, text)) => {
+                    let mut l = LogLine {
+                        role: r,
+                        level,
+                        sim_time_ns: sim_ns,
+                        ..Default::default()
+                    };
+                    l.set_text(&text);
+                    log_pub.publish(&l)?;
+                    continue;
+                }
                 Ok(BusCmd::Start) => {
                     started = true;
                     beat(hb_state::RUNNING)?;
@@ -207,6 +223,7 @@ fn bus_thread(
             // Supervision, not a control loop: a 20 ms wake-up bound is plenty.
             hb_sub.wait_event(Duration::from_millis(20))?;
             while let Some(h) = hb_sub.try_recv()? {
+                sim_ns = sim_ns.max(h.sim_time_ns);
                 let bit = 1u64 << h.role.min(63);
                 if h.state == hb_state::RUNNING && h.role != role::SUPERVISOR && seen & bit == 0 {
                     seen |= bit;
@@ -224,7 +241,28 @@ fn bus_thread(
     }
 }
 
-async fn stream<R: AsyncRead + Unpin>(role: &'static str, r: R) {
+/// Foxglove level of a tracing-formatted line (`... INFO ...`), info when none is found.
+fn level_of(line: &str) -> u64 {
+    let head: String = line.chars().take(48).collect();
+    if head.contains(" ERROR ") || line.starts_with("error") {
+        4
+    } else if head.contains(" WARN ") || head.contains("[W]") {
+        3
+    } else if head.contains(" DEBUG ") || head.contains(" TRACE ") {
+        1
+    } else {
+        2
+    }
+}
+
+async fn stream<R: AsyncRead + Unpin>(role: &'static str, r: R, log: std_mpsc::Sender<BusCmd>) {
+    let role_id = match role {
+        "plant" => role::PLANT,
+        "controller" => role::CONTROLLER,
+        "guidance" => role::GUIDANCE,
+        "recorder" => role::RECORDER,
+        _ => role::SUPERVISOR,
+    };
     let mut r = BufReader::new(r);
     let mut line = Vec::new();
     loop {
@@ -233,7 +271,12 @@ async fn stream<R: AsyncRead + Unpin>(role: &'static str, r: R) {
             Ok(0) | Err(_) => return,
             Ok(_) => {
                 let text = String::from_utf8_lossy(&line);
-                eprintln!("[{role}] {}", text.trim_end());
+                let text = text.trim_end();
+                eprintln!("[{role}] {text}");
+                // The recorder's own lines would only echo what it is writing.
+                if role != "recorder" && !text.is_empty() {
+                    let _ = log.send(BusCmd::Log(role_id, level_of(text), text.to_string()));
+                }
             }
         }
     }
@@ -325,10 +368,10 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
         let pid = child.id().unwrap_or(0);
         say(&format!("started {name} (pid {pid})"));
         if let Some(o) = child.stdout.take() {
-            streams.push(tokio::spawn(stream(name, o)));
+            streams.push(tokio::spawn(stream(name, o, cmd_tx.clone())));
         }
         if let Some(e) = child.stderr.take() {
-            streams.push(tokio::spawn(stream(name, e)));
+            streams.push(tokio::spawn(stream(name, e, cmd_tx.clone())));
         }
         let tx = exit_tx.clone();
         tokio::spawn(async move {

@@ -314,6 +314,17 @@ fn ghv_run_records_every_sample_of_a_700_s_lockstep_flight() {
     ];
     let report = python_check(&out.join("run.mcap"), &expected);
     assert!(report.contains("\"ok\": true"), "{report}");
+    // The processes' output lines reach the Log panel.
+    let csv = recorder::tools::export_csv(&out.join("run.mcap"), &out.join("csv")).unwrap();
+    let log = csv
+        .iter()
+        .find(|(f, _)| f.ends_with("log.csv"))
+        .expect("a /log channel");
+    let text = std::fs::read_to_string(&log.0).unwrap();
+    assert!(
+        text.contains("controller") && text.contains("ready"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -8,7 +8,7 @@ use bus_schema::iceoryx2::prelude::*;
 use bus_schema::transport::{Bus, BusError, BusSubscriber, RECORDER_BUFFER};
 use bus_schema::{
     severity, BusPayload, ControllerStatus, Fault, GuidanceCommand, Heartbeat, InnerLoopRef,
-    Measurement, PlantState, RecorderProgress, SurfaceCommand,
+    LogLine, Measurement, PlantState, RecorderProgress, SurfaceCommand,
 };
 use std::cell::Cell;
 use std::collections::BTreeMap;
@@ -96,6 +96,7 @@ pub fn record(
     let stat = Tap::<ControllerStatus>::new(bus, false)?;
     let hb = Tap::<Heartbeat>::new(bus, false)?;
     let fault = Tap::<Fault>::new(bus, false)?;
+    let lines = Tap::<LogLine>::new(bus, false)?;
     let ws = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
@@ -110,6 +111,7 @@ pub fn record(
         stat.sub.listener(),
         hb.sub.listener(),
         fault.sub.listener(),
+        lines.sub.listener(),
     ] {
         guards.push(
             ws.attach_notification(l)
@@ -162,6 +164,17 @@ pub fn record(
                 role_name(s.role),
                 &format!("fault {}: {}", s.code, s.text()),
             )
+        })?;
+        n += lines.drain(|l| {
+            let level = match l.level {
+                1 => Level::Debug,
+                2 => Level::Info,
+                3 => Level::Warning,
+                4 => Level::Error,
+                _ => Level::Fatal,
+            };
+            // The processes' own log lines land on the Log panel, not as a bus topic.
+            rec.log(l.sim_time_ns, level, role_name(l.role), &l.text())
         })?;
         Ok(n)
     };
