@@ -507,6 +507,10 @@ bus_payload! {
         pub loop_time_ns: u64 => "ns",
         /// Control steps that missed their deadline since start.
         pub deadline_misses: u64 => "-",
+        /// 1 if the scheduling point was outside the envelope and clamped to it, else 0.
+        pub sched_clamped: u64 => "-",
+        /// H-infinity gamma of the schedule node nearest the scheduling point (0 if none).
+        pub nearest_gamma: f64 => "-",
     }
 }
 

@@ -309,6 +309,8 @@ fn controller_holds_trim_flags_clamping_and_survives_nan() {
     assert_eq!(st.sched_index, node as u64);
     assert_eq!(st.health, health::OK);
     assert!((st.sched_mach - n.point.0).abs() < 1e-9);
+    assert_eq!(st.sched_clamped, 0);
+    assert!(st.nearest_gamma > 0.0 && st.nearest_gamma.is_finite());
     // A pitch error moves the elevator.
     let mut r2 = r;
     r2.theta_ref_rad += 0.01;
@@ -325,6 +327,7 @@ fn controller_holds_trim_flags_clamping_and_survives_nan() {
     let st = c.status();
     assert_eq!(st.health, health::DEGRADED);
     assert_eq!(st.sched_mach, 7.1);
+    assert_eq!(st.sched_clamped, 1);
     // NaN measurement: FAILED, finite command within limits.
     let mut bad = m;
     bad.theta_rad = f64::NAN;

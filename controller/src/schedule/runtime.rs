@@ -213,6 +213,8 @@ impl Controller for HinfSchedule {
             health,
             loop_time_ns: t0.elapsed().as_nanos() as u64,
             deadline_misses: self.status.deadline_misses,
+            sched_clamped: u64::from(self.point.clamped),
+            nearest_gamma: self.nearest_gamma(),
             ..Default::default()
         };
         let mut c = SurfaceCommand::mixed(m.source_seq, u[0], u[1], u[2], u[3]);
