@@ -370,6 +370,25 @@ bus_payload! {
 }
 
 impl Measurement {
+    /// The 13 measured states in plant order (as [`PlantState::state_vector`]).
+    pub fn state_vector(&self) -> [f64; 13] {
+        [
+            self.north_ft,
+            self.east_ft,
+            self.alt_ft,
+            self.u_fps,
+            self.v_fps,
+            self.w_fps,
+            self.phi_rad,
+            self.theta_rad,
+            self.psi_rad,
+            self.p_radps,
+            self.q_radps,
+            self.r_radps,
+            self.weight_lb,
+        ]
+    }
+
     /// Noise-free measurement of a truth state (header `seq`/`sim_time_ns` copied, `flags` 0).
     pub fn from_truth(x: &PlantState) -> Self {
         Self {

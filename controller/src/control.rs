@@ -160,21 +160,7 @@ impl LqrPoint {
 
 /// Measurement as a plant state vector.
 pub fn measured_state(m: &Measurement) -> State {
-    [
-        m.north_ft,
-        m.east_ft,
-        m.alt_ft,
-        m.u_fps,
-        m.v_fps,
-        m.w_fps,
-        m.phi_rad,
-        m.theta_rad,
-        m.psi_rad,
-        m.p_radps,
-        m.q_radps,
-        m.r_radps,
-        m.weight_lb,
-    ]
+    m.state_vector()
 }
 
 /// Clamps a command to the position limits and reports which channels were limited.
@@ -315,22 +301,9 @@ mod tests {
         let mut c = LqrPoint::design(&p, 6.0, 80_000.0, 200_000.0, &LqrWeights::default()).unwrap();
         assert!(c.closed_loop_abscissa() < 0.0);
         let (x, u) = (*c.trim().0, *c.trim().1);
-        let mut m = Measurement::default();
-        [
-            m.north_ft,
-            m.east_ft,
-            m.alt_ft,
-            m.u_fps,
-            m.v_fps,
-            m.w_fps,
-            m.phi_rad,
-            m.theta_rad,
-            m.psi_rad,
-            m.p_radps,
-            m.q_radps,
-            m.r_radps,
-            m.weight_lb,
-        ] = x;
+        let mut truth = bus_schema::PlantState::default();
+        truth.set_state_vector(&x);
+        let mut m = Measurement::from_truth(&truth);
         let cmd = c.step(&m, &InnerLoopRef::default(), 0.01);
         assert!(
             (cmd.elevator_deg - u[1]).abs() < 1e-12 && (cmd.equivalence_ratio - u[3]).abs() < 1e-12

@@ -7,7 +7,7 @@
 //! raises a fault.
 
 use super::rt::{self, LoopStats};
-use super::{wait_sample, Heart, NodeArgs, NodeError, FAULT_GUIDANCE_LOST};
+use super::{check_plant, wait_sample, Heart, NodeArgs, NodeError, FAULT_GUIDANCE_LOST};
 use crate::runner::setup;
 use crate::scenario::Mode;
 use bus_schema::clock::monotonic_ns;
@@ -144,24 +144,13 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
                         last_ref_ns = now;
                     }
                 }
-                if now.saturating_sub(last_meas_ns) > allowed {
-                    // A late plant (a stall on a loaded machine) is waited out; only a plant
-                    // whose publisher is gone ends this loop.
-                    if meas_sub.publisher_count() == 0 {
-                        return Err(NodeError::PeerLost(format!(
-                            "plant gone: no measurement publisher at tick {k}"
-                        )));
-                    }
-                    if !plant_late {
-                        plant_late = true;
-                        tracing::warn!(
-                            "plant late: no measurement for {} periods at tick {k}",
-                            scn.failsafe.deadline_periods
-                        );
-                    }
-                } else {
-                    plant_late = false;
-                }
+                check_plant(
+                    &meas_sub,
+                    now.saturating_sub(last_meas_ns) > allowed,
+                    &mut plant_late,
+                    k,
+                    scn.failsafe.deadline_periods,
+                )?;
                 if guidance_ok && now.saturating_sub(last_ref_ns) > allowed {
                     guidance_ok = false;
                     heart.fault(

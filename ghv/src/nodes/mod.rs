@@ -320,3 +320,28 @@ pub fn role_name(role: u64) -> &'static str {
         _ => "unknown",
     }
 }
+
+/// Real-time peers' view of the plant: a late plant (a stall on a loaded machine) is waited
+/// out and warned about once; only a plant whose measurement publisher is gone ends the loop.
+pub fn check_plant(
+    meas_sub: &BusSubscriber<bus_schema::Measurement>,
+    late: bool,
+    plant_late: &mut bool,
+    tick: u64,
+    deadline_periods: u32,
+) -> Result<(), NodeError> {
+    if !late {
+        *plant_late = false;
+        return Ok(());
+    }
+    if meas_sub.publisher_count() == 0 {
+        return Err(NodeError::PeerLost(format!(
+            "plant gone: no measurement publisher at tick {tick}"
+        )));
+    }
+    if !*plant_late {
+        *plant_late = true;
+        tracing::warn!("plant late: no measurement for {deadline_periods} periods at tick {tick}");
+    }
+    Ok(())
+}
