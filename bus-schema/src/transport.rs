@@ -630,11 +630,17 @@ impl<T: BusPayload> BusSubscriber<T> {
     /// Blocks on the listener until an event arrives or `timeout` passes; consumes all
     /// pending events. Use before [`Self::try_recv`] in a custom loop. May return early
     /// with no event at all, so a caller must decide "timeout" by the clock.
+    /// A signal (SIGINT/SIGTERM) interrupting the wait is a plain early wake-up: the caller
+    /// decides by its own stop flag, so a Ctrl-C is a clean stop, not a bus error.
     pub fn wait_event(&self, timeout: Duration) -> Result<Wake, BusError> {
         let mut wake = Wake::default();
-        self.listener
+        match self
+            .listener
             .timed_wait(|ev| absorb(&mut wake, ev.id.as_value(), ev.count), timeout)
-            .map_err(|e| BusError::iox(&self.service, "wait on listener", e))?;
+        {
+            Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
+            Err(e) => return Err(BusError::iox(&self.service, "wait on listener", e)),
+        }
         self.note_leave(&wake);
         Ok(wake)
     }
