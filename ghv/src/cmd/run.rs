@@ -156,6 +156,13 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
     if hist.exists() {
         println!("  history: {}", hist.display());
     }
+    let log = a.out.join("run.mcap");
+    if log.exists() {
+        println!(
+            "  log: {} (open in Foxglove with configs/foxglove/ghv_flight.json; `ghv log info` lists it)",
+            log.display()
+        );
+    }
     if !r.realtime.is_empty() {
         println!(
             "  realtime stats: {}",
