@@ -3,5 +3,7 @@
 
 pub mod launcher;
 pub mod nodes;
+pub mod plot;
+pub mod report;
 pub mod runner;
 pub mod scenario;

@@ -2,9 +2,10 @@
 //! called in one loop without IPC. The baseline for determinism and overhead.
 
 use crate::scenario::Scenario;
-use bus_schema::{Measurement, PlantState, SurfaceCommand};
+use bus_schema::{ControllerStatus, GuidanceCommand, InnerLoopRef, PlantState, SurfaceCommand};
 use controller::control::{build_controller, Controller};
-use guidance::{Guidance, HoldGuidance};
+use guidance::{Guidance, HoldGuidance, InitialTrim, OuterLoops};
+use plant::sensors::Sensors;
 use plant::sim::PlantStepper;
 use plant::{build_plant, AeroKind};
 use std::fmt::Write as _;
@@ -17,6 +18,8 @@ pub struct RunSetup {
     pub controller: Box<dyn Controller>,
     /// The guidance law.
     pub guidance: Box<dyn Guidance>,
+    /// The sensor model between the plant's truth and the measurements.
+    pub sensors: Sensors,
 }
 
 /// Builds the plant (trimmed at the scenario's initial condition), controller and guidance.
@@ -28,12 +31,25 @@ pub fn setup(scn: &Scenario, controller_name: &str) -> Result<RunSetup, String> 
     let mut x0 = t.state;
     x0[plant::eom::ix::PSI] = i.heading_deg.to_radians();
     let ctrl = build_controller(controller_name, &plant).map_err(|e| e.to_string())?;
-    let guidance = Box::new(HoldGuidance::new(
-        i.mach,
-        i.alt_ft,
-        x0[plant::eom::ix::PSI],
-        x0[plant::eom::ix::THETA],
-    ));
+    let guidance: Box<dyn Guidance> = match scn.guidance.law.as_str() {
+        "hold" => Box::new(HoldGuidance::new(
+            i.mach,
+            i.alt_ft,
+            x0[plant::eom::ix::PSI],
+            x0[plant::eom::ix::THETA],
+        )),
+        _ => Box::new(OuterLoops::new(
+            scn.outer_loop_config(),
+            scn.command_profile(),
+            InitialTrim {
+                mach: i.mach,
+                alt_ft: i.alt_ft,
+                heading_rad: x0[plant::eom::ix::PSI],
+                theta_rad: x0[plant::eom::ix::THETA],
+            },
+        )),
+    };
+    let sensors = Sensors::new(&scn.sensors, 1.0 / f64::from(scn.rates.bus_hz));
     let stepper = PlantStepper::new(
         plant,
         x0,
@@ -46,6 +62,7 @@ pub fn setup(scn: &Scenario, controller_name: &str) -> Result<RunSetup, String> 
         plant: stepper,
         controller: ctrl,
         guidance,
+        sensors,
     })
 }
 
@@ -56,23 +73,36 @@ pub struct RunOutput {
     pub history: Vec<PlantState>,
     /// Surface command of every tick.
     pub commands: Vec<SurfaceCommand>,
+    /// Guidance command of every tick.
+    pub guidance: Vec<GuidanceCommand>,
+    /// Inner-loop references of every tick.
+    pub refs: Vec<InnerLoopRef>,
+    /// Controller status of every tick.
+    pub status: Vec<ControllerStatus>,
 }
 
 /// Runs `ticks` bus periods in one process.
 pub fn run_in_process(s: &mut RunSetup, ticks: u64) -> RunOutput {
     let dt_s = s.plant.bus_period_ns() as f64 * 1e-9;
+    let n = ticks as usize;
     let mut out = RunOutput {
-        history: Vec::with_capacity(ticks as usize + 1),
-        commands: Vec::with_capacity(ticks as usize),
+        history: Vec::with_capacity(n + 1),
+        commands: Vec::with_capacity(n),
+        guidance: Vec::with_capacity(n),
+        refs: Vec::with_capacity(n),
+        status: Vec::with_capacity(n),
     };
     for _ in 0..ticks {
         let truth = s.plant.truth();
-        let meas = Measurement::from_truth(&truth);
-        let (_cmd, refs) = s.guidance.step(&meas, dt_s);
+        let meas = s.sensors.measure(&truth);
+        let (cmd, refs) = s.guidance.step(&meas, dt_s);
         let c = s.controller.step(&meas, &refs, dt_s);
         s.plant.advance(&c);
         out.history.push(truth);
         out.commands.push(c);
+        out.guidance.push(cmd);
+        out.refs.push(refs);
+        out.status.push(s.controller.status());
     }
     out.history.push(s.plant.truth());
     out

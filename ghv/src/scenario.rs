@@ -1,11 +1,17 @@
 //! Scenario files (`configs/scenarios/*.toml`): what to fly, with which controller, at
 //! which rates, in which mode. Every problem names the file and the field.
 
+use guidance::{CommandProfile, OuterLoopConfig};
+use plant::sensors::SensorConfig;
 use serde::Deserialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// Embedded default scenario (`configs/scenarios/hold_m6.toml`).
-pub const DEFAULT_SCENARIO: &str = include_str!("../../configs/scenarios/hold_m6.toml");
+/// Embedded default scenario (`configs/scenarios/climb_m5_m7.toml`).
+pub const DEFAULT_SCENARIO: &str = include_str!("../../configs/scenarios/climb_m5_m7.toml");
+/// The LQR hold at Mach 6, 80,000 ft (`configs/scenarios/hold_m6.toml`): the runtime's tests.
+pub const HOLD_SCENARIO: &str = include_str!("../../configs/scenarios/hold_m6.toml");
+/// How errors name the embedded default scenario.
+pub const DEFAULT_SCENARIO_NAME: &str = "<embedded climb_m5_m7.toml>";
 
 /// Run mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -84,6 +90,69 @@ fn default_lockstep_timeout_ms() -> u64 {
     1000
 }
 
+/// The scenario's `[guidance]` section.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GuidanceSection {
+    /// Guidance law (`outer-loops` or `hold`).
+    #[serde(default = "default_law")]
+    pub law: String,
+    /// Outer-loop gains file, relative to the scenario file (default: the embedded
+    /// `configs/guidance/outer_loops.toml`).
+    #[serde(default)]
+    pub gains: Option<PathBuf>,
+}
+
+fn default_law() -> String {
+    "outer-loops".into()
+}
+
+impl Default for GuidanceSection {
+    fn default() -> Self {
+        Self {
+            law: default_law(),
+            gains: None,
+        }
+    }
+}
+
+/// Pass criteria of the report (issue 7 defaults), overridable per scenario.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Criteria {
+    /// Largest altitude overshoot, percent of the commanded change.
+    pub alt_overshoot_pct: f64,
+    /// Largest Mach overshoot, percent of the commanded change.
+    pub mach_overshoot_pct: f64,
+    /// Time after the command ends by which the errors must have settled, s.
+    pub settle_s: f64,
+    /// Settled |Mach error|.
+    pub mach_error: f64,
+    /// Settled |altitude error|, ft.
+    pub alt_error_ft: f64,
+    /// Largest |beta| over the whole run, deg.
+    pub beta_deg: f64,
+    /// Largest |phi| over the whole run, deg.
+    pub phi_deg: f64,
+    /// Whether any actuator saturation fails the run.
+    pub no_saturation: bool,
+}
+
+impl Default for Criteria {
+    fn default() -> Self {
+        Self {
+            alt_overshoot_pct: 2.0,
+            mach_overshoot_pct: 2.0,
+            settle_s: 200.0,
+            mach_error: 0.01,
+            alt_error_ft: 100.0,
+            beta_deg: 0.1,
+            phi_deg: 1.0,
+            no_saturation: true,
+        }
+    }
+}
+
 /// A scenario file.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -102,19 +171,50 @@ pub struct Scenario {
     pub initial: Initial,
     /// Supervision.
     pub failsafe: Failsafe,
+    /// Guidance law and gains.
+    #[serde(default)]
+    pub guidance: GuidanceSection,
+    /// Command profile (default: hold the initial condition).
+    #[serde(default)]
+    pub profile: Option<CommandProfile>,
+    /// Sensor noise and output disturbances (default: none).
+    #[serde(default)]
+    pub sensors: SensorConfig,
+    /// Pass criteria of the report.
+    #[serde(default)]
+    pub criteria: Criteria,
+    /// The outer-loop gains, loaded from `guidance.gains` or the embedded default.
+    #[serde(skip)]
+    pub outer_loops: Option<OuterLoopConfig>,
 }
 
 impl Scenario {
-    /// Parses and validates scenario text; `file` names it in errors.
+    /// Parses and validates scenario text; `file` names it in errors, and a relative
+    /// `guidance.gains` is read from the current folder.
     pub fn from_toml(text: &str, file: &str) -> Result<Self, String> {
-        let s: Scenario = toml::from_str(text).map_err(|e| {
+        Self::from_toml_in(text, file, None)
+    }
+
+    /// As [`Self::from_toml`], with relative paths read from `base` (the scenario's folder).
+    pub fn from_toml_in(text: &str, file: &str, base: Option<&Path>) -> Result<Self, String> {
+        let mut s: Scenario = toml::from_str(text).map_err(|e| {
             let line = e
                 .span()
                 .map(|sp| text[..sp.start].lines().count().max(1))
                 .unwrap_or(0);
-            format!("{file}: line {line}: {}", e.message())
+            format!("{file}: line {line}: {}", e.message().trim())
         })?;
         s.validate(file)?;
+        s.outer_loops = Some(match &s.guidance.gains {
+            Some(g) => {
+                let path = match base {
+                    Some(b) if g.is_relative() => b.join(g),
+                    _ => g.clone(),
+                };
+                OuterLoopConfig::load(&path).map_err(|e| format!("{file}: guidance.gains: {e}"))?
+            }
+            None => OuterLoopConfig::default_gains(),
+        });
         Ok(s)
     }
 
@@ -122,7 +222,24 @@ impl Scenario {
     pub fn load(path: &Path) -> Result<Self, String> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: {e}"))?;
-        Self::from_toml(&text, &file)
+        Self::from_toml_in(&text, &file, path.parent())
+    }
+
+    /// The command profile flown: the scenario's, or a hold of the initial condition.
+    pub fn command_profile(&self) -> CommandProfile {
+        self.profile.unwrap_or_else(|| {
+            CommandProfile::hold(
+                self.initial.mach,
+                self.initial.alt_ft,
+                self.initial.heading_deg,
+            )
+        })
+    }
+
+    /// The outer-loop gains in use.
+    pub fn outer_loop_config(&self) -> OuterLoopConfig {
+        self.outer_loops
+            .unwrap_or_else(OuterLoopConfig::default_gains)
     }
 
     /// The scenario at `path` (default: the embedded one) with the command-line overrides
@@ -134,7 +251,7 @@ impl Scenario {
     ) -> Result<Self, String> {
         let mut s = match path {
             Some(p) => Self::load(p)?,
-            None => Self::from_toml(DEFAULT_SCENARIO, "<embedded hold_m6.toml>")?,
+            None => Self::from_toml(DEFAULT_SCENARIO, DEFAULT_SCENARIO_NAME)?,
         };
         if let Some(m) = mode {
             s.mode = m;
@@ -213,6 +330,36 @@ impl Scenario {
         if self.failsafe.lockstep_timeout_ms == 0 {
             return bad("failsafe.lockstep_timeout_ms", "must be at least 1".into());
         }
+        if !guidance::GUIDANCE_LAWS.contains(&self.guidance.law.as_str()) {
+            return bad(
+                "guidance.law",
+                format!(
+                    "unknown guidance law `{}` (available: {})",
+                    self.guidance.law,
+                    guidance::GUIDANCE_LAWS.join(", ")
+                ),
+            );
+        }
+        if let Some(p) = &self.profile {
+            p.validate("profile").map_err(|e| format!("{file}: {e}"))?;
+        }
+        self.sensors
+            .validate("sensors")
+            .map_err(|e| format!("{file}: {e}"))?;
+        let c = &self.criteria;
+        for (f, v) in [
+            ("criteria.alt_overshoot_pct", c.alt_overshoot_pct),
+            ("criteria.mach_overshoot_pct", c.mach_overshoot_pct),
+            ("criteria.settle_s", c.settle_s),
+            ("criteria.mach_error", c.mach_error),
+            ("criteria.alt_error_ft", c.alt_error_ft),
+            ("criteria.beta_deg", c.beta_deg),
+            ("criteria.phi_deg", c.phi_deg),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(f, format!("must be zero or positive, got {v}"));
+            }
+        }
         Ok(())
     }
 }
@@ -223,37 +370,39 @@ mod tests {
 
     #[test]
     fn default_scenario_parses() {
-        let s = Scenario::from_toml(DEFAULT_SCENARIO, "hold_m6.toml").unwrap();
+        let s = Scenario::from_toml(HOLD_SCENARIO, "hold_m6.toml").unwrap();
         assert_eq!(s.ticks(), 6000);
         assert_eq!(s.mode, Mode::Lockstep);
+        let d = Scenario::from_toml(DEFAULT_SCENARIO, DEFAULT_SCENARIO_NAME).unwrap();
+        assert_eq!(d.controller, "hinf-schedule");
+        assert_eq!(d.command_profile().mach, 7.0);
     }
 
     #[test]
     fn bad_scenarios_give_one_line_errors_naming_the_field() {
         let cases = [
             (
-                DEFAULT_SCENARIO.replace("duration_s = 60.0\n", ""),
+                HOLD_SCENARIO.replace("duration_s = 60.0\n", ""),
                 "missing field `duration_s`",
             ),
             (
-                DEFAULT_SCENARIO.replace("mach = 6.0", "mach = nan"),
+                HOLD_SCENARIO.replace("mach = 6.0", "mach = nan"),
                 "initial.mach",
             ),
             (
-                DEFAULT_SCENARIO.replace("\"lqr-point\"", "\"pid-magic\""),
+                HOLD_SCENARIO.replace("\"lqr-point\"", "\"pid-magic\""),
                 "unknown controller `pid-magic`",
             ),
             (
-                DEFAULT_SCENARIO
-                    .replace("plant_integration_hz = 1000", "plant_integration_hz = 1050"),
+                HOLD_SCENARIO.replace("plant_integration_hz = 1000", "plant_integration_hz = 1050"),
                 "rates",
             ),
             (
-                DEFAULT_SCENARIO.replace("heading_deg = 0.0", "heading_deg = 0.0\nwind = 3"),
+                HOLD_SCENARIO.replace("heading_deg = 0.0", "heading_deg = 0.0\nwind = 3"),
                 "unknown field `wind`",
             ),
             (
-                DEFAULT_SCENARIO.replace("\"lockstep\"", "\"turbo\""),
+                HOLD_SCENARIO.replace("\"lockstep\"", "\"turbo\""),
                 "unknown variant `turbo`",
             ),
         ];

@@ -2,11 +2,11 @@
 //! design point for 60 s, and it is deterministic.
 
 use ghv::runner::{history_csv, run_in_process, setup};
-use ghv::scenario::{Scenario, DEFAULT_SCENARIO};
+use ghv::scenario::{Scenario, HOLD_SCENARIO};
 
 #[test]
 fn lqr_point_holds_straight_and_level_for_60_s() {
-    let scn = Scenario::from_toml(DEFAULT_SCENARIO, "hold_m6.toml").unwrap();
+    let scn = Scenario::from_toml(HOLD_SCENARIO, "hold_m6.toml").unwrap();
     let mut s = setup(&scn, "lqr-point").unwrap();
     let out = run_in_process(&mut s, scn.ticks());
     assert_eq!(out.history.len(), 6001);
@@ -39,7 +39,7 @@ fn lqr_point_holds_straight_and_level_for_60_s() {
 #[test]
 fn two_in_process_runs_are_bit_identical() {
     let scn = Scenario::from_toml(
-        &DEFAULT_SCENARIO.replace("duration_s = 60.0", "duration_s = 5.0"),
+        &HOLD_SCENARIO.replace("duration_s = 60.0", "duration_s = 5.0"),
         "s.toml",
     )
     .unwrap();

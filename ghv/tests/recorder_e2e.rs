@@ -6,7 +6,7 @@ use bus_schema::{
     Bus, ControllerStatus, Fault, Heartbeat, InnerLoopRef, Measurement, PlantState, SurfaceCommand,
 };
 use ghv::runner::setup;
-use ghv::scenario::{Scenario, DEFAULT_SCENARIO};
+use ghv::scenario::{Scenario, HOLD_SCENARIO};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -65,7 +65,7 @@ fn publish_flight(prefix: &str, secs: f64) -> Vec<(&'static str, u64)> {
     let p_stat = bus.publisher::<ControllerStatus>().unwrap();
     let p_hb = bus.publisher::<Heartbeat>().unwrap();
     let p_fault = bus.publisher::<Fault>().unwrap();
-    let scn = Scenario::from_toml(DEFAULT_SCENARIO, "hold_m6.toml").unwrap();
+    let scn = Scenario::from_toml(HOLD_SCENARIO, "hold_m6.toml").unwrap();
     let mut s = setup(&scn, "lqr-point").unwrap();
     let ticks = (secs * 100.0) as u64;
     p_hb.publish(&Heartbeat {
@@ -333,7 +333,7 @@ fn replay_republishes_the_recorded_measurements_on_the_recorded_clock() {
     let scn = tmp("short.toml");
     std::fs::write(
         &scn,
-        DEFAULT_SCENARIO.replace("duration_s = 60.0", "duration_s = 5.0"),
+        HOLD_SCENARIO.replace("duration_s = 60.0", "duration_s = 5.0"),
     )
     .unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_ghv"))

@@ -2,7 +2,7 @@
 //! on unique iceoryx2 prefixes.
 
 use bus_schema::{Bus, SurfaceCommand};
-use ghv::scenario::DEFAULT_SCENARIO;
+use ghv::scenario::HOLD_SCENARIO;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
@@ -27,7 +27,7 @@ fn prefix(name: &str) -> String {
 
 /// Writes the default scenario with another duration and mode.
 fn scenario(dir: &Path, duration_s: f64, mode: &str) -> PathBuf {
-    let text = DEFAULT_SCENARIO
+    let text = HOLD_SCENARIO
         .replace("duration_s = 60.0", &format!("duration_s = {duration_s:?}"))
         .replace("mode = \"lockstep\"", &format!("mode = \"{mode}\""));
     let p = dir.join("scenario.toml");
@@ -289,15 +289,15 @@ fn bad_scenario_files_fail_with_one_line_errors() {
     let d = tmp("bad");
     let cases = [
         (
-            DEFAULT_SCENARIO.replace("duration_s = 60.0\n", ""),
+            HOLD_SCENARIO.replace("duration_s = 60.0\n", ""),
             "missing field `duration_s`",
         ),
         (
-            DEFAULT_SCENARIO.replace("mach = 6.0", "mach = nan"),
+            HOLD_SCENARIO.replace("mach = 6.0", "mach = nan"),
             "initial.mach: must be a finite number",
         ),
         (
-            DEFAULT_SCENARIO.replace("\"lqr-point\"", "\"pid-magic\""),
+            HOLD_SCENARIO.replace("\"lqr-point\"", "\"pid-magic\""),
             "unknown controller `pid-magic`",
         ),
     ];

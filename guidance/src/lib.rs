@@ -1,12 +1,23 @@
 //! Guidance: turns the scenario's commands into guidance commands (Mach, altitude,
 //! sideslip, heading) and inner-loop references (phi, theta, beta, Mach).
 //!
-//! Today this is the hold guidance the runtime needs to close the loop: constant
-//! commands and the trim inner-loop references. The K1/K2/K3 outer loops and the climb
-//! profile are the scenario issue's work and will implement the same [`Guidance`] trait.
-//! The step is plain code with no IPC, shared by the guidance process and the in-process runner.
+//! [`OuterLoops`] is the thesis's guidance (Figure 31): K1, K2 and K3 following a
+//! [`CommandProfile`]. [`HoldGuidance`] holds constant commands and the trim references
+//! (no feedback), for baselines. The step is plain code with no IPC, shared by the
+//! guidance process and the in-process runner.
+
+pub mod outer;
+pub mod pid;
+pub mod profile;
+pub mod shaping;
+
+pub use outer::{InitialTrim, OuterLoopConfig, OuterLoops};
+pub use profile::{CommandProfile, Commands, Shape};
 
 use bus_schema::{GuidanceCommand, InnerLoopRef, Measurement};
+
+/// Guidance laws a scenario can name.
+pub const GUIDANCE_LAWS: &[&str] = &["outer-loops", "hold"];
 
 /// A guidance law stepped once per bus period.
 pub trait Guidance: Send {

@@ -14,6 +14,7 @@ pub mod linearize;
 pub mod model;
 pub mod modes;
 pub mod oppoint;
+pub mod sensors;
 pub mod sim;
 pub mod spline;
 pub mod trim;

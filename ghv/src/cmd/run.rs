@@ -4,15 +4,16 @@
 
 use anyhow::{anyhow, bail, Context, Result};
 use ghv::launcher::{default_bin_dir, launch, LaunchOptions};
+use ghv::report::{summarize, write_report, FlightData, Summary};
 use ghv::runner::{history_csv, run_in_process, setup};
 use ghv::scenario::{Mode, Scenario};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 /// Arguments of `ghv run`.
 #[derive(clap::Args)]
 pub struct RunArgs {
-    /// Scenario file (default: the embedded configs/scenarios/hold_m6.toml).
+    /// Scenario file (default: the embedded configs/scenarios/climb_m5_m7.toml).
     pub scenario: Option<PathBuf>,
     /// Override the scenario's mode.
     #[arg(long)]
@@ -32,6 +33,83 @@ pub struct RunArgs {
     /// Seconds to wait for every process to connect before giving up.
     #[arg(long, default_value_t = 30.0)]
     pub ready_timeout_s: f64,
+    /// Skip the report (summary and plots) after the flight.
+    #[arg(long)]
+    pub no_report: bool,
+    /// Exit non-zero if the report's pass criteria fail.
+    #[arg(long)]
+    pub require_pass: bool,
+}
+
+/// The same flight without noise or disturbance, flown in-process: the spectra's baseline.
+fn nominal_twin(scn: &Scenario) -> Result<Option<FlightData>> {
+    if !scn.sensors.is_active() {
+        return Ok(None);
+    }
+    let mut twin = scn.clone();
+    twin.sensors = Default::default();
+    twin.mode = Mode::Lockstep;
+    let mut s = setup(&twin, &twin.controller).map_err(|e| anyhow!(e))?;
+    Ok(Some(FlightData::from_run(run_in_process(
+        &mut s,
+        twin.ticks(),
+    ))))
+}
+
+/// Writes `out/report/` and prints the verdict.
+fn report(
+    a: &RunArgs,
+    scn: &Scenario,
+    data: &FlightData,
+    wall_s: f64,
+    realtime: Option<serde_json::Value>,
+) -> Result<Summary> {
+    let nominal = nominal_twin(scn)?;
+    let mut sum = summarize(scn, data);
+    sum.wall_s = Some(wall_s);
+    sum.speedup = Some(sum.simulated_s / wall_s.max(1e-9));
+    sum.realtime = realtime;
+    let dir = a.out.join("report");
+    let sum = write_report(&dir, scn, data, nominal.as_ref(), sum).map_err(|e| anyhow!(e))?;
+    print_verdict(&sum, &dir);
+    Ok(sum)
+}
+
+fn print_verdict(s: &Summary, dir: &Path) {
+    let failed: Vec<&str> = s
+        .checks
+        .iter()
+        .filter(|c| c.evaluated && !c.pass)
+        .map(|c| c.name.as_str())
+        .collect();
+    if failed.is_empty() {
+        println!(
+            "  pass criteria: PASS ({} checks)",
+            s.checks.iter().filter(|c| c.evaluated).count()
+        );
+    } else {
+        println!("  pass criteria: FAIL ({})", failed.join(", "));
+    }
+    for c in s.checks.iter().filter(|c| !c.pass) {
+        println!("    {}: {}", c.name, c.detail);
+    }
+    println!(
+        "  report: {} (summary.md, summary.json, {} plots)",
+        dir.display(),
+        s.plots.len()
+    );
+}
+
+fn finish(a: &RunArgs, s: Option<&Summary>) -> Result<()> {
+    if let Some(s) = s {
+        if a.require_pass && !s.pass {
+            bail!(
+                "the run failed its pass criteria (see {})",
+                a.out.join("report/summary.md").display()
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Loads the scenario named by the arguments, with overrides applied and validated.
@@ -79,7 +157,12 @@ pub fn run(a: &RunArgs) -> Result<()> {
     if !finite {
         bail!("the run produced non-finite states; see {}", hist.display());
     }
-    Ok(())
+    if a.no_report {
+        return Ok(());
+    }
+    let data = FlightData::from_run(out);
+    let sum = report(a, &scn, &data, wall, None)?;
+    finish(a, Some(&sum))
 }
 
 /// Runs the process set through the launcher and reports how it went.
@@ -169,6 +252,14 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
             a.out.join("realtime.json").display()
         );
     }
+    let mut sum = None;
+    if !a.no_report && log.exists() && r.start_error.is_none() && !r.interrupted {
+        let data = FlightData::from_mcap(&log).map_err(|e| anyhow!(e))?;
+        let rt = std::fs::read_to_string(a.out.join("realtime.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok());
+        sum = Some(report(a, &scn, &data, r.wall_s, rt)?);
+    }
     if let Some(e) = &r.start_error {
         bail!("the process set did not start: {e}");
     }
@@ -184,5 +275,5 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
     if !failed.is_empty() {
         bail!("{}", failed.join("; "));
     }
-    Ok(())
+    finish(a, sum.as_ref())
 }

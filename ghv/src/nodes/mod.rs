@@ -38,7 +38,7 @@ pub const EXIT_INTERRUPTED: u8 = 130;
 #[derive(Debug, Clone, clap::Parser)]
 #[command(version)]
 pub struct NodeArgs {
-    /// Scenario file (default: the embedded configs/scenarios/hold_m6.toml).
+    /// Scenario file (default: the embedded configs/scenarios/climb_m5_m7.toml).
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Override the scenario's mode (lockstep | realtime).

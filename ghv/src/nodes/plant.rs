@@ -18,6 +18,7 @@ use bus_schema::transport::RecorderGate;
 use bus_schema::{hb_state, role, Bus, BusError, BusPublisher, BusSubscriber};
 use bus_schema::{Heartbeat, Measurement, PlantState, SurfaceCommand};
 use plant::eom::Input;
+use plant::sensors::Sensors;
 use plant::sim::PlantStepper;
 use std::time::{Duration, Instant};
 
@@ -72,7 +73,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     let t0 = Instant::now();
     let r = match scn.mode {
         Mode::Lockstep => lockstep(&mut s, &scn, &ports, &mut heart, &mut gate)?,
-        Mode::Realtime => realtime(&s, &scn, &ports, &mut heart)?,
+        Mode::Realtime => realtime(&mut s, &scn, &ports, &mut heart)?,
     };
     let wall = t0.elapsed().as_secs_f64();
     let _ = heart.set_state(hb_state::STOPPING, s.plant.sim_time_ns());
@@ -168,9 +169,9 @@ fn input_of(c: &SurfaceCommand) -> Input {
     ]
 }
 
-fn publish_tick(ports: &Ports, truth: &PlantState) -> Result<(), BusError> {
+fn publish_tick(ports: &Ports, sensors: &mut Sensors, truth: &PlantState) -> Result<(), BusError> {
     // Measurement first: it is what the peers wait for.
-    ports.meas.publish(&Measurement::from_truth(truth))?;
+    ports.meas.publish(&sensors.measure(truth))?;
     ports.state.publish(truth)?;
     Ok(())
 }
@@ -207,7 +208,7 @@ fn lockstep(
                 *gate = None;
             }
         }
-        publish_tick(ports, &truth)?;
+        publish_tick(ports, &mut s.sensors, &truth)?;
         history.push(truth);
         heart.beat(truth.sim_time_ns)?;
         if lost_at.is_none() {
@@ -256,7 +257,7 @@ fn lockstep(
 }
 
 fn realtime(
-    s: &RunSetup,
+    s: &mut RunSetup,
     scn: &Scenario,
     ports: &Ports,
     heart: &mut Heart,
@@ -296,7 +297,7 @@ fn realtime(
         if j % substeps == 0 {
             let mut truth = st.truth();
             truth.seq = k;
-            publish_tick(ports, &truth)?;
+            publish_tick(ports, &mut s.sensors, &truth)?;
             history.push(truth);
             heart.beat(truth.sim_time_ns)?;
         }
