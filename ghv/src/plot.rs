@@ -112,6 +112,19 @@ fn range_of<'a>(vals: impl Iterator<Item = &'a f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// A tick label with as many decimals as the axis span needs (no "0.0, 0.0, 0.0" axes).
+fn tick(v: f64, span: f64) -> String {
+    if span <= 0.0 || !span.is_finite() {
+        return format!("{v}");
+    }
+    let mag = v.abs().max(span);
+    if span < 1e-3 * mag.max(1e-300) && mag >= 1.0 || span < 1e-4 || mag >= 1e7 {
+        return format!("{v:.3e}");
+    }
+    let decimals = (2.0 - span.log10().floor()).clamp(0.0, 6.0) as usize;
+    format!("{v:.decimals$}")
+}
+
 /// Stacked time-series panels sharing the time axis `t_s`, written to `path` (PNG).
 pub fn time_panels(path: &Path, title: &str, t_s: &[f64], panels: &[Panel]) -> Result<(), String> {
     draw_time_panels(path, title, t_s, panels)
@@ -135,10 +148,14 @@ fn draw_time_panels(path: &Path, title: &str, t_s: &[f64], panels: &[Panel]) -> 
             .x_label_area_size(32)
             .y_label_area_size(110)
             .build_cartesian_2d(t0..t1, lo..hi)?;
+        let span = hi - lo;
+        let yfmt = move |v: &f64| tick(*v, span);
         chart
             .configure_mesh()
             .x_desc("time (s)")
             .y_desc(p.ylabel)
+            .y_label_formatter(&yfmt)
+            .x_label_formatter(&|v: &f64| format!("{v:.0}"))
             .label_style((FONT, 14))
             .axis_desc_style((FONT, 15))
             .draw()?;
@@ -205,6 +222,8 @@ fn draw_spectra(path: &Path, title: &str, panels: &[(String, Vec<Spectrum>)]) ->
         if !(f0.is_finite() && p0.is_finite() && f1 > f0 && p1 > p0) {
             continue;
         }
+        // Twelve decades are plenty; a clean nominal run's tail would stretch to 1e-30.
+        let p0 = p0.max(p1 * 1e-12);
         let mut chart = ChartBuilder::on(area)
             .margin(8)
             .x_label_area_size(32)
@@ -214,6 +233,13 @@ fn draw_spectra(path: &Path, title: &str, panels: &[(String, Vec<Spectrum>)]) ->
             .configure_mesh()
             .x_desc("frequency (Hz)")
             .y_desc(ylabel.as_str())
+            .x_label_formatter(&|v: &f64| {
+                format!("{v:.3}")
+                    .trim_end_matches('0')
+                    .trim_end_matches('.')
+                    .to_string()
+            })
+            .y_label_formatter(&|v: &f64| format!("{v:.0e}"))
             .label_style((FONT, 13))
             .axis_desc_style((FONT, 14))
             .draw()?;
@@ -265,10 +291,14 @@ fn draw_paths(path: &Path, title: &str, panels: &[PathPanel]) -> DrawResult {
             .x_label_area_size(36)
             .y_label_area_size(80)
             .build_cartesian_2d(x0..x1, y0..y1)?;
+        let (sx, sy) = (x1 - x0, y1 - y0);
+        let (xfmt, yfmt) = (move |v: &f64| tick(*v, sx), move |v: &f64| tick(*v, sy));
         chart
             .configure_mesh()
             .x_desc(xl.as_str())
             .y_desc(yl.as_str())
+            .x_label_formatter(&xfmt)
+            .y_label_formatter(&yfmt)
             .label_style((FONT, 13))
             .axis_desc_style((FONT, 14))
             .draw()?;
@@ -297,6 +327,14 @@ fn draw_paths(path: &Path, title: &str, panels: &[PathPanel]) -> DrawResult {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tick_labels_resolve_the_axis() {
+        assert_eq!(tick(0.00012, 0.0005), "0.000120");
+        assert_eq!(tick(70_000.0, 20_000.0), "70000");
+        assert_eq!(tick(5.25, 2.0), "5.250");
+        assert_eq!(tick(90_000.01, 0.02), "9.000e4");
+    }
 
     #[test]
     fn decimation_keeps_the_extremes() {

@@ -666,7 +666,7 @@ fn markdown(s: &Summary) -> String {
             fmt_num(c.value),
             fmt_num(c.limit),
             r,
-            c.detail
+            c.detail.replace('|', "\\|")
         );
     }
     let m = &s.metrics;
@@ -678,7 +678,7 @@ fn markdown(s: &Summary) -> String {
         ("Mach settling after command end (s)", m.mach_settling_s),
         ("altitude settling after command end (s)", m.alt_settling_s),
         (
-            "max |theta ref - theta| (deg)",
+            "max theta tracking error, ref - theta (deg)",
             m.max_abs_theta_tracking_deg,
         ),
         ("fuel burnt (lb)", m.fuel_burnt_lb),
