@@ -32,8 +32,8 @@ pub struct LaunchOptions {
     pub prefix: String,
     /// Output folder.
     pub out: PathBuf,
-    /// Folder of the node binaries.
-    pub bin_dir: PathBuf,
+    /// The `ghv` executable, started as `ghv node ROLE` for each process.
+    pub exe: PathBuf,
     /// How long to wait for every node to connect.
     pub ready_timeout: Duration,
 }
@@ -141,12 +141,9 @@ enum BusCmd {
     Log(u64, u64, String),
 }
 
-/// The node binaries next to the running executable (`ghv` and `ghv-*` are built together).
-pub fn default_bin_dir() -> PathBuf {
-    std::env::current_exe()
-        .ok()
-        .and_then(|p| p.parent().map(Path::to_path_buf))
-        .unwrap_or_else(|| PathBuf::from("."))
+/// The running `ghv` executable: every node is the same build as the launcher.
+pub fn default_exe() -> PathBuf {
+    std::env::current_exe().unwrap_or_else(|_| PathBuf::from("ghv"))
 }
 
 /// Launches the process set and supervises it to the end.
@@ -329,8 +326,9 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
     let mut slots = Vec::new();
     let mut streams = Vec::new();
     for (i, (name, _)) in roles.iter().enumerate() {
-        let bin = opts.bin_dir.join(format!("ghv-{name}"));
-        let mut cmd = tokio::process::Command::new(&bin);
+        let bin = &opts.exe;
+        let mut cmd = tokio::process::Command::new(bin);
+        cmd.args(["node", name]);
         if let Some(f) = &opts.scenario_file {
             cmd.arg("--config").arg(f);
         }

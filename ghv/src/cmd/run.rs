@@ -3,7 +3,7 @@
 //! Without `--in-process` the launcher starts the plant, controller and guidance processes.
 
 use anyhow::{anyhow, bail, Context, Result};
-use ghv::launcher::{default_bin_dir, launch, LaunchOptions};
+use ghv::launcher::{default_exe, launch, LaunchOptions};
 use ghv::report::{summarize, write_report, FlightData, Summary};
 use ghv::runner::{history_csv, run_in_process, setup};
 use ghv::scenario::{Mode, Scenario};
@@ -198,7 +198,7 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
         scenario: scn.clone(),
         prefix,
         out: a.out.clone(),
-        bin_dir: default_bin_dir(),
+        exe: default_exe(),
         ready_timeout: Duration::from_secs_f64(a.ready_timeout_s.clamp(0.1, 3600.0)),
     };
     let r = launch(&opts)?;

@@ -11,6 +11,7 @@
 pub mod controller;
 pub mod guidance;
 pub mod plant;
+pub mod recorder;
 pub mod rt;
 
 use crate::scenario::{Mode, Scenario};
@@ -162,8 +163,16 @@ pub fn init_tracing() {
 
 /// Common `main` of the node binaries: parse, log, run, one-line error and exit code.
 pub fn node_main(run: fn(&NodeArgs) -> Result<(), NodeError>) -> ExitCode {
+    node_main_from(run, std::env::args_os())
+}
+
+/// [`node_main`] on the given command line (the first item is the program name).
+pub fn node_main_from(
+    run: fn(&NodeArgs) -> Result<(), NodeError>,
+    argv: impl IntoIterator<Item = std::ffi::OsString>,
+) -> ExitCode {
     use clap::Parser as _;
-    let args = NodeArgs::parse();
+    let args = NodeArgs::try_parse_from(argv).unwrap_or_else(|e| e.exit());
     init_tracing();
     install_signal_handlers();
     match run(&args) {
@@ -177,6 +186,25 @@ pub fn node_main(run: fn(&NodeArgs) -> Result<(), NodeError>) -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// Roles `ghv node ROLE` runs: the launcher starts every process from the `ghv` binary
+/// itself, so `cargo run -p ghv` (which builds only that binary) flies the whole set.
+pub const ROLES: [&str; 4] = ["plant", "controller", "guidance", "recorder"];
+
+/// Runs the node `role` with the arguments after it; `None` for an unknown role.
+pub fn run_role(
+    role: &str,
+    args: impl IntoIterator<Item = std::ffi::OsString>,
+) -> Option<ExitCode> {
+    let argv = std::iter::once(std::ffi::OsString::from(format!("ghv-{role}"))).chain(args);
+    Some(match role {
+        "plant" => node_main_from(plant::run, argv),
+        "controller" => node_main_from(controller::run, argv),
+        "guidance" => node_main_from(guidance::run, argv),
+        "recorder" => recorder::main_from(argv),
+        _ => return None,
+    })
 }
 
 /// Removes resources of dead nodes (a `kill -9`'d predecessor) and says what was removed.

@@ -1,0 +1,114 @@
+//! The recorder process (`ghv-recorder`, or `ghv node recorder` as the launcher starts it):
+//! every bus topic under `--prefix` to an MCAP file that Foxglove opens, finalized on
+//! SIGINT/SIGTERM (see the `recorder` crate).
+
+use clap::Parser;
+use recorder::{node, RecorderConfig};
+use std::ffi::OsString;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Records every bus topic to MCAP until SIGINT or SIGTERM.
+#[derive(Parser)]
+#[command(version)]
+struct Args {
+    /// Scenario file (checked; its name is logged).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// iceoryx2 service-name prefix of the run to record.
+    #[arg(long, default_value = bus_schema::services::DEFAULT_PREFIX)]
+    prefix: String,
+    /// Output MCAP file.
+    #[arg(long, default_value = "runs/latest/run.mcap")]
+    out: PathBuf,
+    /// Latitude of the north/east origin for the Map panel, deg.
+    #[arg(long, default_value_t = RecorderConfig::default().origin_deg.0, allow_negative_numbers = true)]
+    origin_lat_deg: f64,
+    /// Longitude of the north/east origin for the Map panel, deg.
+    #[arg(long, default_value_t = RecorderConfig::default().origin_deg.1, allow_negative_numbers = true)]
+    origin_lon_deg: f64,
+}
+
+/// The recorder's `main`, on the given command line (the first item is the program name).
+pub fn main_from(argv: impl IntoIterator<Item = OsString>) -> ExitCode {
+    let a = Args::try_parse_from(argv).unwrap_or_else(|e| e.exit());
+    let fail = |m: String| {
+        eprintln!("error: {m}");
+        ExitCode::FAILURE
+    };
+    if let Some(c) = &a.config {
+        if let Err(e) = crate::scenario::Scenario::load(c) {
+            return fail(e);
+        }
+    }
+    if !(a.origin_lat_deg.abs() < 89.0 && a.origin_lon_deg.abs() <= 180.0) {
+        return fail(format!(
+            "--origin-lat-deg/--origin-lon-deg: ({}, {}) is not a usable origin",
+            a.origin_lat_deg, a.origin_lon_deg
+        ));
+    }
+    if let Some(d) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if let Err(e) = std::fs::create_dir_all(d) {
+            return fail(format!("{}: {e}", d.display()));
+        }
+    }
+    let stop = match node::stop_on_signals() {
+        Ok(s) => s,
+        Err(e) => return fail(format!("installing signal handlers: {e}")),
+    };
+    let bus = match bus_schema::Bus::new("ghv-recorder", &a.prefix) {
+        Ok(b) => b,
+        Err(e) => return fail(e.to_string()),
+    };
+    let cfg = RecorderConfig {
+        origin_deg: (a.origin_lat_deg, a.origin_lon_deg),
+        ..Default::default()
+    };
+    // Readiness line: tests and the launcher wait for it before publishing.
+    eprintln!(
+        "recorder ready: prefix {}, writing {}",
+        a.prefix,
+        a.out.display()
+    );
+    let t0 = std::time::Instant::now();
+    match node::record(&bus, &a.out, cfg, &stop) {
+        Ok(s) => {
+            let total: u64 = s.counts.values().sum();
+            let missed: u64 = s.missed.values().sum();
+            let wall = t0.elapsed().as_secs_f64();
+            let cpu = cpu_seconds();
+            let bytes = std::fs::metadata(&a.out).map(|m| m.len()).unwrap_or(0);
+            eprintln!(
+                "recorder: cpu {cpu:.3} s over {wall:.3} s wall ({:.1} % of one core), {bytes} bytes",
+                100.0 * cpu / wall.max(1e-9)
+            );
+            eprintln!(
+                "recorder: {total} messages on {} channels to {}, {missed} samples missed",
+                s.counts.len(),
+                a.out.display()
+            );
+            for (t, n) in &s.counts {
+                eprintln!("  {t}: {n}");
+            }
+            if missed > 0 {
+                return fail(format!(
+                    "{missed} samples were lost to full queues: {:?}",
+                    s.missed
+                ));
+            }
+            ExitCode::SUCCESS
+        }
+        Err(e) => fail(e.to_string()),
+    }
+}
+
+/// User + system CPU time of this process, s.
+fn cpu_seconds() -> f64 {
+    // SAFETY: getrusage only writes into the struct we pass.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
+        return f64::NAN;
+    }
+    let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
+    t(u.ru_utime) + t(u.ru_stime)
+}
