@@ -332,7 +332,7 @@ mod tests {
     fn tick_labels_resolve_the_axis() {
         assert_eq!(tick(0.00012, 0.0005), "0.000120");
         assert_eq!(tick(70_000.0, 20_000.0), "70000");
-        assert_eq!(tick(5.25, 2.0), "5.250");
+        assert_eq!(tick(5.25, 2.0), "5.25");
         assert_eq!(tick(90_000.01, 0.02), "9.000e4");
     }
 

@@ -1104,14 +1104,10 @@ mod tests {
     #[test]
     fn overshoot_is_measured_past_the_final_command_in_its_direction() {
         let t = [0.0, 1.0, 2.0, 3.0];
-        assert_eq!(
-            overshoot_pct(&t, &[0.0, 5.0, 10.2, 10.0], 0.0, 0.0, 10.0),
-            2.0 * 1.0000000000000178
-        );
-        assert_eq!(
-            overshoot_pct(&t, &[10.0, 5.0, -0.5, 0.0], 0.0, 10.0, 0.0),
-            5.0
-        );
+        let up = overshoot_pct(&t, &[0.0, 5.0, 10.2, 10.0], 0.0, 0.0, 10.0);
+        assert!((up - 2.0).abs() < 1e-9, "{up}");
+        let down = overshoot_pct(&t, &[10.0, 5.0, -0.5, 0.0], 0.0, 10.0, 0.0);
+        assert!((down - 5.0).abs() < 1e-9, "{down}");
         assert!(overshoot_pct(&t, &[1.0; 4], 0.0, 1.0, 1.0).is_nan());
     }
 
