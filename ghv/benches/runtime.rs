@@ -29,7 +29,14 @@ fn main() {
     let timed = |extra: &[&str]| -> f64 {
         let t0 = Instant::now();
         let st = Command::new(ghv)
-            .args(["run", &scenario, "--mode", "lockstep", "--out"])
+            .args([
+                "run",
+                &scenario,
+                "--mode",
+                "lockstep",
+                "--no-report",
+                "--out",
+            ])
             .arg(&out)
             .args(extra)
             .stderr(std::process::Stdio::null())

@@ -197,12 +197,12 @@ impl MimoPi {
     /// One step on the errors `e = [Mach error, altitude error ft]`: the limited outputs.
     pub fn step(&mut self, e: [f64; 2], dt_s: f64) -> [f64; 2] {
         let mut out = [0.0; 2];
-        for r in 0..2 {
+        for (r, o) in out.iter_mut().enumerate() {
             let raw = self.g.p[r][0] * e[0] + self.g.p[r][1] * e[1] + self.integral[r];
-            out[r] = raw.clamp(-self.g.limit[r], self.g.limit[r]);
-            self.limited[r] = out[r] != raw;
+            *o = raw.clamp(-self.g.limit[r], self.g.limit[r]);
+            self.limited[r] = *o != raw;
             let i_e = self.g.i[r][0] * e[0] + self.g.i[r][1] * e[1];
-            self.integral[r] += dt_s * (i_e + (out[r] - raw) / self.g.tracking_time_s);
+            self.integral[r] += dt_s * (i_e + (*o - raw) / self.g.tracking_time_s);
         }
         out
     }

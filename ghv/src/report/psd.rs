@@ -70,7 +70,7 @@ pub fn welch(x: &[f64], fs_hz: f64, seg: usize) -> Psd {
         .enumerate()
         .map(|(k, a)| {
             // One-sided: double every bin except DC and Nyquist.
-            let two = if k == 0 || (n % 2 == 0 && k == n / 2) {
+            let two = if k == 0 || (n.is_multiple_of(2) && k == n / 2) {
                 1.0
             } else {
                 2.0
