@@ -84,6 +84,14 @@ pub struct Failsafe {
     /// wall timeout of a few periods would make the history depend on machine load.
     #[serde(default = "default_lockstep_timeout_ms")]
     pub lockstep_timeout_ms: u64,
+    /// Real time only: consecutive on-time periods after which a lost controller (or
+    /// guidance) is taken back into the loop; 0 latches the failsafe until the end.
+    #[serde(default = "default_recover_periods")]
+    pub recover_periods: u32,
+}
+
+fn default_recover_periods() -> u32 {
+    10
 }
 
 fn default_lockstep_timeout_ms() -> u64 {

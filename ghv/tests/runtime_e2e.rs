@@ -183,6 +183,36 @@ fn killing_the_controller_engages_the_failsafe_and_is_reported() {
 }
 
 #[test]
+fn a_stalled_controller_is_declared_lost_then_taken_back_when_it_resumes() {
+    let d = tmp("stall");
+    let scn = scenario(&d, 4.0, "realtime");
+    let out = d.join("out");
+    let (mut child, rx) = spawn_run(&scn, &prefix("stall"), &out);
+    let mut seen = Vec::new();
+    wait_line(&rx, &mut seen, "clock started", Duration::from_secs(20));
+    let pid = pid_of(&seen, "controller");
+    std::thread::sleep(Duration::from_millis(800));
+    // SAFETY: kill(2) on the controller this run started: a 300 ms stall, then resume.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGSTOP) }, 0);
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGCONT) }, 0);
+    let st = child.wait().unwrap();
+    seen.extend(rx.iter());
+    let all = seen.join("\n");
+    assert!(
+        st.success(),
+        "a resumed controller finishes the flight:\n{all}"
+    );
+    let lost = all
+        .find("controller lost (3 periods): hold-trim")
+        .expect(&all);
+    let back = all
+        .find("controller recovered: on time for 10 periods")
+        .expect(&all);
+    assert!(lost < back, "{all}");
+}
+
+#[test]
 fn a_second_surface_command_publisher_is_refused() {
     let d = tmp("twopub");
     let scn = scenario(&d, 2.0, "lockstep");

@@ -122,6 +122,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
             let mut plant_late = false;
             let mut last_ref_ns = last_meas_ns;
             let mut have_ref = false;
+            let mut recovery = super::Recovery::new(scn.failsafe.recover_periods);
             let k0 = first.seq;
             for k in k0..ticks {
                 if super::stop_requested() {
@@ -138,11 +139,25 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
                 }
                 if let Some(r) = ref_sub.latest()? {
                     ref_sub.drain_events()?;
+                    last_ref_ns = now;
                     if guidance_ok {
                         refs = r;
                         have_ref = true;
-                        last_ref_ns = now;
+                    } else if recovery.on_time(true) {
+                        guidance_ok = true;
+                        refs = r;
+                        heart.fault(
+                            k,
+                            m.sim_time_ns,
+                            super::FAULT_GUIDANCE_RECOVERED,
+                            &format!(
+                                "guidance recovered: on time for {} periods; its references apply again",
+                                scn.failsafe.recover_periods
+                            ),
+                        );
                     }
+                } else if !guidance_ok {
+                    recovery.on_time(false);
                 }
                 check_plant(
                     &meas_sub,
@@ -153,6 +168,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
                 )?;
                 if guidance_ok && now.saturating_sub(last_ref_ns) > allowed {
                     guidance_ok = false;
+                    recovery = super::Recovery::new(scn.failsafe.recover_periods);
                     heart.fault(
                         k,
                         m.sim_time_ns,

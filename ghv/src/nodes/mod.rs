@@ -31,6 +31,32 @@ pub const FAULT_GUIDANCE_LOST: u64 = 2;
 
 /// Fault code: the recorder stopped acknowledging its progress (raised by the plant).
 pub const FAULT_RECORDER_LOST: u64 = 3;
+/// Fault code: a lost controller publishes on time again and is back in the loop (plant).
+pub const FAULT_CONTROLLER_RECOVERED: u64 = 4;
+/// Fault code: a lost guidance publishes on time again and is back in the loop (controller).
+pub const FAULT_GUIDANCE_RECOVERED: u64 = 5;
+
+/// Real time: a lost peer is taken back after `needed` consecutive periods in which it
+/// published on time (0: never, the loss latches). A whole-machine stall makes every loop
+/// late at once; without this, one 100 ms hiccup of a shared VM would end a flight.
+#[derive(Debug, Clone, Copy)]
+pub struct Recovery {
+    needed: u32,
+    streak: u32,
+}
+
+impl Recovery {
+    /// Takes a peer back after `needed` on-time periods.
+    pub fn new(needed: u32) -> Self {
+        Self { needed, streak: 0 }
+    }
+
+    /// One period's evidence; true once the peer has been on time for `needed` periods.
+    pub fn on_time(&mut self, fresh: bool) -> bool {
+        self.streak = if fresh { self.streak + 1 } else { 0 };
+        self.needed > 0 && self.streak >= self.needed
+    }
+}
 
 /// Exit code of a node stopped by SIGINT/SIGTERM (128 + SIGINT, the shell convention).
 pub const EXIT_INTERRUPTED: u8 = 130;

@@ -280,6 +280,8 @@ fn realtime(
     let mut held = trim_u;
     let mut failsafe_u = trim_u;
     let mut lost_at = None;
+    let mut in_failsafe = false;
+    let mut recovery = super::Recovery::new(scn.failsafe.recover_periods);
     let mut interrupted = false;
     // A little in the future so tick 0 is on time too.
     let epoch = monotonic_ns() + 2_000_000;
@@ -303,17 +305,32 @@ fn realtime(
         }
         if let Some(c) = ports.cmd.latest()? {
             ports.cmd.drain_events()?;
-            if lost_at.is_none() {
-                held = input_of(&c);
-                last_cmd_ns = now;
-            }
+            held = input_of(&c);
+            last_cmd_ns = now;
         }
-        if lost_at.is_none() && now.saturating_sub(last_cmd_ns) > allowed_ns {
+        if in_failsafe
+            && j % substeps == 0
+            && recovery.on_time(now.saturating_sub(last_cmd_ns) <= bus_ns)
+        {
+            in_failsafe = false;
+            heart.fault(
+                k,
+                st.sim_time_ns(),
+                super::FAULT_CONTROLLER_RECOVERED,
+                &format!(
+                    "controller recovered: on time for {} periods; its commands apply again",
+                    scn.failsafe.recover_periods
+                ),
+            );
+        }
+        if !in_failsafe && now.saturating_sub(last_cmd_ns) > allowed_ns {
+            in_failsafe = true;
+            recovery = super::Recovery::new(scn.failsafe.recover_periods);
             failsafe_u = match scn.failsafe.policy {
                 FailsafePolicy::HoldTrim => trim_u,
                 FailsafePolicy::HoldLast => held,
             };
-            lost_at = Some(k);
+            lost_at.get_or_insert(k);
             heart.fault(
                 k,
                 st.sim_time_ns(),
@@ -325,11 +342,7 @@ fn realtime(
                 ),
             );
         }
-        st.advance_input(if lost_at.is_some() {
-            &failsafe_u
-        } else {
-            &held
-        });
+        st.advance_input(if in_failsafe { &failsafe_u } else { &held });
         stats.finished(deadline + step_ns, monotonic_ns());
     }
     let mut last = st.truth();

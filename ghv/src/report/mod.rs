@@ -7,7 +7,9 @@ pub mod psd;
 
 use crate::runner::RunOutput;
 use crate::scenario::{Mode, Scenario};
-use bus_schema::{ControllerStatus, GuidanceCommand, InnerLoopRef, PlantState, SurfaceCommand};
+use bus_schema::{
+    ControllerStatus, Fault, GuidanceCommand, InnerLoopRef, PlantState, SurfaceCommand,
+};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -25,6 +27,8 @@ pub struct FlightData {
     pub commands: Vec<SurfaceCommand>,
     /// Controller status.
     pub status: Vec<ControllerStatus>,
+    /// Faults the processes raised (failsafe engaged, peer lost or recovered).
+    pub faults: Vec<Fault>,
 }
 
 impl FlightData {
@@ -36,6 +40,7 @@ impl FlightData {
             refs: out.refs,
             commands: out.commands,
             status: out.status,
+            faults: Vec::new(),
         }
     }
 
@@ -48,6 +53,7 @@ impl FlightData {
             refs: recorder::tools::read_payloads(path).map_err(e)?,
             commands: recorder::tools::read_payloads(path).map_err(e)?,
             status: recorder::tools::read_payloads(path).map_err(e)?,
+            faults: recorder::tools::read_payloads(path).map_err(e)?,
         };
         d.truth.sort_by_key(|x| x.sim_time_ns);
         d.guidance.sort_by_key(|x| x.sim_time_ns);
@@ -229,6 +235,8 @@ pub struct Summary {
     pub realtime: Option<serde_json::Value>,
     /// PNG files written, relative to the report folder.
     pub plots: Vec<String>,
+    /// Faults raised during the run, as `t = ... s, tick ...: text`.
+    pub faults: Vec<String>,
 }
 
 fn minmax(v: impl Iterator<Item = f64>) -> [f64; 2] {
@@ -537,6 +545,18 @@ pub fn summarize(scn: &Scenario, d: &FlightData) -> Summary {
         speedup: None,
         realtime: None,
         plots: Vec::new(),
+        faults: d
+            .faults
+            .iter()
+            .map(|f| {
+                format!(
+                    "t = {:.2} s, tick {}: {}",
+                    f.sim_time_ns as f64 * 1e-9,
+                    f.seq,
+                    f.text()
+                )
+            })
+            .collect(),
     }
 }
 
@@ -688,6 +708,12 @@ fn markdown(s: &Summary) -> String {
         ("schedule clamped ticks", m.schedule_clamped_ticks as f64),
     ] {
         let _ = writeln!(o, "| {k} | {} |", fmt_num(v));
+    }
+    if !s.faults.is_empty() {
+        let _ = writeln!(o, "\n## Faults\n");
+        for f in &s.faults {
+            let _ = writeln!(o, "- {f}");
+        }
     }
     if let Some(rt) = &s.realtime {
         let _ = writeln!(
