@@ -117,6 +117,10 @@ fn tick(v: f64, span: f64) -> String {
     if span <= 0.0 || !span.is_finite() {
         return format!("{v}");
     }
+    if v.abs() < 1e-9 * span {
+        // A tick at zero computed as 1.7e-21.
+        return "0".into();
+    }
     let mag = v.abs().max(span);
     if span < 1e-3 * mag.max(1e-300) && mag >= 1.0 || span < 1e-4 || mag >= 1e7 {
         return format!("{v:.3e}");
@@ -334,6 +338,7 @@ mod tests {
         assert_eq!(tick(70_000.0, 20_000.0), "70000");
         assert_eq!(tick(5.25, 2.0), "5.25");
         assert_eq!(tick(90_000.01, 0.02), "9.000e4");
+        assert_eq!(tick(1.694e-21, 2e-5), "0");
     }
 
     #[test]
