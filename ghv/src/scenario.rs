@@ -205,13 +205,7 @@ impl Scenario {
 
     /// As [`Self::from_toml`], with relative paths read from `base` (the scenario's folder).
     pub fn from_toml_in(text: &str, file: &str, base: Option<&Path>) -> Result<Self, String> {
-        let mut s: Scenario = toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|sp| text[..sp.start].lines().count().max(1))
-                .unwrap_or(0);
-            format!("{file}: line {line}: {}", e.message().trim())
-        })?;
+        let mut s: Scenario = guidance::outer::parse_toml(text, file)?;
         s.validate(file)?;
         s.outer_loops = Some(match &s.guidance.gains {
             Some(g) => {

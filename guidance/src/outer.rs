@@ -14,6 +14,18 @@ use std::path::Path;
 /// Embedded default gains (`configs/guidance/outer_loops.toml`).
 pub const DEFAULT_OUTER_LOOPS: &str = include_str!("../../configs/guidance/outer_loops.toml");
 
+/// Parses TOML into `T`; a syntax or schema error becomes one line naming `file` and the
+/// line (shared by the gains and the scenario files).
+pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Result<T, String> {
+    toml::from_str(text).map_err(|e| {
+        let line = e
+            .span()
+            .map(|sp| text[..sp.start].lines().count().max(1))
+            .unwrap_or(0);
+        format!("{file}: line {line}: {}", e.message().trim())
+    })
+}
+
 /// What the outer loops add ahead of their PI terms.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -57,13 +69,7 @@ pub struct OuterLoopConfig {
 impl OuterLoopConfig {
     /// Parses and validates gains text; `file` names it in errors.
     pub fn from_toml(text: &str, file: &str) -> Result<Self, String> {
-        let c: Self = toml::from_str(text).map_err(|e| {
-            let line = e
-                .span()
-                .map(|sp| text[..sp.start].lines().count().max(1))
-                .unwrap_or(0);
-            format!("{file}: line {line}: {}", e.message().trim())
-        })?;
+        let c: Self = parse_toml(text, file)?;
         c.validate().map_err(|e| format!("{file}: {e}"))?;
         Ok(c)
     }
