@@ -132,6 +132,20 @@ fn the_climb_passes_its_criteria_in_lockstep_and_the_report_is_complete() {
     let nominal_band = phi["nominal"][1].as_f64().unwrap();
     // The disturbance is what the spectra show: far more 0.2-4 Hz roll than the nominal.
     assert!(run_band > 100.0 * nominal_band, "{phi}");
+    // Seeded: the in-process runner draws the same noise and flies the same history.
+    let ip = tmp("disturbed_ip");
+    let (o, text) = run(
+        &scenario("climb_m5_m7_disturbed.toml"),
+        &ip,
+        "di",
+        &["--in-process", "--no-report"],
+    );
+    assert!(o.status.success(), "{text}");
+    assert!(
+        std::fs::read(ip.join("history.csv")).unwrap()
+            == std::fs::read(out.join("history.csv")).unwrap(),
+        "disturbed multi-process and in-process histories differ"
+    );
 
     // Real time: a short climb start, with its loop statistics in the summary.
     let out = tmp("realtime");

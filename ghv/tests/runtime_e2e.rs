@@ -330,6 +330,22 @@ fn bad_scenario_files_fail_with_one_line_errors() {
             HOLD_SCENARIO.replace("\"lqr-point\"", "\"pid-magic\""),
             "unknown controller `pid-magic`",
         ),
+        (
+            format!("{HOLD_SCENARIO}\n[guidance]\nlaw = \"autopilot\"\n"),
+            "guidance.law: unknown guidance law `autopilot`",
+        ),
+        (
+            format!("{HOLD_SCENARIO}\n[guidance]\ngains = \"no_such_gains.toml\"\n"),
+            "guidance.gains: ",
+        ),
+        (
+            format!("{HOLD_SCENARIO}\n[profile]\nstart_s = 10.0\nmach = 7.0\nmach_duration_s = -1.0\nalt_ft = 90000.0\nalt_duration_s = 140.0\n"),
+            "profile.mach_duration_s: must be positive",
+        ),
+        (
+            format!("{HOLD_SCENARIO}\n[sensors.channels.gamma_deg]\nnoise = 0.1\n"),
+            "sensors.channels.gamma_deg: unknown channel",
+        ),
     ];
     for (i, (body, needle)) in cases.iter().enumerate() {
         let p = d.join(format!("bad{i}.toml"));
