@@ -24,6 +24,9 @@ pub const EVENT_SAMPLE: usize = 1;
 pub const EVENT_PUBLISHER_DROPPED: usize = 2;
 /// Event id iceoryx2 emits when a publisher's node is found dead (crash).
 pub const EVENT_PUBLISHER_DEAD: usize = 3;
+/// Largest event id the event services carry (a peer may use any id up to it; 0 and 4..=7
+/// are spare).
+pub const EVENT_ID_MAX: usize = 7;
 
 /// Who may publish on a service.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -36,7 +36,8 @@ use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Sta
 use crate::clock::monotonic_ns;
 use crate::layout::ParsedTypeName;
 use crate::services::{
-    ServiceKind, ServiceSpec, EVENT_PUBLISHER_DEAD, EVENT_PUBLISHER_DROPPED, EVENT_SAMPLE,
+    ServiceKind, ServiceSpec, EVENT_ID_MAX, EVENT_PUBLISHER_DEAD, EVENT_PUBLISHER_DROPPED,
+    EVENT_SAMPLE,
 };
 use crate::BusPayload;
 
@@ -410,6 +411,9 @@ impl Bus {
             // sleeping until its timeout.
             .notifier_dropped_event(EventId::new(EVENT_PUBLISHER_DROPPED))
             .notifier_dead_event(EventId::new(EVENT_PUBLISHER_DEAD))
+            // Every wait and drain scans one counter per possible event id: the default 256
+            // cost several microseconds per drain, on every hop. Ours go up to 3.
+            .event_id_max_value(EVENT_ID_MAX)
             .open_or_create()
             .map_err(|e| BusError::iox(full, "open or create event service", e))
     }

@@ -26,9 +26,10 @@ fn main() {
     };
     let ghv = env!("CARGO_BIN_EXE_ghv");
     let out = std::env::temp_dir().join(format!("ghv-bench-{}", std::process::id()));
-    let timed = |extra: &[&str]| -> f64 {
+    // (whole command wall, flight wall from clock start to the end as `ghv run` prints it)
+    let timed = |extra: &[&str]| -> (f64, f64) {
         let t0 = Instant::now();
-        let st = Command::new(ghv)
+        let o = Command::new(ghv)
             .args([
                 "run",
                 &scenario,
@@ -40,17 +41,30 @@ fn main() {
             .arg(&out)
             .args(extra)
             .stderr(std::process::Stdio::null())
-            .status()
+            .output()
             .expect("run ghv");
-        assert!(st.success(), "ghv run {extra:?} failed");
-        t0.elapsed().as_secs_f64()
+        let whole = t0.elapsed().as_secs_f64();
+        assert!(o.status.success(), "ghv run {extra:?} failed");
+        let text = String::from_utf8_lossy(&o.stdout);
+        let flight = text
+            .split(" s simulated in ")
+            .nth(1)
+            .and_then(|t| t.split(" s wall").next())
+            .and_then(|t| t.trim().parse::<f64>().ok())
+            .expect("ghv run prints the flight's wall time");
+        (whole, flight)
     };
-    // Wall time of the whole command, process start-up included, for both variants.
-    let inproc = timed(&["--in-process"]);
-    let multi = timed(&[]);
+    let (inproc, inproc_flight) = timed(&["--in-process"]);
+    let (multi, multi_flight) = timed(&[]);
     let sim = scn.duration_s;
     println!(
-        "lockstep {sim:.0} s: in-process {inproc:.3} s wall ({:.0}x), processes {multi:.3} s wall ({:.0}x), ratio {:.2}",
+        "lockstep {sim:.0} s, flight only (clock start to end): in-process {inproc_flight:.3} s ({:.0}x), processes {multi_flight:.3} s ({:.0}x), ratio {:.2}",
+        sim / inproc_flight,
+        sim / multi_flight,
+        multi_flight / inproc_flight
+    );
+    println!(
+        "whole command (start-up included): in-process {inproc:.3} s ({:.0}x), processes {multi:.3} s ({:.0}x), ratio {:.2}",
         sim / inproc,
         sim / multi,
         multi / inproc
