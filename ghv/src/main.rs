@@ -36,6 +36,8 @@ enum Command {
     /// Log tools: info, export, recover.
     #[command(subcommand)]
     Log(cmd::log::LogCommand),
+    /// The report (summary, pass criteria, plots) of a recorded flight.
+    Report(cmd::report::ReportArgs),
     /// Republish a recorded flight's measurements and guidance on the bus (open-loop re-run).
     Replay(cmd::replay::ReplayArgs),
     /// Synthesize an H-infinity mixed-sensitivity controller for a case file.
@@ -68,6 +70,7 @@ fn main() -> ExitCode {
         Command::Design(a) => cmd::design::run(a),
         Command::Log(a) => cmd::log::run(a),
         Command::Replay(a) => cmd::replay::run(a),
+        Command::Report(a) => cmd::report::run(a),
         Command::Hinfsyn(args) => cmd::hinfsyn::run(args),
     };
     match result {

@@ -117,6 +117,23 @@ fn the_climb_passes_its_criteria_in_lockstep_and_the_report_is_complete() {
     }
     let md = std::fs::read_to_string(out.join("report/summary.md")).unwrap();
     assert!(md.starts_with("# climb_m5_m7 — PASS"), "{md}");
+    // `ghv report` rebuilds the same verdict from the log alone.
+    let again = out.join("again");
+    let o = Command::new(GHV)
+        .arg("report")
+        .arg(&out)
+        .arg("--scenario")
+        .arg(scenario("climb_m5_m7.toml"))
+        .arg("--out")
+        .arg(&again)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s2: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(again.join("summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(s2["checks"], s["checks"]);
+    assert_eq!(s2["metrics"], s["metrics"]);
 
     // The disturbed run: stable, inside the envelope, spectra against the nominal twin.
     let out = tmp("disturbed");

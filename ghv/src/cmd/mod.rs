@@ -6,4 +6,5 @@ pub mod hinfsyn;
 pub mod log;
 pub mod plant;
 pub mod replay;
+pub mod report;
 pub mod run;

@@ -56,22 +56,22 @@ fn nominal_twin(scn: &Scenario) -> Result<Option<FlightData>> {
     ))))
 }
 
-/// Writes `out/report/` and prints the verdict.
-fn report(
-    a: &RunArgs,
+/// Writes the report of a flight to `dir` and prints the verdict; `wall_s` is the flight's
+/// wall time when it was just flown.
+pub fn report_to(
+    dir: &Path,
     scn: &Scenario,
     data: &FlightData,
-    wall_s: f64,
+    wall_s: Option<f64>,
     realtime: Option<serde_json::Value>,
 ) -> Result<Summary> {
     let nominal = nominal_twin(scn)?;
     let mut sum = summarize(scn, data);
-    sum.wall_s = Some(wall_s);
-    sum.speedup = Some(sum.simulated_s / wall_s.max(1e-9));
+    sum.wall_s = wall_s;
+    sum.speedup = wall_s.map(|w| sum.simulated_s / w.max(1e-9));
     sum.realtime = realtime;
-    let dir = a.out.join("report");
-    let sum = write_report(&dir, scn, data, nominal.as_ref(), sum).map_err(|e| anyhow!(e))?;
-    print_verdict(&sum, &dir);
+    let sum = write_report(dir, scn, data, nominal.as_ref(), sum).map_err(|e| anyhow!(e))?;
+    print_verdict(&sum, dir);
     Ok(sum)
 }
 
@@ -161,7 +161,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
         return Ok(());
     }
     let data = FlightData::from_run(out);
-    let sum = report(a, &scn, &data, wall, None)?;
+    let sum = report_to(&a.out.join("report"), &scn, &data, Some(wall), None)?;
     finish(a, Some(&sum))
 }
 
@@ -258,7 +258,13 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
         let rt = std::fs::read_to_string(a.out.join("realtime.json"))
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok());
-        sum = Some(report(a, &scn, &data, r.wall_s, rt)?);
+        sum = Some(report_to(
+            &a.out.join("report"),
+            &scn,
+            &data,
+            Some(r.wall_s),
+            rt,
+        )?);
     }
     if let Some(e) = &r.start_error {
         bail!("the process set did not start: {e}");
