@@ -183,14 +183,16 @@ impl McapRecorder {
         &mut self,
         topic: &'static str,
         schema: &str,
-        schema_json: serde_json::Value,
+        // Built only when the channel is first written: a schema is a tree of maps, and
+        // building two per tick was a measurable share of the recorder's CPU.
+        schema_json: fn() -> serde_json::Value,
         time_ns: u64,
         v: &serde_json::Value,
     ) -> Result<(), RecordError> {
         let cid = match self.channels.get(topic) {
             Some((c, _)) => *c,
             None => {
-                let s = schema_json.to_string();
+                let s = schema_json().to_string();
                 self.channel(
                     topic,
                     topic.to_string(),
@@ -236,7 +238,7 @@ impl McapRecorder {
             self.write_json(
                 TOPIC_SCENE,
                 "foxglove.SceneUpdate",
-                foxglove::scene_update_schema(),
+                foxglove::scene_update_schema,
                 s.sim_time_ns,
                 &foxglove::vehicle_scene(s.sim_time_ns),
             )?;
@@ -245,7 +247,7 @@ impl McapRecorder {
         self.write_json(
             TOPIC_TF,
             "foxglove.FrameTransforms",
-            foxglove::frame_transforms_schema(),
+            foxglove::frame_transforms_schema,
             s.sim_time_ns,
             &foxglove::frame_transforms(s),
         )?;
@@ -253,7 +255,7 @@ impl McapRecorder {
         self.write_json(
             TOPIC_LOCATION,
             "foxglove.LocationFix",
-            foxglove::location_fix_schema(),
+            foxglove::location_fix_schema,
             s.sim_time_ns,
             &foxglove::location_fix(s, origin),
         )
@@ -270,7 +272,7 @@ impl McapRecorder {
         self.write_json(
             TOPIC_LOG,
             "foxglove.Log",
-            foxglove::log_schema(),
+            foxglove::log_schema,
             sim_time_ns,
             &foxglove::log(sim_time_ns, level, name, message),
         )
