@@ -93,6 +93,9 @@ impl McapRecorder {
         })?;
         let opts = mcap::WriteOptions::new()
             .compression(Some(mcap::Compression::Zstd))
+            // In the recorder's own thread: the crate's default spawns a zstd worker per
+            // physical core, which on two cores takes time from the lockstep chain.
+            .compression_threads(0)
             .chunk_size(Some(cfg.chunk_size))
             .profile("")
             .library("ghv-recorder");
