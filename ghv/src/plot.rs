@@ -62,6 +62,23 @@ pub const PALETTE: [RGBColor; 6] = [
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
+/// The legend box every panel uses.
+fn draw_legend<'a, DB, CT>(chart: &mut ChartContext<'a, DB, CT>) -> DrawResult
+where
+    DB: DrawingBackend + 'a,
+    DB::ErrorType: 'static,
+    CT: plotters::coord::CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font((FONT, 14))
+        .draw()?;
+    Ok(())
+}
+
 /// At most `2 * buckets` points that keep each bucket's minimum and maximum, so spikes
 /// survive the thinning of a 250,000-sample run.
 fn decimate(x: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
@@ -178,13 +195,7 @@ fn draw_time_panels(path: &Path, title: &str, t_s: &[f64], panels: &[Panel]) -> 
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
             }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font((FONT, 14))
-            .draw()?;
+        draw_legend(&mut chart)?;
     }
     root.present()?;
     Ok(())
@@ -261,13 +272,7 @@ fn draw_spectra(path: &Path, title: &str, panels: &[(String, Vec<Spectrum>)]) ->
                 .label(s.label)
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .label_font((FONT, 14))
-            .draw()?;
+        draw_legend(&mut chart)?;
     }
     root.present()?;
     Ok(())
