@@ -22,34 +22,23 @@ pub struct RunSetup {
     pub sensors: Sensors,
 }
 
-/// Builds the plant (trimmed at the scenario's initial condition), controller and guidance.
-pub fn setup(scn: &Scenario, controller_name: &str) -> Result<RunSetup, String> {
+/// The plant side of a run: what the plant process needs, and what the others derive
+/// their trim and rates from.
+pub struct PlantSetup {
+    /// The plant stepper at the initial trim.
+    pub plant: PlantStepper,
+    /// The sensor model between the plant's truth and the measurements.
+    pub sensors: Sensors,
+}
+
+/// Builds the plant and trims it at the scenario's initial condition.
+pub fn setup_plant(scn: &Scenario) -> Result<PlantSetup, String> {
     let plant = build_plant(AeroKind::Ghv, None).map_err(|e| e.to_string())?;
     let i = &scn.initial;
     let t = plant::trim::trim(&plant, i.mach, i.alt_ft, i.weight_lb, &Default::default())
         .map_err(|e| format!("scenario `{}`: initial condition: {e}", scn.name))?;
     let mut x0 = t.state;
     x0[plant::eom::ix::PSI] = i.heading_deg.to_radians();
-    let ctrl = build_controller(controller_name, &plant).map_err(|e| e.to_string())?;
-    let guidance: Box<dyn Guidance> = match scn.guidance.law.as_str() {
-        "hold" => Box::new(HoldGuidance::new(
-            i.mach,
-            i.alt_ft,
-            x0[plant::eom::ix::PSI],
-            x0[plant::eom::ix::THETA],
-        )),
-        _ => Box::new(OuterLoops::new(
-            scn.outer_loop_config(),
-            scn.command_profile(),
-            InitialTrim {
-                mach: i.mach,
-                alt_ft: i.alt_ft,
-                heading_rad: x0[plant::eom::ix::PSI],
-                theta_rad: x0[plant::eom::ix::THETA],
-            },
-        )),
-    };
-    let sensors = Sensors::new(&scn.sensors, 1.0 / f64::from(scn.rates.bus_hz));
     let stepper = PlantStepper::new(
         plant,
         x0,
@@ -58,11 +47,43 @@ pub fn setup(scn: &Scenario, controller_name: &str) -> Result<RunSetup, String> 
         scn.rates.plant_integration_hz,
     )
     .map_err(|e| format!("scenario `{}`: {e}", scn.name))?;
-    Ok(RunSetup {
+    Ok(PlantSetup {
         plant: stepper,
-        controller: ctrl,
+        sensors: Sensors::new(&scn.sensors, 1.0 / f64::from(scn.rates.bus_hz)),
+    })
+}
+
+/// The scenario's guidance law, starting from the plant's initial trim.
+pub fn build_guidance(scn: &Scenario, plant: &PlantStepper) -> Box<dyn Guidance> {
+    let i = &scn.initial;
+    let x0 = plant.state();
+    let (psi, theta) = (x0[plant::eom::ix::PSI], x0[plant::eom::ix::THETA]);
+    match scn.guidance.law.as_str() {
+        "hold" => Box::new(HoldGuidance::new(i.mach, i.alt_ft, psi, theta)),
+        _ => Box::new(OuterLoops::new(
+            scn.outer_loop_config(),
+            scn.command_profile(),
+            InitialTrim {
+                mach: i.mach,
+                alt_ft: i.alt_ft,
+                heading_rad: psi,
+                theta_rad: theta,
+            },
+        )),
+    }
+}
+
+/// Builds the plant (trimmed at the scenario's initial condition), controller and guidance.
+pub fn setup(scn: &Scenario, controller_name: &str) -> Result<RunSetup, String> {
+    let p = setup_plant(scn)?;
+    let controller =
+        build_controller(controller_name, p.plant.plant()).map_err(|e| e.to_string())?;
+    let guidance = build_guidance(scn, &p.plant);
+    Ok(RunSetup {
+        plant: p.plant,
+        controller,
         guidance,
-        sensors,
+        sensors: p.sensors,
     })
 }
 

@@ -8,7 +8,7 @@
 
 use super::rt::{self, LoopStats};
 use super::{check_plant, wait_sample, Heart, NodeArgs, NodeError, FAULT_GUIDANCE_LOST};
-use crate::runner::setup;
+use crate::runner::setup_plant;
 use crate::scenario::Mode;
 use bus_schema::clock::monotonic_ns;
 use bus_schema::{hb_state, role, Bus, BusError, BusSubscriber};
@@ -18,8 +18,9 @@ use std::time::Duration;
 /// Runs the controller process.
 pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     let scn = args.scenario()?;
-    let s = setup(&scn, &scn.controller).map_err(NodeError::Setup)?;
-    let mut ctrl = s.controller;
+    let s = setup_plant(&scn).map_err(NodeError::Setup)?;
+    let mut ctrl = controller::control::build_controller(&scn.controller, s.plant.plant())
+        .map_err(|e| NodeError::Setup(e.to_string()))?;
     let dt_s = s.plant.bus_period_ns() as f64 * 1e-9;
     let bus_ns = s.plant.bus_period_ns();
     let bus = Bus::new("ghv-controller", &args.prefix)?;

@@ -4,7 +4,7 @@
 
 use super::rt::{self, LoopStats};
 use super::{check_plant, wait_sample, Heart, NodeArgs, NodeError};
-use crate::runner::setup;
+use crate::runner::{build_guidance, setup_plant};
 use crate::scenario::Mode;
 use bus_schema::clock::monotonic_ns;
 use bus_schema::services::GUIDANCE_RATE_HZ;
@@ -15,8 +15,9 @@ use std::time::Duration;
 /// Runs the guidance process.
 pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     let scn = args.scenario()?;
-    let s = setup(&scn, &scn.controller).map_err(NodeError::Setup)?;
-    let mut g = s.guidance;
+    // The plant model only for the trim the outer loops start from; no controller here.
+    let s = setup_plant(&scn).map_err(NodeError::Setup)?;
+    let mut g = build_guidance(&scn, &s.plant);
     let dt_s = s.plant.bus_period_ns() as f64 * 1e-9;
     let bus_ns = s.plant.bus_period_ns();
     // Guidance commands go out at the (slower) guidance rate, every `cmd_every` ticks.

@@ -11,7 +11,7 @@ use super::{
     cleanup, wait_sample, write_output, Heart, NodeArgs, NodeError, FAULT_CONTROLLER_LOST,
     FAULT_RECORDER_LOST,
 };
-use crate::runner::{history_csv, setup, RunSetup};
+use crate::runner::{history_csv, setup_plant, PlantSetup};
 use crate::scenario::{FailsafePolicy, Mode, Scenario};
 use bus_schema::clock::monotonic_ns;
 use bus_schema::transport::RecorderGate;
@@ -39,7 +39,7 @@ struct PlantRun {
 /// Runs the plant process.
 pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     let scn = args.scenario()?;
-    let mut s = setup(&scn, &scn.controller).map_err(NodeError::Setup)?;
+    let mut s = setup_plant(&scn).map_err(NodeError::Setup)?;
     let bus = Bus::new("ghv-plant", &args.prefix)?;
     cleanup(&bus);
     let ports = Ports {
@@ -177,7 +177,7 @@ fn publish_tick(ports: &Ports, sensors: &mut Sensors, truth: &PlantState) -> Res
 }
 
 fn lockstep(
-    s: &mut RunSetup,
+    s: &mut PlantSetup,
     scn: &Scenario,
     ports: &Ports,
     heart: &mut Heart,
@@ -257,7 +257,7 @@ fn lockstep(
 }
 
 fn realtime(
-    s: &mut RunSetup,
+    s: &mut PlantSetup,
     scn: &Scenario,
     ports: &Ports,
     heart: &mut Heart,
