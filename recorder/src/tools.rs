@@ -346,26 +346,55 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
     })
 }
 
-/// Every recorded sample of payload `T` in `path` (channel schema `ghv.<T>`), in log order,
-/// decoded back into the bus payload. `ghv replay` republishes these.
-pub fn read_payloads<T: bus_schema::BusPayload>(path: &Path) -> Result<Vec<T>, LogError> {
+/// A collection of one payload type filled while a log is read (see [`read_payload_sets`]).
+pub trait PayloadSink {
+    /// Channel schema this sink takes (`ghv.<Payload>`).
+    fn schema(&self) -> String;
+    /// Decodes one message's data and keeps it.
+    fn push(&mut self, data: &[u8]) -> Result<(), String>;
+}
+
+impl<T: bus_schema::BusPayload> PayloadSink for Vec<T> {
+    fn schema(&self) -> String {
+        proto::schema_name::<T>()
+    }
+
+    fn push(&mut self, data: &[u8]) -> Result<(), String> {
+        let vals = proto::decode_fields(T::FIELDS, data).map_err(|e| e.to_string())?;
+        Vec::push(self, proto::payload_from_values::<T>(&vals));
+        Ok(())
+    }
+}
+
+/// Every recorded sample of several payload types in one pass over `path` (one read and
+/// one decompression however many types are wanted), each into its sink in log order.
+pub fn read_payload_sets(path: &Path, sinks: &mut [&mut dyn PayloadSink]) -> Result<(), LogError> {
     let buf = read(path)?;
-    let schema = proto::schema_name::<T>();
-    let mut out = Vec::new();
+    let schemas: Vec<String> = sinks.iter().map(|s| s.schema()).collect();
     let mut bad = None;
     for_each_message(path, &buf, false, |m| {
-        if bad.is_some()
-            || m.channel.schema.as_ref().map(|s| s.name.as_str()) != Some(schema.as_str())
-        {
+        if bad.is_some() {
             return;
         }
-        match proto::decode_fields(T::FIELDS, &m.data) {
-            Ok(vals) => out.push(proto::payload_from_values::<T>(&vals)),
-            Err(e) => bad = Some(format!("topic {}: {e}", m.channel.topic)),
+        let Some(name) = m.channel.schema.as_ref().map(|s| s.name.as_str()) else {
+            return;
+        };
+        if let Some(k) = schemas.iter().position(|s| s == name) {
+            if let Err(e) = sinks[k].push(&m.data) {
+                bad = Some(format!("topic {}: {e}", m.channel.topic));
+            }
         }
     })?;
     match bad {
         Some(b) => Err(err(path, b)),
-        None => Ok(out),
+        None => Ok(()),
     }
+}
+
+/// Every recorded sample of payload `T` in `path` (channel schema `ghv.<T>`), in log order,
+/// decoded back into the bus payload. `ghv replay` republishes these.
+pub fn read_payloads<T: bus_schema::BusPayload>(path: &Path) -> Result<Vec<T>, LogError> {
+    let mut out = Vec::<T>::new();
+    read_payload_sets(path, &mut [&mut out])?;
+    Ok(out)
 }

@@ -46,15 +46,19 @@ impl FlightData {
 
     /// Reads a run's MCAP log.
     pub fn from_mcap(path: &Path) -> Result<Self, String> {
-        let e = |e: recorder::tools::LogError| e.to_string();
-        let mut d = Self {
-            truth: recorder::tools::read_payloads(path).map_err(e)?,
-            guidance: recorder::tools::read_payloads(path).map_err(e)?,
-            refs: recorder::tools::read_payloads(path).map_err(e)?,
-            commands: recorder::tools::read_payloads(path).map_err(e)?,
-            status: recorder::tools::read_payloads(path).map_err(e)?,
-            faults: recorder::tools::read_payloads(path).map_err(e)?,
-        };
+        let mut d = Self::default();
+        recorder::tools::read_payload_sets(
+            path,
+            &mut [
+                &mut d.truth,
+                &mut d.guidance,
+                &mut d.refs,
+                &mut d.commands,
+                &mut d.status,
+                &mut d.faults,
+            ],
+        )
+        .map_err(|e| e.to_string())?;
         d.truth.sort_by_key(|x| x.sim_time_ns);
         d.guidance.sort_by_key(|x| x.sim_time_ns);
         d.refs.sort_by_key(|x| x.sim_time_ns);
