@@ -21,6 +21,18 @@ pub mod role {
     pub const RECORDER: u64 = 4;
     /// Supervisor / launcher.
     pub const SUPERVISOR: u64 = 5;
+
+    /// Name of a role code, for logs (`unknown` for a code no role has).
+    pub fn name(role: u64) -> &'static str {
+        match role {
+            PLANT => "plant",
+            CONTROLLER => "controller",
+            GUIDANCE => "guidance",
+            RECORDER => "recorder",
+            SUPERVISOR => "supervisor",
+            _ => "unknown",
+        }
+    }
 }
 
 /// Bits of [`Measurement::flags`](crate::Measurement::flags).

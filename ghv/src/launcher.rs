@@ -8,7 +8,7 @@
 //! are single-threaded.
 
 use crate::nodes::rt::LoopSummary;
-use crate::nodes::{role_name, EXIT_INTERRUPTED};
+use crate::nodes::EXIT_INTERRUPTED;
 use crate::scenario::{Mode, Scenario};
 use bus_schema::{hb_state, role, Bus, CleanupReport, Fault, Heartbeat, LogLine, SCHEMA_VERSION};
 use std::collections::BTreeMap;
@@ -410,7 +410,7 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
                 Some(BusEvent::Ready(r)) => {
                     if roles.iter().any(|(_, x)| *x == r) {
                         ready += 1;
-                        say(&format!("{} connected", role_name(r)));
+                        say(&format!("{} connected", bus_schema::role::name(r)));
                     }
                     if ready == roles.len() && started_at.is_none() {
                         let _ = cmd_tx.send(BusCmd::Start);
@@ -420,7 +420,7 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
                     }
                 }
                 Some(BusEvent::Fault(f)) => {
-                    let who = role_name(f.role).to_string();
+                    let who = bus_schema::role::name(f.role).to_string();
                     say(&format!("fault from {who} (pid {}) at tick {}: {}", f.pid, f.seq, f.text()));
                     faults.push((who, f.text()));
                 }

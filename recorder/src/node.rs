@@ -144,7 +144,7 @@ pub fn record(
                 rec.log(
                     s.sim_time_ns,
                     Level::Info,
-                    role_name(s.role),
+                    bus_schema::role::name(s.role),
                     &format!("pid {} {state}", s.pid),
                 )?;
             }
@@ -161,7 +161,7 @@ pub fn record(
             rec.log(
                 s.sim_time_ns,
                 level,
-                role_name(s.role),
+                bus_schema::role::name(s.role),
                 &format!("fault {}: {}", s.code, s.text()),
             )
         })?;
@@ -174,7 +174,12 @@ pub fn record(
                 _ => Level::Fatal,
             };
             // The processes' own log lines land on the Log panel, not as a bus topic.
-            rec.log(l.sim_time_ns, level, role_name(l.role), &l.text())
+            rec.log(
+                l.sim_time_ns,
+                level,
+                bus_schema::role::name(l.role),
+                &l.text(),
+            )
         })?;
         Ok(n)
     };
@@ -248,17 +253,6 @@ pub fn record(
     let _ = beat(bus_schema::hb_state::STOPPING);
     let counts = rec.finish()?;
     Ok(RecordSummary { counts, missed })
-}
-
-fn role_name(role: u64) -> &'static str {
-    match role {
-        bus_schema::role::PLANT => "plant",
-        bus_schema::role::CONTROLLER => "controller",
-        bus_schema::role::GUIDANCE => "guidance",
-        bus_schema::role::RECORDER => "recorder",
-        bus_schema::role::SUPERVISOR => "supervisor",
-        _ => "unknown",
-    }
 }
 
 /// A flag set by SIGINT or SIGTERM, so the loop can finalize the file before exiting.

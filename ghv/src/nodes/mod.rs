@@ -363,18 +363,6 @@ pub fn write_output(dir: &std::path::Path, name: &str, text: &str) -> Result<Pat
     Ok(p)
 }
 
-/// Name of a role code, for logs.
-pub fn role_name(role: u64) -> &'static str {
-    match role {
-        bus_schema::role::PLANT => "plant",
-        bus_schema::role::CONTROLLER => "controller",
-        bus_schema::role::GUIDANCE => "guidance",
-        bus_schema::role::RECORDER => "recorder",
-        bus_schema::role::SUPERVISOR => "supervisor",
-        _ => "unknown",
-    }
-}
-
 /// Real-time peers' view of the plant: a late plant (a stall on a loaded machine) is waited
 /// out and warned about once; only a plant whose measurement publisher is gone ends the loop.
 pub fn check_plant(

@@ -149,7 +149,7 @@ fn wait_start(
         })? {
             Some(h) => need.retain(|&r| r != h.role),
             None => {
-                let missing: Vec<_> = need.iter().map(|&r| super::role_name(r)).collect();
+                let missing: Vec<_> = need.iter().map(|&r| bus_schema::role::name(r)).collect();
                 return Err(NodeError::StartTimeout {
                     secs: timeout.as_secs_f64(),
                     what: missing.join(", "),
