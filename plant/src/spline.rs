@@ -149,13 +149,29 @@ impl Axis {
 
     /// Values (and optionally first derivatives) of the `order` nonzero basis functions
     /// at `x`; returns the index of the first of them.
+    #[inline]
     fn basis(
         &self,
         x: f64,
         values: &mut [f64; MAX_ORDER],
         deriv: Option<&mut [f64; MAX_ORDER]>,
     ) -> usize {
-        let k = self.order;
+        // A fixed order lets the recurrence unroll; a runtime one cost a memmove per call.
+        match self.order {
+            4 => self.basis_k::<4>(x, values, deriv),
+            3 => self.basis_k::<3>(x, values, deriv),
+            2 => self.basis_k::<2>(x, values, deriv),
+            _ => self.basis_k::<1>(x, values, deriv),
+        }
+    }
+
+    #[inline]
+    fn basis_k<const K: usize>(
+        &self,
+        x: f64,
+        values: &mut [f64; MAX_ORDER],
+        deriv: Option<&mut [f64; MAX_ORDER]>,
+    ) -> usize {
         let mu = self.interval(x);
         let t = &self.knots;
         let mut left = [0.0; MAX_ORDER];
@@ -164,7 +180,7 @@ impl Axis {
         // de Boor's BSPLVB recurrence; without the indicator function it yields the
         // polynomial piece of interval mu, which is the extrapolation we want outside.
         let mut lower = [0.0; MAX_ORDER];
-        for j in 1..k {
+        for j in 1..K {
             left[j] = x - t[mu + 1 - j];
             right[j] = t[mu + j] - x;
             let mut saved = 0.0;
@@ -174,29 +190,29 @@ impl Axis {
                 saved = left[j - r] * temp;
             }
             values[j] = saved;
-            if j == k - 2 {
-                lower[..k - 1].copy_from_slice(&values[..k - 1]);
+            if j + 2 == K {
+                lower = *values;
             }
         }
         if let Some(d) = deriv {
-            if k == 1 {
+            if K == 1 {
                 d[0] = 0.0;
             } else {
-                if k == 2 {
+                if K == 2 {
                     lower[0] = 1.0;
                 }
                 // dB_{i,k} = (k-1) [B_{i,k-1}/(t_{i+k-1}-t_i) - B_{i+1,k-1}/(t_{i+k}-t_{i+1})]
-                let first = mu + 1 - k;
-                let km1 = (k - 1) as f64;
-                for r in 0..k {
+                let first = mu + 1 - K;
+                let km1 = (K - 1) as f64;
+                for r in 0..K {
                     let i = first + r;
                     let a = if r >= 1 {
-                        lower[r - 1] / (t[i + k - 1] - t[i])
+                        lower[r - 1] / (t[i + K - 1] - t[i])
                     } else {
                         0.0
                     };
-                    let b = if r < k - 1 {
-                        lower[r] / (t[i + k] - t[i + 1])
+                    let b = if r < K - 1 {
+                        lower[r] / (t[i + K] - t[i + 1])
                     } else {
                         0.0
                     };
@@ -204,7 +220,7 @@ impl Axis {
                 }
             }
         }
-        mu + 1 - k
+        mu + 1 - K
     }
 
     /// Collocation matrix `M[i][j] = B_j(site_i)`.
@@ -237,6 +253,16 @@ impl Axis {
         let mut w = [0.0; MAX_ORDER];
         let first = self.basis(x, &mut w, None);
         AxisWeights { first, w }
+    }
+
+    /// Basis weights and their derivatives with respect to `x`: evaluating a spline with
+    /// the second gives its slope.
+    #[inline]
+    pub fn weights_with_slope(&self, x: f64) -> (AxisWeights, AxisWeights) {
+        let mut w = [0.0; MAX_ORDER];
+        let mut d = [0.0; MAX_ORDER];
+        let first = self.basis(x, &mut w, Some(&mut d));
+        (AxisWeights { first, w }, AxisWeights { first, w: d })
     }
 }
 
@@ -364,6 +390,12 @@ impl<const D: usize> TensorSpline<D> {
             }
             return sum;
         }
+        if D == 1 && self.axes[0].order == MAX_ORDER {
+            let c = &self.coefs[w[0].first..w[0].first + 4];
+            let v = &w[0].w;
+            // Same order of operations as `contract`, so both paths agree bit for bit.
+            return 0.0 + v[0] * c[0] + v[1] * c[1] + v[2] * c[2] + v[3] * c[3];
+        }
         if D == 2 && self.axes.iter().all(|a| a.order == MAX_ORDER) {
             let s0 = self.strides[0];
             let base = w[0].first * s0 + w[1].first;
@@ -451,6 +483,13 @@ impl TensorSpline<1> {
     /// Value and first derivative at `x`.
     pub fn at_with_slope(&self, x: f64) -> (f64, f64) {
         self.eval_with_partial([x], 0)
+    }
+
+    /// Value from precomputed weights of an axis equal to this spline's (several
+    /// splines on one axis then share one basis evaluation).
+    #[inline]
+    pub fn at_weights(&self, w: &AxisWeights) -> f64 {
+        self.eval_weights(&[*w])
     }
 }
 

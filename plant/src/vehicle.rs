@@ -199,17 +199,17 @@ impl MassModel {
                 interp,
             } => match interp {
                 TableInterpolation::Spline => {
-                    let (ixx, dixx) = splines[0].at_with_slope(weight_lb);
-                    let (iyy, diyy) = splines[1].at_with_slope(weight_lb);
-                    let (izz, dizz) = splines[2].at_with_slope(weight_lb);
+                    // All four splines sit on the table's one weight axis: one basis
+                    // evaluation serves them all.
+                    let (w, dw) = splines[0].axes()[0].weights_with_slope(weight_lb);
                     MassProperties {
-                        ixx_slug_ft2: ixx,
-                        iyy_slug_ft2: iyy,
-                        izz_slug_ft2: izz,
-                        x_cg_ft: splines[3].at(weight_lb),
-                        dixx_dw: dixx,
-                        diyy_dw: diyy,
-                        dizz_dw: dizz,
+                        ixx_slug_ft2: splines[0].at_weights(&w),
+                        iyy_slug_ft2: splines[1].at_weights(&w),
+                        izz_slug_ft2: splines[2].at_weights(&w),
+                        x_cg_ft: splines[3].at_weights(&w),
+                        dixx_dw: splines[0].at_weights(&dw),
+                        diyy_dw: splines[1].at_weights(&dw),
+                        dizz_dw: splines[2].at_weights(&dw),
                     }
                 }
                 TableInterpolation::Linear => {
@@ -299,8 +299,10 @@ impl MachSplinesOverEr {
                     .clamp(1, n - 1)
                     - 1;
                 let t = (er - self.er[i]) / (self.er[i + 1] - self.er[i]);
-                let a = self.splines[i].at(mach);
-                let b = self.splines[i + 1].at(mach);
+                // Every ER sample's spline is on the same Mach axis.
+                let w = self.splines[i].axes()[0].weights(mach);
+                let a = self.splines[i].at_weights(&w);
+                let b = self.splines[i + 1].at_weights(&w);
                 a + t * (b - a)
             }
             TableInterpolation::Linear => {

@@ -43,6 +43,8 @@ pub struct AeroTables {
 
 /// Most distinct (axis, argument) pairs an evaluation caches on the stack.
 const MAX_KEYS: usize = 3 * 28;
+/// Distinct pairs of typical tables (one Mach, one alpha, a few deflection axes).
+const FEW_KEYS: usize = 8;
 
 /// Sample grid used to build tables from the polynomial fits.
 #[derive(Debug, Clone, PartialEq)]
@@ -233,7 +235,18 @@ impl AeroTables {
     /// Totals at `inp`; the flag is true if any table was evaluated outside its grid.
     #[inline]
     pub fn coefficients(&self, inp: &AeroInput) -> (AeroCoefficients, bool) {
-        let mut w = [crate::spline::AxisWeights::default(); MAX_KEYS];
+        // The shipped tables share 6 axes; zeroing the worst-case cache (3.4 KB) per call
+        // cost as much as a dozen table lookups.
+        if self.keys.len() <= FEW_KEYS {
+            self.coefficients_with::<FEW_KEYS>(inp)
+        } else {
+            self.coefficients_with::<MAX_KEYS>(inp)
+        }
+    }
+
+    #[inline]
+    fn coefficients_with<const N: usize>(&self, inp: &AeroInput) -> (AeroCoefficients, bool) {
+        let mut w = [crate::spline::AxisWeights::default(); N];
         let mut outside = false;
         for (k, (axis, arg)) in self.keys.iter().enumerate() {
             let x = match arg {
