@@ -41,7 +41,7 @@ pub use iceoryx2;
 pub use layout::{FieldDesc, FieldKind, ScalarType};
 pub use payloads::*;
 pub use services::ServiceSpec;
-pub use transport::{Bus, BusError, BusPublisher, BusSubscriber, CleanupReport};
+pub use transport::{Bus, BusError, BusPublisher, BusSubscriber, CleanupReport, PolledSubscriber};
 
 /// Bus-wide schema version; part of every type name. Bump it on any layout or meaning change.
 pub const SCHEMA_VERSION: u32 = 1;

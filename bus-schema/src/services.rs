@@ -212,6 +212,11 @@ pub const RECORDER_PROGRESS: ServiceSpec = ServiceSpec {
 /// Ticks a lockstep plant may run ahead of the recorder's progress (half its queue).
 pub const RECORDER_MAX_LAG_TICKS: u64 = 4096;
 
+/// How often the recorder drains its per-tick queues. Polling keeps it off the control
+/// chain (no listener to signal); at 500x real time 5 ms is 250 ticks, far below
+/// [`RECORDER_MAX_LAG_TICKS`].
+pub const RECORDER_POLL: core::time::Duration = core::time::Duration::from_millis(5);
+
 /// Every service, in README order.
 pub const ALL: &[ServiceSpec] = &[
     PLANT_STATE,

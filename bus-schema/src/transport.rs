@@ -482,6 +482,53 @@ impl Bus {
     }
 }
 
+impl Bus {
+    /// Opens a subscriber without a listener: publishers then never signal it, and its
+    /// owner drains it on its own schedule (the recorder polls every
+    /// [`crate::services::RECORDER_POLL`], so recording costs the control chain no
+    /// wake-ups or notifier system calls).
+    pub fn polled_subscriber<T: BusPayload>(
+        &self,
+        buffer: usize,
+    ) -> Result<PolledSubscriber<T>, BusError> {
+        let spec = T::SERVICE;
+        let (ps, full) = self.open_pubsub::<T>()?;
+        let subscriber = ps
+            .subscriber_builder()
+            .buffer_size(buffer.clamp(1, spec.max_queue()))
+            .create()
+            .map_err(|e| BusError::iox(&full, "create subscriber", e))?;
+        Ok(PolledSubscriber {
+            subscriber,
+            service: full,
+        })
+    }
+}
+
+/// Subscriber of one payload type that nobody wakes: see [`Bus::polled_subscriber`].
+pub struct PolledSubscriber<T: BusPayload> {
+    subscriber: Subscriber<Ipc, T, ()>,
+    service: String,
+}
+
+impl<T: BusPayload> PolledSubscriber<T> {
+    /// Takes the oldest queued sample, if any, without blocking.
+    pub fn try_recv(&self) -> Result<Option<T>, BusError> {
+        receive(&self.subscriber, &self.service)
+    }
+}
+
+fn receive<T: BusPayload>(
+    sub: &Subscriber<Ipc, T, ()>,
+    service: &str,
+) -> Result<Option<T>, BusError> {
+    match sub.receive() {
+        Ok(Some(s)) => Ok(Some(*s.payload())),
+        Ok(None) => Ok(None),
+        Err(e) => Err(BusError::iox(service, "receive", e)),
+    }
+}
+
 fn creation_attributes<T: BusPayload>(
 ) -> Result<AttributeSpecifier, iceoryx2::service::attribute::AttributeDefinitionError> {
     let kv = |k: &str, v: &str| -> Option<(AttributeKey, AttributeValue)> {
@@ -615,11 +662,7 @@ impl<T: BusPayload> core::fmt::Debug for BusSubscriber<T> {
 impl<T: BusPayload> BusSubscriber<T> {
     /// Takes the oldest queued sample, if any, without blocking.
     pub fn try_recv(&self) -> Result<Option<T>, BusError> {
-        match self.subscriber.receive() {
-            Ok(Some(s)) => Ok(Some(*s.payload())),
-            Ok(None) => Ok(None),
-            Err(e) => Err(BusError::iox(&self.service, "receive", e)),
-        }
+        receive(&self.subscriber, &self.service)
     }
 
     /// Drains the queue and returns the newest sample, if any.
@@ -637,16 +680,39 @@ impl<T: BusPayload> BusSubscriber<T> {
     /// A signal (SIGINT/SIGTERM) interrupting the wait is a plain early wake-up: the caller
     /// decides by its own stop flag, so a Ctrl-C is a clean stop, not a bus error.
     pub fn wait_event(&self, timeout: Duration) -> Result<Wake, BusError> {
-        let mut wake = Wake::default();
-        match self
-            .listener
-            .timed_wait(|ev| absorb(&mut wake, ev.id.as_value(), ev.count), timeout)
-        {
-            Ok(_) | Err(iceoryx2::port::listener::ListenerWaitError::InterruptSignal) => {}
-            Err(e) => return Err(BusError::iox(&self.service, "wait on listener", e)),
+        // Block in poll(2) on the listener's socket, then drain it without blocking.
+        // `Listener::timed_wait` switches the socket between blocking and non-blocking mode
+        // and sets its receive timeout on every call: seven system calls per wake-up, which
+        // on a lockstep hop cost more than the hop's work. This path is three (poll and
+        // two receives), and the socket stays non-blocking.
+        if !self.poll_listener(timeout)? {
+            return Ok(Wake::default());
         }
-        self.note_leave(&wake);
-        Ok(wake)
+        self.drain_events()
+    }
+
+    /// True when the listener's socket is readable, false on timeout or a signal.
+    fn poll_listener(&self, timeout: Duration) -> Result<bool, BusError> {
+        // SAFETY: the descriptor belongs to `self.listener`, which outlives this call; poll
+        // only reads it.
+        let fd = unsafe { self.listener.file_descriptor().native_handle() };
+        let mut pfd = libc::pollfd {
+            fd,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        // Round up so a short wait does not become a busy poll with timeout 0.
+        let ms = timeout.as_micros().div_ceil(1000).min(i32::MAX as u128) as libc::c_int;
+        // SAFETY: one valid pollfd, count 1.
+        let rc = unsafe { libc::poll(&mut pfd, 1, ms) };
+        if rc < 0 {
+            let e = std::io::Error::last_os_error();
+            if e.kind() == std::io::ErrorKind::Interrupted {
+                return Ok(false);
+            }
+            return Err(BusError::iox(&self.service, "poll listener", e));
+        }
+        Ok(rc > 0)
     }
 
     fn note_leave(&self, wake: &Wake) {

@@ -332,11 +332,11 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
         if let Some(f) = &opts.scenario_file {
             cmd.arg("--config").arg(f);
         }
-        cmd.args(["--prefix", &opts.prefix]);
+        cmd.args(["--prefix", &opts.prefix, "--mode", mode]);
         if *name == "recorder" {
             cmd.arg("--out").arg(opts.out.join("run.mcap"));
         } else {
-            cmd.args(["--mode", mode, "--controller", &scn.controller])
+            cmd.args(["--controller", &scn.controller])
                 .arg("--out")
                 .arg(&opts.out);
         }

@@ -46,6 +46,43 @@ pub enum FailsafePolicy {
     HoldLast,
 }
 
+/// Where the processes run (`[cpu] affinity`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CpuAffinity {
+    /// Plant, controller and guidance share one CPU, the recorder another.
+    #[default]
+    Auto,
+    /// Leave placement to the OS scheduler.
+    None,
+}
+
+/// The `[cpu]` section.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CpuSection {
+    /// Process placement policy.
+    #[serde(default)]
+    pub affinity: CpuAffinity,
+    /// SCHED_FIFO priority of the real-time loops (plant, controller, guidance), 1..=99;
+    /// 0 keeps normal scheduling. Refused without the privilege: the run warns and goes on.
+    #[serde(default = "default_realtime_priority")]
+    pub realtime_priority: u8,
+}
+
+impl Default for CpuSection {
+    fn default() -> Self {
+        Self {
+            affinity: CpuAffinity::default(),
+            realtime_priority: default_realtime_priority(),
+        }
+    }
+}
+
+fn default_realtime_priority() -> u8 {
+    50
+}
+
 /// Bus and integration rates.
 #[derive(Debug, Clone, Copy, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -191,6 +228,9 @@ pub struct Scenario {
     /// Pass criteria of the report.
     #[serde(default)]
     pub criteria: Criteria,
+    /// Process placement.
+    #[serde(default)]
+    pub cpu: CpuSection,
     /// The outer-loop gains, loaded from `guidance.gains` or the embedded default.
     #[serde(skip)]
     pub outer_loops: Option<OuterLoopConfig>,
@@ -328,6 +368,15 @@ impl Scenario {
         }
         if self.failsafe.deadline_periods == 0 {
             return bad("failsafe.deadline_periods", "must be at least 1".into());
+        }
+        if self.cpu.realtime_priority > 99 {
+            return bad(
+                "cpu.realtime_priority",
+                format!(
+                    "must be 0 (normal scheduling) or a SCHED_FIFO priority 1..=99, got {}",
+                    self.cpu.realtime_priority
+                ),
+            );
         }
         if self.failsafe.lockstep_timeout_ms == 0 {
             return bad("failsafe.lockstep_timeout_ms", "must be at least 1".into());

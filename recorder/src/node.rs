@@ -5,7 +5,8 @@
 use crate::foxglove::Level;
 use crate::writer::{McapRecorder, RecordError, RecorderConfig};
 use bus_schema::iceoryx2::prelude::*;
-use bus_schema::transport::{Bus, BusError, BusSubscriber, RECORDER_BUFFER};
+use bus_schema::services::RECORDER_POLL;
+use bus_schema::transport::{Bus, BusError, BusSubscriber, PolledSubscriber, RECORDER_BUFFER};
 use bus_schema::{
     severity, BusPayload, ControllerStatus, Fault, GuidanceCommand, Heartbeat, InnerLoopRef,
     LogLine, Measurement, PlantState, RecorderProgress, SurfaceCommand,
@@ -39,9 +40,17 @@ pub struct RecordSummary {
     pub missed: BTreeMap<String, u64>,
 }
 
+/// Where a tap's samples come from: a subscriber whose listener wakes the recorder (rare
+/// topics), or one it polls (per-tick topics: signalling the recorder on every sample cost
+/// the control chain a system call and a wake-up per message).
+enum Port<T: BusPayload> {
+    Woken(Box<BusSubscriber<T>>),
+    Polled(PolledSubscriber<T>),
+}
+
 // Counters are Cells: the WaitSet guards borrow the subscribers' listeners for the whole run.
 struct Tap<T: BusPayload> {
-    sub: BusSubscriber<T>,
+    port: Port<T>,
     last_seq: Cell<Option<u64>>,
     missed: Cell<u64>,
     /// Per-tick topics have consecutive sequence numbers; gaps there are lost samples.
@@ -49,19 +58,47 @@ struct Tap<T: BusPayload> {
 }
 
 impl<T: BusPayload> Tap<T> {
-    fn new(bus: &Bus, dense: bool) -> Result<Self, BusError> {
-        Ok(Self {
-            sub: bus.subscriber_with_buffer::<T>(RECORDER_BUFFER)?,
+    fn polled(bus: &Bus, dense: bool) -> Result<Self, BusError> {
+        Ok(Self::with(
+            Port::Polled(bus.polled_subscriber::<T>(RECORDER_BUFFER)?),
+            dense,
+        ))
+    }
+
+    fn woken(bus: &Bus) -> Result<Self, BusError> {
+        Ok(Self::with(
+            Port::Woken(Box::new(bus.subscriber_with_buffer::<T>(RECORDER_BUFFER)?)),
+            false,
+        ))
+    }
+
+    fn with(port: Port<T>, dense: bool) -> Self {
+        Self {
+            port,
             last_seq: Cell::new(None),
             missed: Cell::new(0),
             dense,
-        })
+        }
+    }
+
+    fn listener(&self) -> Option<&bus_schema::iceoryx2::port::listener::Listener<ipc::Service>> {
+        match &self.port {
+            Port::Woken(s) => Some(s.listener()),
+            Port::Polled(_) => None,
+        }
     }
 
     fn drain(&self, mut f: impl FnMut(&T) -> Result<(), RecordError>) -> Result<usize, NodeError> {
-        self.sub.drain_events()?;
+        if let Port::Woken(s) = &self.port {
+            s.drain_events()?;
+        }
         let mut n = 0;
-        while let Some(s) = self.sub.try_recv()? {
+        loop {
+            let next = match &self.port {
+                Port::Woken(s) => s.try_recv()?,
+                Port::Polled(s) => s.try_recv()?,
+            };
+            let Some(s) = next else { break };
             if self.dense {
                 if let Some(prev) = self.last_seq.get() {
                     self.missed
@@ -85,39 +122,35 @@ pub fn record(
     stop: &AtomicBool,
 ) -> Result<RecordSummary, NodeError> {
     let mut rec = McapRecorder::create(out, cfg)?;
-    let plant = Tap::<PlantState>::new(bus, true)?;
-    let meas = Tap::<Measurement>::new(bus, true)?;
+    let plant = Tap::<PlantState>::polled(bus, true)?;
+    let meas = Tap::<Measurement>::polled(bus, true)?;
     // Only the plant numbers its samples by tick and publishes every tick; the other
     // topics carry the tick they answered, which a real-time peer may skip legitimately,
     // so a gap there is no loss (their counts are checked against what was published).
-    let gcmd = Tap::<GuidanceCommand>::new(bus, false)?;
-    let iref = Tap::<InnerLoopRef>::new(bus, false)?;
-    let scmd = Tap::<SurfaceCommand>::new(bus, false)?;
-    let stat = Tap::<ControllerStatus>::new(bus, false)?;
-    let hb = Tap::<Heartbeat>::new(bus, false)?;
-    let fault = Tap::<Fault>::new(bus, false)?;
-    let lines = Tap::<LogLine>::new(bus, false)?;
+    let gcmd = Tap::<GuidanceCommand>::polled(bus, false)?;
+    let iref = Tap::<InnerLoopRef>::polled(bus, false)?;
+    let scmd = Tap::<SurfaceCommand>::polled(bus, false)?;
+    let stat = Tap::<ControllerStatus>::polled(bus, false)?;
+    let hb = Tap::<Heartbeat>::woken(bus)?;
+    let fault = Tap::<Fault>::woken(bus)?;
+    let lines = Tap::<LogLine>::woken(bus)?;
     let ws = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(|e| NodeError::Wait(format!("{e:?}")))?;
     let mut guards = Vec::new();
-    for l in [
-        plant.sub.listener(),
-        meas.sub.listener(),
-        gcmd.sub.listener(),
-        iref.sub.listener(),
-        scmd.sub.listener(),
-        stat.sub.listener(),
-        hb.sub.listener(),
-        fault.sub.listener(),
-        lines.sub.listener(),
-    ] {
+    for l in [hb.listener(), fault.listener(), lines.listener()]
+        .into_iter()
+        .flatten()
+    {
         guards.push(
             ws.attach_notification(l)
                 .map_err(|e| NodeError::Wait(format!("{e:?}")))?,
         );
     }
+    let _poll = ws
+        .attach_interval(RECORDER_POLL)
+        .map_err(|e| NodeError::Wait(format!("{e:?}")))?;
     let mut last_sim_ns = 0u64;
     let mut hb_state: BTreeMap<(u64, u64), u64> = BTreeMap::new();
     let mut drain_all = |rec: &mut McapRecorder| -> Result<usize, NodeError> {
@@ -196,19 +229,28 @@ pub fn record(
         })
     };
     beat(bus_schema::hb_state::RUNNING)?;
+    let beat_every = Duration::from_secs(1) / bus_schema::services::HEARTBEAT_RATE_HZ;
+    let mut last_beat = std::time::Instant::now();
     let mut acked: Option<u64> = None;
-    let mut last_idle_flush = std::time::Instant::now();
+    let mut last_data = std::time::Instant::now();
     while !stop.load(Ordering::Relaxed) {
+        // Beat on like every process: a supervisor that missed the first beat (its queue
+        // overflowed while it was descheduled) still learns the recorder is up.
+        if last_beat.elapsed() >= beat_every {
+            beat(bus_schema::hb_state::RUNNING)?;
+            last_beat = std::time::Instant::now();
+        }
         ws.wait_and_process_once_with_timeout(
             |_| CallbackProgression::Stop,
             Duration::from_millis(100),
         )
         .map_err(|e| NodeError::Wait(format!("{e:?}")))?;
-        // Quiet bus: put what is buffered on disk, but at most every 200 ms of wall time so
-        // a bursty lockstep run is not cut into tiny chunks.
-        if drain_all(&mut rec)? == 0 && last_idle_flush.elapsed() > Duration::from_millis(200) {
+        // A bus quiet for 200 ms of wall time (a paused or finished run): put what is
+        // buffered on disk. Busy runs flush every simulated second (see the writer).
+        if drain_all(&mut rec)? > 0 {
+            last_data = std::time::Instant::now();
+        } else if last_data.elapsed() > Duration::from_millis(200) {
             rec.flush_if_dirty()?;
-            last_idle_flush = std::time::Instant::now();
         }
         // Tell a lockstep plant how far it may run ahead (see RecorderGate).
         if plant.last_seq.get() != acked {

@@ -18,6 +18,7 @@ use std::time::Duration;
 /// Runs the controller process.
 pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     let scn = args.scenario()?;
+    super::apply_affinity(role::CONTROLLER, &scn, &args.prefix);
     let s = setup_plant(&scn).map_err(NodeError::Setup)?;
     let mut ctrl = controller::control::build_controller(&scn.controller, s.plant.plant())
         .map_err(|e| NodeError::Setup(e.to_string()))?;
@@ -94,8 +95,10 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
                 if m.seq < k {
                     m = next_measurement(&meas_sub, &mut heart, k, plant_timeout)?;
                 }
-                // Consume the wake-ups of the measurements we did not block on.
-                meas_sub.drain_events()?;
+                // The measurements' wake-ups are left pending on purpose: the reference is
+                // what this loop blocks on, and a listener already notified costs the
+                // plant's notifier no system call. A later wait on measurements just wakes
+                // once early.
                 let t = monotonic_ns();
                 let c = ctrl.step(&m, &refs, dt_s);
                 let mut st = ctrl.status();
@@ -110,7 +113,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
             }
         }
         Mode::Realtime => {
-            super::tighten_timer_slack();
+            super::enter_realtime(&scn);
             // The plant's tick k is published at epoch + k * period; run half a period
             // later so the measurement and the guidance's reference (a quarter period after
             // the tick) are both in.

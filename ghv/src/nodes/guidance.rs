@@ -15,6 +15,7 @@ use std::time::Duration;
 /// Runs the guidance process.
 pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     let scn = args.scenario()?;
+    super::apply_affinity(role::GUIDANCE, &scn, &args.prefix);
     // The plant model only for the trim the outer loops start from; no controller here.
     let s = setup_plant(&scn).map_err(NodeError::Setup)?;
     let mut g = build_guidance(&scn, &s.plant);
@@ -77,7 +78,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
             }
         }
         Mode::Realtime => {
-            super::tighten_timer_slack();
+            super::enter_realtime(&scn);
             // A quarter period after the plant's tick: the measurement is in, and the
             // controller (half a period after the tick) finds this reference.
             let epoch = first.mono_ns.saturating_sub(first.sim_time_ns);

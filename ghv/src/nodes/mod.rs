@@ -167,11 +167,25 @@ pub fn stop_requested() -> bool {
     STOP.load(Ordering::Relaxed)
 }
 
-/// Asks for 1 us timer slack (default 50 us) so absolute-deadline sleeps wake on time.
-pub fn tighten_timer_slack() {
+/// Prepares this thread for its real-time loop: 1 us timer slack (default 50 us) so
+/// absolute-deadline sleeps wake on time, and SCHED_FIFO at `[cpu] realtime_priority` so
+/// other processes (builds, a lockstep run next door) cannot delay a wake-up. The loops
+/// sleep most of each period, so a fixed priority starves nobody; the kernel's real-time
+/// throttling is the backstop.
+pub fn enter_realtime(scn: &Scenario) {
     // SAFETY: PR_SET_TIMERSLACK takes a plain integer and only affects this thread.
     unsafe {
         libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong);
+    }
+    let prio = scn.cpu.realtime_priority;
+    if prio == 0 {
+        return;
+    }
+    match rt::set_fifo_priority(i32::from(prio)) {
+        Ok(()) => tracing::info!("real-time scheduling: SCHED_FIFO priority {prio}"),
+        Err(e) => tracing::warn!(
+            "real-time scheduling: SCHED_FIFO priority {prio} refused ({e}); running at normal priority, expect more jitter (set [cpu] realtime_priority = 0 to silence)"
+        ),
     }
 }
 
@@ -231,6 +245,43 @@ pub fn run_role(
         "recorder" => recorder::main_from(argv),
         _ => return None,
     })
+}
+
+/// Applies the scenario's `[cpu] affinity` to this process (`role` from
+/// [`bus_schema::role`]). `auto` in lockstep puts plant, controller and guidance on one CPU
+/// and the recorder on another: the lockstep chain is serial, so a shared CPU loses no
+/// parallelism, while every hop to another CPU costs an inter-processor wake-up (on a
+/// virtual machine, of a halted virtual CPU) that measured slower than the work itself.
+/// Which CPU follows from the run's `prefix`, so the processes of one run agree without
+/// talking and parallel runs spread out. Real-time loops wake on their own timers and are
+/// left to the scheduler. A refusal by the OS is a warning, not an error: the run is
+/// only slower.
+pub fn apply_affinity(role: u64, scn: &Scenario, prefix: &str) {
+    if scn.cpu.affinity == crate::scenario::CpuAffinity::None || scn.mode != Mode::Lockstep {
+        return;
+    }
+    let cpus = match rt::allowed_cpus() {
+        Ok(c) if !c.is_empty() => c,
+        Ok(_) => return,
+        Err(e) => {
+            tracing::warn!("cpu affinity: cannot read the allowed CPUs: {e}");
+            return;
+        }
+    };
+    // FNV-1a: stable across processes and builds, unlike std's randomized hasher.
+    let h = prefix.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    });
+    let chain = (h % cpus.len() as u64) as usize;
+    let cpu = if role == bus_schema::role::RECORDER {
+        cpus[(chain + 1) % cpus.len()]
+    } else {
+        cpus[chain]
+    };
+    match rt::pin_to_cpu(cpu) {
+        Ok(()) => tracing::debug!("pinned to CPU {cpu}"),
+        Err(e) => tracing::warn!("cpu affinity: cannot pin to CPU {cpu}: {e}"),
+    }
 }
 
 /// Removes resources of dead nodes (a `kill -9`'d predecessor) and says what was removed.

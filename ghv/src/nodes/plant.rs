@@ -39,6 +39,7 @@ struct PlantRun {
 /// Runs the plant process.
 pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     let scn = args.scenario()?;
+    super::apply_affinity(role::PLANT, &scn, &args.prefix);
     let mut s = setup_plant(&scn).map_err(NodeError::Setup)?;
     let bus = Bus::new("ghv-plant", &args.prefix)?;
     cleanup(&bus);
@@ -262,7 +263,7 @@ fn realtime(
     ports: &Ports,
     heart: &mut Heart,
 ) -> Result<PlantRun, NodeError> {
-    super::tighten_timer_slack();
+    super::enter_realtime(scn);
     let ticks = scn.ticks();
     let ihz = scn.rates.plant_integration_hz;
     let substeps = u64::from(ihz / scn.rates.bus_hz);

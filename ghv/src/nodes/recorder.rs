@@ -12,9 +12,12 @@ use std::process::ExitCode;
 #[derive(Parser)]
 #[command(version)]
 struct Args {
-    /// Scenario file (checked; its name is logged).
+    /// Scenario file (checked; its mode and `[cpu]` section place the process).
     #[arg(long)]
     config: Option<PathBuf>,
+    /// Override the scenario's mode (lockstep | realtime).
+    #[arg(long)]
+    mode: Option<crate::scenario::Mode>,
     /// iceoryx2 service-name prefix of the run to record.
     #[arg(long, default_value = bus_schema::services::DEFAULT_PREFIX)]
     prefix: String,
@@ -36,10 +39,10 @@ pub fn main_from(argv: impl IntoIterator<Item = OsString>) -> ExitCode {
         eprintln!("error: {m}");
         ExitCode::FAILURE
     };
-    if let Some(c) = &a.config {
-        if let Err(e) = crate::scenario::Scenario::load(c) {
-            return fail(e);
-        }
+    // The scenario (checked, and for its CPU placement; the embedded one without --config).
+    match crate::scenario::Scenario::resolve(a.config.as_deref(), a.mode, None) {
+        Ok(s) => super::apply_affinity(bus_schema::role::RECORDER, &s, &a.prefix),
+        Err(e) => return fail(e),
     }
     if !(a.origin_lat_deg.abs() < 89.0 && a.origin_lon_deg.abs() <= 180.0) {
         return fail(format!(

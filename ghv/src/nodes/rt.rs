@@ -28,14 +28,62 @@ pub fn sleep_until_ns(deadline_ns: u64) {
     }
 }
 
+/// CPUs this process may run on (its affinity mask), in increasing order.
+pub fn allowed_cpus() -> std::io::Result<Vec<usize>> {
+    // SAFETY: cpu_set_t is plain data; sched_getaffinity writes at most `size_of` bytes.
+    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    let rc =
+        unsafe { libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) };
+    if rc != 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok((0..libc::CPU_SETSIZE as usize)
+        // SAFETY: `cpu` is below CPU_SETSIZE, and `set` is initialized.
+        .filter(|&cpu| unsafe { libc::CPU_ISSET(cpu, &set) })
+        .collect())
+}
+
+/// Restricts this process to `cpu`.
+pub fn pin_to_cpu(cpu: usize) -> std::io::Result<()> {
+    // SAFETY: as above; CPU_SET only writes inside `set` for cpu < CPU_SETSIZE.
+    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    if cpu >= libc::CPU_SETSIZE as usize {
+        return Err(std::io::Error::from(std::io::ErrorKind::InvalidInput));
+    }
+    unsafe { libc::CPU_SET(cpu, &mut set) };
+    let rc = unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) };
+    if rc != 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok(())
+}
+
+/// Switches this thread to SCHED_FIFO at `priority` (1..=99).
+pub fn set_fifo_priority(priority: i32) -> std::io::Result<()> {
+    let param = libc::sched_param {
+        sched_priority: priority,
+    };
+    // SAFETY: `param` is a valid sched_param for the duration of the call.
+    let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+    if rc != 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok(())
+}
+
 /// Wake-up lateness and overruns of one periodic loop.
 #[derive(Debug)]
 pub struct LoopStats {
     name: &'static str,
     rate_hz: f64,
+    period_ns: u64,
     lateness_ns: Vec<u64>,
     iterations: u64,
     overruns: u64,
+    work_overruns: u64,
+    late_wakeups: u64,
+    wake_ns: u64,
+    work_max_ns: u64,
 }
 
 impl LoopStats {
@@ -45,25 +93,42 @@ impl LoopStats {
         Self {
             name,
             rate_hz,
+            period_ns: (1e9 / rate_hz.max(1e-9)) as u64,
             lateness_ns: Vec::with_capacity(iterations),
             iterations: 0,
             overruns: 0,
+            work_overruns: 0,
+            late_wakeups: 0,
+            wake_ns: 0,
+            work_max_ns: 0,
         }
     }
 
     /// Records a wake-up at `now_ns` for the deadline `deadline_ns`.
     pub fn woke(&mut self, deadline_ns: u64, now_ns: u64) {
         self.iterations += 1;
+        self.wake_ns = now_ns;
+        let late = now_ns.saturating_sub(deadline_ns);
+        if late > self.period_ns {
+            self.late_wakeups += 1;
+        }
         // Beyond the reserved capacity the sample is dropped rather than reallocating.
         if self.lateness_ns.len() < self.lateness_ns.capacity() {
-            self.lateness_ns.push(now_ns.saturating_sub(deadline_ns));
+            self.lateness_ns.push(late);
         }
     }
 
-    /// Records the end of an iteration; finishing after the next deadline is an overrun.
+    /// Records the end of an iteration; finishing after the next deadline is an overrun,
+    /// and one whose own work (wake-up to end) took longer than a period is the loop's
+    /// fault rather than the scheduler's.
     pub fn finished(&mut self, next_deadline_ns: u64, now_ns: u64) {
+        let work = now_ns.saturating_sub(self.wake_ns);
+        self.work_max_ns = self.work_max_ns.max(work);
         if now_ns > next_deadline_ns {
             self.overruns += 1;
+            if work > self.period_ns {
+                self.work_overruns += 1;
+            }
         }
     }
 
@@ -83,6 +148,9 @@ impl LoopStats {
             rate_hz: self.rate_hz,
             iterations: self.iterations,
             overruns: self.overruns,
+            work_overruns: self.work_overruns,
+            late_wakeups: self.late_wakeups,
+            work_max_us: self.work_max_ns as f64 * 1e-3,
             jitter_p50_us: pct(0.5),
             jitter_p99_us: pct(0.99),
             jitter_max_us: pct(1.0),
@@ -101,6 +169,16 @@ pub struct LoopSummary {
     pub iterations: u64,
     /// Iterations that ended after the next deadline.
     pub overruns: u64,
+    /// Of those, iterations whose own work took longer than a period (the rest were late
+    /// because the wake-up was: the OS or the host did not run the loop in time).
+    #[serde(default)]
+    pub work_overruns: u64,
+    /// Wake-ups more than one period after their deadline (scheduler or host stalls).
+    #[serde(default)]
+    pub late_wakeups: u64,
+    /// Longest iteration, wake-up to end, us.
+    #[serde(default)]
+    pub work_max_us: f64,
     /// Median wake-up lateness, us.
     pub jitter_p50_us: f64,
     /// 99th-percentile wake-up lateness, us.
@@ -113,14 +191,17 @@ impl std::fmt::Display for LoopSummary {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "{} loop at {} Hz: {} iterations, jitter p50 {:.1} us, p99 {:.1} us, max {:.1} us, {} overruns",
+            "{} loop at {} Hz: {} iterations, jitter p50 {:.1} us, p99 {:.1} us, max {:.1} us, {} overruns ({} from the loop's own work, longest iteration {:.1} us; {} wake-ups over a period late)",
             self.name,
             self.rate_hz,
             self.iterations,
             self.jitter_p50_us,
             self.jitter_p99_us,
             self.jitter_max_us,
-            self.overruns
+            self.overruns,
+            self.work_overruns,
+            self.work_max_us,
+            self.late_wakeups
         )
     }
 }
@@ -156,6 +237,18 @@ mod tests {
         s.woke(0, 5); // beyond capacity: counted, not stored
         let r = s.summary();
         assert_eq!((r.iterations, r.overruns), (5, 1));
+        // The late iteration's work (woke at +100 us, ended at +20 ms) exceeded a period.
+        assert_eq!((r.work_overruns, r.late_wakeups), (1, 0));
+        let mut s2 = LoopStats::new("t", 100.0, 4);
+        // A 25 ms stall: woke 2.5 periods late, worked 5 us, ended after the next deadline.
+        s2.woke(0, 25_000_000);
+        s2.finished(10_000_000, 25_000_005);
+        let r2 = s2.summary();
+        assert_eq!(
+            (r2.overruns, r2.work_overruns, r2.late_wakeups),
+            (1, 0, 1),
+            "a stall is not the loop's fault"
+        );
         assert_eq!(r.jitter_max_us, 100.0);
         assert_eq!(r.jitter_p50_us, 2.0);
     }
