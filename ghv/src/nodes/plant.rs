@@ -34,6 +34,8 @@ struct PlantRun {
     lost_at: Option<u64>,
     interrupted: bool,
     loops: Vec<rt::LoopSummary>,
+    /// Wall time spent integrating (lockstep), ns: the rest of the run is the bus.
+    integrate_ns: u64,
 }
 
 /// Runs the plant process.
@@ -100,6 +102,16 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
             None => String::new(),
         }
     );
+    if scn.mode == Mode::Lockstep {
+        let i = r.integrate_ns as f64 * 1e-9;
+        // Where a lockstep tick goes: the plant's own integration, the rest is the bus and
+        // the peers.
+        tracing::info!(
+            "lockstep: integration {i:.3} s ({:.0} % of the wall time), bus and peers {:.3} s",
+            100.0 * i / wall.max(1e-9),
+            (wall - i).max(0.0)
+        );
+    }
     if let Some(dir) = &args.out {
         let p = write_output(dir, "history.csv", &history_csv(&r.history))?;
         tracing::info!("history: {}", p.display());
@@ -191,6 +203,7 @@ fn lockstep(
     let mut lost_at = None;
     let mut failsafe_u = trim_u;
     let mut interrupted = false;
+    let mut integrate_ns = 0u64;
     for _ in 0..ticks {
         if super::stop_requested() {
             interrupted = true;
@@ -217,7 +230,9 @@ fn lockstep(
                 c.plant_seq == k
             }) {
                 Ok(Some(c)) => {
+                    let t = monotonic_ns();
                     s.plant.advance(&c);
+                    integrate_ns += monotonic_ns() - t;
                     continue;
                 }
                 Ok(None) => format!("no cmd in {} ms", timeout.as_millis()),
@@ -254,6 +269,7 @@ fn lockstep(
         lost_at,
         interrupted,
         loops: Vec::new(),
+        integrate_ns,
     })
 }
 
@@ -355,5 +371,6 @@ fn realtime(
         lost_at,
         interrupted,
         loops: vec![stats.summary()],
+        integrate_ns: 0,
     })
 }
