@@ -272,6 +272,8 @@ pub struct TensorSpline<const D: usize> {
     axes: [Axis; D],
     strides: [usize; D],
     coefs: Vec<f64>,
+    /// Every axis is cubic (the unrolled evaluation paths apply).
+    cubic: bool,
 }
 
 /// 1-D spline.
@@ -338,10 +340,12 @@ impl<const D: usize> TensorSpline<D> {
                 }
             }
         }
+        let cubic = axes.iter().all(|a| a.order == MAX_ORDER);
         Ok(Self {
             axes,
             strides,
             coefs,
+            cubic,
         })
     }
 
@@ -370,21 +374,27 @@ impl<const D: usize> TensorSpline<D> {
     /// to this spline's).
     #[inline]
     pub fn eval_weights(&self, w: &[AxisWeights; D]) -> f64 {
-        if D == 3 && self.axes.iter().all(|a| a.order == MAX_ORDER) {
-            // Unrolled cubic case: 64 multiply-adds over contiguous rows of 4.
+        if D == 3 && self.cubic {
+            // Unrolled cubic case: 64 multiply-adds over contiguous rows of 4. The 16 row
+            // sums are independent (the CPU overlaps them); one bounds check covers the
+            // block.
             let (s0, s1) = (self.strides[0], self.strides[1]);
             let base = w[0].first * s0 + w[1].first * s1 + w[2].first;
+            let block = &self.coefs[base..base + 3 * s0 + 3 * s1 + 4];
+            let a = &w[2].w;
+            let mut r = [[0.0; 4]; 4];
+            for (i, ri) in r.iter_mut().enumerate() {
+                for (j, rij) in ri.iter_mut().enumerate() {
+                    let o = i * s0 + j * s1;
+                    let row = &block[o..o + 4];
+                    *rij = row[0] * a[0] + row[1] * a[1] + row[2] * a[2] + row[3] * a[3];
+                }
+            }
             let mut sum = 0.0;
-            for i in 0..4 {
+            for (i, ri) in r.iter().enumerate() {
                 let mut si = 0.0;
-                for j in 0..4 {
-                    let o = base + i * s0 + j * s1;
-                    let row = &self.coefs[o..o + 4];
-                    let r = row[0] * w[2].w[0]
-                        + row[1] * w[2].w[1]
-                        + row[2] * w[2].w[2]
-                        + row[3] * w[2].w[3];
-                    si += w[1].w[j] * r;
+                for (j, rij) in ri.iter().enumerate() {
+                    si += w[1].w[j] * rij;
                 }
                 sum += w[0].w[i] * si;
             }
@@ -396,7 +406,7 @@ impl<const D: usize> TensorSpline<D> {
             // Same order of operations as `contract`, so both paths agree bit for bit.
             return 0.0 + v[0] * c[0] + v[1] * c[1] + v[2] * c[2] + v[3] * c[3];
         }
-        if D == 2 && self.axes.iter().all(|a| a.order == MAX_ORDER) {
+        if D == 2 && self.cubic {
             let s0 = self.strides[0];
             let base = w[0].first * s0 + w[1].first;
             let mut sum = 0.0;
