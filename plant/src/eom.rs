@@ -252,8 +252,20 @@ impl Plant {
         let (le, re) = mix_elevons(u[iu::AILERON], u[iu::ELEVATOR]);
         let inv2v = if vt > 0.0 { 0.5 / vt } else { 0.0 };
 
-        let (ca, sa) = (alpha.cos(), alpha.sin());
-        let (cb, sb) = (beta.cos(), beta.sin());
+        // The wind-axis trigonometry from the velocity components themselves (exact
+        // identities of alpha = atan2(w, u) and beta = asin(v / V)): four libm calls fewer
+        // per derivative, a tenth of its cost.
+        let vuw = (uu * uu + ww * ww).sqrt();
+        let (ca, sa) = if vuw > 0.0 {
+            (uu / vuw, ww / vuw)
+        } else {
+            (1.0, 0.0)
+        };
+        let (cb, sb) = if vt > 0.0 {
+            (vuw / vt, (vv / vt).clamp(-1.0, 1.0))
+        } else {
+            (1.0, 0.0)
+        };
         let mut coefficients = AeroCoefficients::default();
         let mut extrapolated = false;
         let (mut xa, mut ya, mut za) = (0.0, 0.0, 0.0);
