@@ -6,6 +6,9 @@
 use std::process::Command;
 use std::time::Instant;
 
+/// One round: in-process flight, processes flight, in-process command, processes command (s).
+type Round = (f64, f64, f64, f64);
+
 fn main() {
     let scenario = std::env::args()
         .skip(1)
@@ -76,7 +79,7 @@ fn main() {
         );
         rows.push((inproc_flight, multi_flight, inproc, multi));
     }
-    let median = |f: &dyn Fn(&(f64, f64, f64, f64)) -> f64| {
+    let median = |f: &dyn Fn(&Round) -> f64| {
         let mut v: Vec<f64> = rows.iter().map(f).collect();
         v.sort_by(f64::total_cmp);
         v[v.len() / 2]
