@@ -466,11 +466,7 @@ impl Bus {
             .listener_builder()
             .create()
             .map_err(|e| BusError::iox(&full, "create listener", e))?;
-        let subscriber = ps
-            .subscriber_builder()
-            .buffer_size(buffer.clamp(1, spec.max_queue()))
-            .create()
-            .map_err(|e| BusError::iox(&full, "create subscriber", e))?;
+        let subscriber = create_subscriber(&ps, &full, &spec, buffer)?;
         Ok(BusSubscriber {
             subscriber,
             listener,
@@ -493,16 +489,24 @@ impl Bus {
     ) -> Result<PolledSubscriber<T>, BusError> {
         let spec = T::SERVICE;
         let (ps, full) = self.open_pubsub::<T>()?;
-        let subscriber = ps
-            .subscriber_builder()
-            .buffer_size(buffer.clamp(1, spec.max_queue()))
-            .create()
-            .map_err(|e| BusError::iox(&full, "create subscriber", e))?;
+        let subscriber = create_subscriber(&ps, &full, &spec, buffer)?;
         Ok(PolledSubscriber {
             subscriber,
             service: full,
         })
     }
+}
+
+fn create_subscriber<T: BusPayload>(
+    ps: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
+    full: &str,
+    spec: &ServiceSpec,
+    buffer: usize,
+) -> Result<Subscriber<Ipc, T, ()>, BusError> {
+    ps.subscriber_builder()
+        .buffer_size(buffer.clamp(1, spec.max_queue()))
+        .create()
+        .map_err(|e| BusError::iox(full, "create subscriber", e))
 }
 
 /// Subscriber of one payload type that nobody wakes: see [`Bus::polled_subscriber`].

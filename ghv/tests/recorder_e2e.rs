@@ -134,7 +134,9 @@ fn wait_until_file_settles(p: &Path) {
 }
 
 fn python_check(log: &Path, expected: &[(&str, u64)]) -> String {
-    let exp = tmp("expected.json");
+    // Beside the log: tests run in parallel, and a shared file let one test check
+    // another's expectations.
+    let exp = log.with_extension("expected.json");
     let map: serde_json::Map<String, serde_json::Value> = expected
         .iter()
         .map(|(k, v)| (k.to_string(), (*v).into()))
