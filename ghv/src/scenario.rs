@@ -430,6 +430,17 @@ mod tests {
     }
 
     #[test]
+    fn cpu_section_defaults_and_overrides() {
+        let s = Scenario::from_toml(HOLD_SCENARIO, "s.toml").unwrap();
+        assert_eq!(s.cpu.affinity, CpuAffinity::Auto);
+        assert_eq!(s.cpu.realtime_priority, 50);
+        let text = format!("{HOLD_SCENARIO}\n[cpu]\naffinity = \"none\"\nrealtime_priority = 0\n");
+        let s = Scenario::from_toml(&text, "s.toml").unwrap();
+        assert_eq!(s.cpu.affinity, CpuAffinity::None);
+        assert_eq!(s.cpu.realtime_priority, 0);
+    }
+
+    #[test]
     fn bad_scenarios_give_one_line_errors_naming_the_field() {
         let cases = [
             (
@@ -455,6 +466,14 @@ mod tests {
             (
                 HOLD_SCENARIO.replace("\"lockstep\"", "\"turbo\""),
                 "unknown variant `turbo`",
+            ),
+            (
+                format!("{HOLD_SCENARIO}\n[cpu]\nrealtime_priority = 120\n"),
+                "cpu.realtime_priority",
+            ),
+            (
+                format!("{HOLD_SCENARIO}\n[cpu]\naffinity = \"fastest\"\n"),
+                "unknown variant `fastest`",
             ),
         ];
         for (text, needle) in cases {
