@@ -241,11 +241,12 @@ impl Plant {
         let weight = x[ix::WEIGHT];
         let vt = (uu * uu + vv * vv + ww * ww).sqrt();
         let alpha = ww.atan2(uu);
-        let beta = if vt > 0.0 {
-            (vv / vt).clamp(-1.0, 1.0).asin()
+        let sin_beta = if vt > 0.0 {
+            (vv / vt).clamp(-1.0, 1.0)
         } else {
             0.0
         };
+        let beta = sin_beta.asin();
         let air = self.atmosphere.at(x[ix::ALT]);
         let mach = vt / air.sound_speed_fps;
         let qbar = 0.5 * air.rho_slugft3 * vt * vt;
@@ -262,7 +263,7 @@ impl Plant {
             (1.0, 0.0)
         };
         let (cb, sb) = if vt > 0.0 {
-            (vuw / vt, (vv / vt).clamp(-1.0, 1.0))
+            (vuw / vt, sin_beta)
         } else {
             (1.0, 0.0)
         };

@@ -400,7 +400,7 @@ impl<const D: usize> TensorSpline<D> {
             }
             return sum;
         }
-        if D == 1 && self.axes[0].order == MAX_ORDER {
+        if D == 1 && self.cubic {
             let c = &self.coefs[w[0].first..w[0].first + 4];
             let v = &w[0].w;
             // Same order of operations as `contract`, so both paths agree bit for bit.
