@@ -94,7 +94,9 @@ pub struct LaunchReport {
     pub start_error: Option<String>,
     /// Real-time loop summaries per role (realtime mode).
     pub realtime: BTreeMap<String, Vec<LoopSummary>>,
-    /// Wall time from the clock start to the plant's exit, s.
+    /// Wall time of the flight, s: from the clock start to the plant's STOPPING beat (its
+    /// last tick), or to its exit if that beat never came. What the plant writes after
+    /// the flight (history.csv) is not flight time, as in the in-process runner.
     pub wall_s: f64,
 }
 
@@ -128,6 +130,8 @@ pub enum LaunchError {
 enum BusEvent {
     Cleaned(CleanupReport),
     Ready(u64),
+    /// A node beat STOPPING: its loop is over.
+    Stopping(u64),
     Fault(Fault),
     Failed(String),
 }
@@ -176,6 +180,7 @@ fn bus_thread(
         let mut sim_ns = 0u64;
         let mut started = false;
         let mut seen = 0u64;
+        let mut stopped = 0u64;
         let beat = |state| {
             hb_pub.publish(&Heartbeat {
                 role: role::SUPERVISOR,
@@ -225,6 +230,11 @@ fn bus_thread(
                 if h.state == hb_state::RUNNING && h.role != role::SUPERVISOR && seen & bit == 0 {
                     seen |= bit;
                     let _ = events.send(BusEvent::Ready(h.role));
+                }
+                if h.state == hb_state::STOPPING && h.role != role::SUPERVISOR && stopped & bit == 0
+                {
+                    stopped |= bit;
+                    let _ = events.send(BusEvent::Stopping(h.role));
                 }
             }
             fault_sub.drain_events()?;
@@ -388,6 +398,7 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
     let mut ready = 0usize;
     let mut started_at: Option<Instant> = None;
     let mut wall_s = 0.0;
+    let mut flight_s: Option<f64> = None;
     let mut faults = Vec::new();
     let mut interrupted = false;
     let mut start_error = None;
@@ -424,6 +435,10 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
                     say(&format!("fault from {who} (pid {}) at tick {}: {}", f.pid, f.seq, f.text()));
                     faults.push((who, f.text()));
                 }
+                Some(BusEvent::Stopping(r)) if r == role::PLANT && flight_s.is_none() => {
+                    flight_s = started_at.map(|t| t.elapsed().as_secs_f64());
+                }
+                Some(BusEvent::Stopping(_)) => {}
                 Some(BusEvent::Cleaned(r)) => report_cleanup(&r, "after the run"),
                 Some(BusEvent::Failed(e)) => say(&format!("supervisor bus failed: {e}")),
                 None => {}
@@ -528,7 +543,7 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
         interrupted,
         start_error,
         realtime,
-        wall_s,
+        wall_s: flight_s.unwrap_or(wall_s),
     })
 }
 

@@ -503,6 +503,167 @@ impl TensorSpline<1> {
     }
 }
 
+/// Lanes of one [`SplineBundle`] chunk: four members are evaluated together.
+pub const BUNDLE_LANES: usize = 4;
+
+/// Cubic tensor splines on identical axes with their coefficients interleaved, member
+/// innermost, in chunks of [`BUNDLE_LANES`]: one evaluation yields every member from
+/// contiguous memory with vector arithmetic. Each lane performs exactly the operations of
+/// [`TensorSpline::eval_weights`] in the same order, so results agree bit for bit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SplineBundle<const D: usize> {
+    /// Strides in doubles of one chunk's layout (per-table strides times the lanes).
+    strides: [usize; D],
+    /// Doubles per chunk.
+    chunk_len: usize,
+    members: usize,
+    coefs: Vec<f64>,
+}
+
+impl<const D: usize> SplineBundle<D> {
+    /// Interleaves `splines`; `None` unless there are some, all share the first one's
+    /// axes, every axis is cubic, and D is 2 or 3 (the shapes with a vector path).
+    pub fn new(splines: &[&TensorSpline<D>]) -> Option<Self> {
+        let first = splines.first()?;
+        if !(D == 2 || D == 3) || !splines.iter().all(|s| s.cubic && s.axes == first.axes) {
+            return None;
+        }
+        let cells = first.coefs.len();
+        let chunks = splines.len().div_ceil(BUNDLE_LANES);
+        let chunk_len = cells * BUNDLE_LANES;
+        let mut coefs = vec![0.0; chunks * chunk_len];
+        for (m, s) in splines.iter().enumerate() {
+            let (chunk, lane) = (m / BUNDLE_LANES, m % BUNDLE_LANES);
+            let dst = &mut coefs[chunk * chunk_len..(chunk + 1) * chunk_len];
+            for (cell, &c) in s.coefs.iter().enumerate() {
+                dst[cell * BUNDLE_LANES + lane] = c;
+            }
+        }
+        let mut strides = first.strides;
+        for s in &mut strides {
+            *s *= BUNDLE_LANES;
+        }
+        Some(Self {
+            strides,
+            chunk_len,
+            members: splines.len(),
+            coefs,
+        })
+    }
+
+    /// Number of member splines.
+    pub fn members(&self) -> usize {
+        self.members
+    }
+
+    /// Evaluates every member at precomputed axis weights, writing member `m` to
+    /// `out[m]` (`out` holds at least [`Self::members`] values).
+    #[inline]
+    pub fn eval_weights(&self, w: &[AxisWeights; D], out: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above). Rust never contracts
+                // a multiply and an add into an FMA, so the wider vectors round the same.
+                unsafe { self.eval_weights_avx2(w, out) };
+                return;
+            }
+        }
+        self.eval_weights_portable(w, out);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn eval_weights_avx2(&self, w: &[AxisWeights; D], out: &mut [f64]) {
+        self.eval_weights_portable(w, out);
+    }
+
+    #[inline(always)]
+    fn eval_weights_portable(&self, w: &[AxisWeights; D], out: &mut [f64]) {
+        let out = &mut out[..self.members];
+        let mut base = 0;
+        for d in 0..D {
+            base += w[d].first * self.strides[d];
+        }
+        for (chunk, dst) in out.chunks_mut(BUNDLE_LANES).enumerate() {
+            let coefs = &self.coefs[chunk * self.chunk_len..(chunk + 1) * self.chunk_len];
+            let v = if D == 3 {
+                contract3_lanes(
+                    coefs,
+                    base,
+                    self.strides[0],
+                    self.strides[1],
+                    w[0].w,
+                    w[1].w,
+                    w[2].w,
+                )
+            } else {
+                contract2_lanes(coefs, base, self.strides[0], w[0].w, w[1].w)
+            };
+            dst.copy_from_slice(&v[..dst.len()]);
+        }
+    }
+}
+
+/// [`TensorSpline::eval_weights`]'s cubic 3-D contraction on [`BUNDLE_LANES`] members.
+#[inline(always)]
+fn contract3_lanes(
+    coefs: &[f64],
+    base: usize,
+    s0: usize,
+    s1: usize,
+    w0: [f64; MAX_ORDER],
+    w1: [f64; MAX_ORDER],
+    a: [f64; MAX_ORDER],
+) -> [f64; BUNDLE_LANES] {
+    const L: usize = BUNDLE_LANES;
+    let block = &coefs[base..base + 3 * s0 + 3 * s1 + 4 * L];
+    let mut sum = [0.0; L];
+    for (i, &wi) in w0.iter().enumerate() {
+        let mut si = [0.0; L];
+        for (j, &wj) in w1.iter().enumerate() {
+            let o = i * s0 + j * s1;
+            let row = &block[o..o + 4 * L];
+            for l in 0..L {
+                let r = row[l] * a[0]
+                    + row[L + l] * a[1]
+                    + row[2 * L + l] * a[2]
+                    + row[3 * L + l] * a[3];
+                si[l] += wj * r;
+            }
+        }
+        for l in 0..L {
+            sum[l] += wi * si[l];
+        }
+    }
+    sum
+}
+
+/// [`TensorSpline::eval_weights`]'s cubic 2-D contraction on [`BUNDLE_LANES`] members.
+#[inline(always)]
+fn contract2_lanes(
+    coefs: &[f64],
+    base: usize,
+    s0: usize,
+    w0: [f64; MAX_ORDER],
+    b: [f64; MAX_ORDER],
+) -> [f64; BUNDLE_LANES] {
+    const L: usize = BUNDLE_LANES;
+    let block = &coefs[base..base + 3 * s0 + 4 * L];
+    let mut sum = [0.0; L];
+    for (i, &wi) in w0.iter().enumerate() {
+        let row = &block[i * s0..i * s0 + 4 * L];
+        for l in 0..L {
+            sum[l] += wi
+                * (row[l] * b[0]
+                    + row[L + l] * b[1]
+                    + row[2 * L + l] * b[2]
+                    + row[3 * L + l] * b[3]);
+        }
+    }
+    sum
+}
+
 /// Piecewise-linear interpolation through `(x, y)` with linear extrapolation at the ends
 /// (the TM-102610 rule for the propulsion and mass tables). `x` must be increasing.
 pub fn linear_1d(x: &[f64], y: &[f64], at: f64) -> f64 {
@@ -615,6 +776,75 @@ mod tests {
         let (_, dz) = s.eval_with_partial([0.3, 1.1, 2.0], 2);
         let exact = cubic(0.3) * (1.0 + 1.1f64.powi(3) - 1.1) * (2.0 - 1.0);
         assert!((dz - exact).abs() < 1e-9);
+    }
+
+    #[test]
+    fn bundles_agree_with_their_members_bit_for_bit() {
+        let a: Vec<f64> = (0..7).map(|i| i as f64 * 0.6 - 1.0).collect();
+        let b: Vec<f64> = (0..6).map(|i| (i as f64).powf(1.2)).collect();
+        let c: Vec<f64> = (0..9).map(|i| i as f64 * 2.5 - 10.0).collect();
+        // Five members: one full chunk of lanes and a partial one.
+        let mut s3 = Vec::new();
+        let mut s2 = Vec::new();
+        for m in 0..5 {
+            let k = m as f64 + 1.0;
+            let mut d3 = Vec::new();
+            for &x in &a {
+                for &y in &b {
+                    for &z in &c {
+                        d3.push((k * x).sin() * (y - k).cos() + z * z * 1e-2 * k);
+                    }
+                }
+            }
+            s3.push(Spline3::new([&a, &b, &c], &d3).unwrap());
+            let d2: Vec<f64> = (0..a.len() * b.len())
+                .map(|i| (i as f64 * k).sin())
+                .collect();
+            s2.push(Spline2::new([&a, &b], &d2).unwrap());
+        }
+        let b3 = SplineBundle::new(&s3.iter().collect::<Vec<_>>()).unwrap();
+        let b2 = SplineBundle::new(&s2.iter().collect::<Vec<_>>()).unwrap();
+        assert_eq!(b3.members(), 5);
+        for i in 0..300 {
+            // Inside and beyond every axis (extrapolated end pieces).
+            let t = i as f64 / 299.0;
+            let (x, y, z) = (
+                -2.0 + 6.0 * t,
+                7.0 * (1.0 - t) - 0.5,
+                -12.0 + 25.0 * (t * 7.0).fract(),
+            );
+            let w3 = [
+                s3[0].axes()[0].weights(x),
+                s3[0].axes()[1].weights(y),
+                s3[0].axes()[2].weights(z),
+            ];
+            let mut out = [0.0; 5];
+            b3.eval_weights(&w3, &mut out);
+            let mut out_portable = [0.0; 5];
+            b3.eval_weights_portable(&w3, &mut out_portable);
+            for m in 0..5 {
+                assert_eq!(
+                    out[m].to_bits(),
+                    s3[m].eval_weights(&w3).to_bits(),
+                    "3-D member {m} at {x},{y},{z}"
+                );
+                assert_eq!(out_portable[m].to_bits(), out[m].to_bits());
+            }
+            let w2 = [w3[0], w3[1]];
+            b2.eval_weights(&w2, &mut out);
+            for m in 0..5 {
+                assert_eq!(
+                    out[m].to_bits(),
+                    s2[m].eval_weights(&w2).to_bits(),
+                    "2-D member {m}"
+                );
+            }
+        }
+        // Different axes, or a non-cubic axis, cannot share a bundle.
+        let other = Spline2::new([&a[..6], &b], &vec![1.0; 6 * b.len()]).unwrap();
+        assert!(SplineBundle::new(&[&s2[0], &other]).is_none());
+        let short = Spline2::new([&a[..3], &b], &vec![1.0; 3 * b.len()]).unwrap();
+        assert!(SplineBundle::new(&[&short]).is_none());
     }
 
     #[test]

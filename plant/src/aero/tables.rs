@@ -9,7 +9,7 @@
 
 use super::poly::AeroPolynomials;
 use super::{assemble, deflection_of, AeroCoefficients, AeroInput, Coef, Surface};
-use crate::spline::{Spline2, Spline3, TensorSpline};
+use crate::spline::{Spline2, Spline3, SplineBundle, TensorSpline};
 use crate::vehicle::DataError;
 use std::fmt::Write as _;
 use std::path::Path;
@@ -39,6 +39,26 @@ pub struct AeroTables {
     keys: Vec<(crate::spline::Axis, Arg)>,
     /// Per table, indices into `keys` of its axes.
     table_keys: Vec<[usize; 3]>,
+    /// Tables on identical axes evaluated together (the shipped data: one bundle per
+    /// surface and one of the Mach-alpha tables).
+    bundles: Vec<Bundle>,
+    /// Tables in no bundle (a user's table on its own grid), evaluated one by one.
+    singles: Vec<usize>,
+}
+
+/// Tables sharing every axis, evaluated in one pass over interleaved coefficients.
+#[derive(Debug, Clone)]
+enum BundleSplines {
+    MachAlpha(SplineBundle<2>),
+    MachAlphaDelta(SplineBundle<3>),
+}
+
+/// One bundle: its splines, their shared `keys` and the table index of each member.
+#[derive(Debug, Clone)]
+struct Bundle {
+    splines: BundleSplines,
+    keys: [usize; 3],
+    members: Vec<usize>,
 }
 
 /// Most distinct (axis, argument) pairs an evaluation caches on the stack.
@@ -169,11 +189,62 @@ impl AeroTables {
             }
             table_keys.push(ids);
         }
+        let (bundles, singles) = Self::bundle(&tables, &table_keys);
         Self {
             tables,
             keys,
             table_keys,
+            bundles,
+            singles,
         }
+    }
+
+    /// Groups tables whose axes (and the arguments they are evaluated at) all agree.
+    fn bundle(tables: &[Table], table_keys: &[[usize; 3]]) -> (Vec<Bundle>, Vec<usize>) {
+        let mut groups: Vec<([usize; 3], bool, Vec<usize>)> = Vec::new();
+        for (i, t) in tables.iter().enumerate() {
+            let three = matches!(t, Table::MachAlphaDelta(_));
+            match groups
+                .iter_mut()
+                .find(|(k, d, _)| *k == table_keys[i] && *d == three)
+            {
+                Some(g) => g.2.push(i),
+                None => groups.push((table_keys[i], three, vec![i])),
+            }
+        }
+        let mut bundles = Vec::new();
+        let mut singles = Vec::new();
+        for (keys, three, members) in groups {
+            let splines = if three {
+                let s: Vec<&Spline3> = members
+                    .iter()
+                    .filter_map(|&i| match &tables[i] {
+                        Table::MachAlphaDelta(s) => Some(s),
+                        Table::MachAlpha(_) => None,
+                    })
+                    .collect();
+                SplineBundle::new(&s).map(BundleSplines::MachAlphaDelta)
+            } else {
+                let s: Vec<&Spline2> = members
+                    .iter()
+                    .filter_map(|&i| match &tables[i] {
+                        Table::MachAlpha(s) => Some(s),
+                        Table::MachAlphaDelta(_) => None,
+                    })
+                    .collect();
+                SplineBundle::new(&s).map(BundleSplines::MachAlpha)
+            };
+            match splines {
+                Some(splines) if members.len() > 1 => bundles.push(Bundle {
+                    splines,
+                    keys,
+                    members,
+                }),
+                _ => singles.extend(members),
+            }
+        }
+        singles.sort_unstable();
+        (bundles, singles)
     }
 
     /// CSV text of every table, as `(file name, contents)`, sampled from the fits on `grid`.
@@ -258,9 +329,22 @@ impl AeroTables {
             w[k] = axis.weights(x);
         }
         let mut c = [0.0; 28];
-        for (i, t) in self.tables.iter().enumerate() {
+        let mut v = [0.0; 28];
+        for b in &self.bundles {
+            let ids = &b.keys;
+            match &b.splines {
+                BundleSplines::MachAlpha(s) => s.eval_weights(&[w[ids[0]], w[ids[1]]], &mut v),
+                BundleSplines::MachAlphaDelta(s) => {
+                    s.eval_weights(&[w[ids[0]], w[ids[1]], w[ids[2]]], &mut v)
+                }
+            }
+            for (m, &i) in b.members.iter().enumerate() {
+                c[i] = v[m];
+            }
+        }
+        for &i in &self.singles {
             let ids = &self.table_keys[i];
-            c[i] = match t {
+            c[i] = match &self.tables[i] {
                 Table::MachAlpha(s) => s.eval_weights(&[w[ids[0]], w[ids[1]]]),
                 Table::MachAlphaDelta(s) => s.eval_weights(&[w[ids[0]], w[ids[1]], w[ids[2]]]),
             };
@@ -415,6 +499,41 @@ fn parse_table(text: &str, file: &str, with_delta: bool) -> Result<Table, DataEr
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shipped_tables_evaluate_in_bundles_exactly_as_one_by_one() {
+        let p =
+            AeroPolynomials::from_json(crate::model::DEFAULT_POLYNOMIALS_JSON, "embedded").unwrap();
+        let t = AeroTables::from_polynomials(&p, &TableGrid::default_grid()).unwrap();
+        // One bundle per surface and one of the Mach-alpha tables: nothing left over.
+        assert_eq!(t.bundles.len(), 4);
+        assert!(t.singles.is_empty());
+        let one_by_one = AeroTables {
+            bundles: Vec::new(),
+            singles: (0..28).collect(),
+            ..t.clone()
+        };
+        for i in 0..500 {
+            let f = i as f64 / 499.0;
+            let inp = AeroInput {
+                mach: 1.5 + 25.0 * f,
+                alpha_deg: -4.0 + 20.0 * (f * 13.0).fract(),
+                beta_rad: 0.01 * (f * 7.0).sin(),
+                left_elevon_deg: -35.0 + 70.0 * (f * 17.0).fract(),
+                right_elevon_deg: 35.0 - 70.0 * (f * 11.0).fract(),
+                rudder_data_deg: -30.0 + 60.0 * (f * 5.0).fract(),
+                elevator_deg: 0.0,
+                p_hat: 1e-3,
+                q_hat: -2e-3,
+                r_hat: 5e-4,
+            };
+            assert_eq!(
+                t.coefficients(&inp),
+                one_by_one.coefficients(&inp),
+                "{inp:?}"
+            );
+        }
+    }
 
     #[test]
     fn malformed_tables_name_file_and_field() {
