@@ -10,9 +10,13 @@ use std::time::Instant;
 type Round = (f64, f64, f64, f64);
 
 fn main() {
-    let scenario = std::env::args()
-        .skip(1)
-        .find(|a| !a.starts_with('-'))
+    // The first argument that is neither a flag nor a flag's value (`--rounds N`).
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let scenario = args
+        .iter()
+        .enumerate()
+        .find(|(i, a)| !a.starts_with('-') && (*i == 0 || args[i - 1] != "--rounds"))
+        .map(|(_, a)| a.clone())
         .unwrap_or_else(|| {
             concat!(
                 env!("CARGO_MANIFEST_DIR"),

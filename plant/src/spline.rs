@@ -503,19 +503,23 @@ impl TensorSpline<1> {
     }
 }
 
-/// Lanes of one [`SplineBundle`] chunk: four members are evaluated together.
-pub const BUNDLE_LANES: usize = 4;
+/// Most members a [`SplineBundle`] evaluates in one pass over its coefficients; more make
+/// several blocks (the accumulators live on the stack).
+const MAX_BLOCK_LANES: usize = 64;
 
 /// Cubic tensor splines on identical axes with their coefficients interleaved, member
-/// innermost, in chunks of [`BUNDLE_LANES`]: one evaluation yields every member from
-/// contiguous memory with vector arithmetic. Each lane performs exactly the operations of
-/// [`TensorSpline::eval_weights`] in the same order, so results agree bit for bit.
+/// innermost: one evaluation streams through contiguous rows and yields every member with
+/// vector arithmetic. Members are stored in blocks of at most 64 lanes (a multiple of 4).
+/// Each lane performs exactly the operations of [`TensorSpline::eval_weights`] in the same
+/// order, so results agree bit for bit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SplineBundle<const D: usize> {
-    /// Strides in doubles of one chunk's layout (per-table strides times the lanes).
+    /// Strides in doubles within one block (per-table strides times the lanes).
     strides: [usize; D],
-    /// Doubles per chunk.
-    chunk_len: usize,
+    /// Lanes (members, padded) per block.
+    lanes: usize,
+    /// Doubles per block.
+    block_len: usize,
     members: usize,
     coefs: Vec<f64>,
 }
@@ -529,23 +533,25 @@ impl<const D: usize> SplineBundle<D> {
             return None;
         }
         let cells = first.coefs.len();
-        let chunks = splines.len().div_ceil(BUNDLE_LANES);
-        let chunk_len = cells * BUNDLE_LANES;
-        let mut coefs = vec![0.0; chunks * chunk_len];
+        let lanes = splines.len().next_multiple_of(4).min(MAX_BLOCK_LANES);
+        let blocks = splines.len().div_ceil(lanes);
+        let block_len = cells * lanes;
+        let mut coefs = vec![0.0; blocks * block_len];
         for (m, s) in splines.iter().enumerate() {
-            let (chunk, lane) = (m / BUNDLE_LANES, m % BUNDLE_LANES);
-            let dst = &mut coefs[chunk * chunk_len..(chunk + 1) * chunk_len];
+            let (block, lane) = (m / lanes, m % lanes);
+            let dst = &mut coefs[block * block_len..(block + 1) * block_len];
             for (cell, &c) in s.coefs.iter().enumerate() {
-                dst[cell * BUNDLE_LANES + lane] = c;
+                dst[cell * lanes + lane] = c;
             }
         }
         let mut strides = first.strides;
         for s in &mut strides {
-            *s *= BUNDLE_LANES;
+            *s *= lanes;
         }
         Some(Self {
             strides,
-            chunk_len,
+            lanes,
+            block_len,
             members: splines.len(),
             coefs,
         })
@@ -581,87 +587,94 @@ impl<const D: usize> SplineBundle<D> {
     #[inline(always)]
     fn eval_weights_portable(&self, w: &[AxisWeights; D], out: &mut [f64]) {
         let out = &mut out[..self.members];
-        let mut base = 0;
-        for d in 0..D {
-            base += w[d].first * self.strides[d];
+        let base: usize = w.iter().zip(&self.strides).map(|(w, s)| w.first * s).sum();
+        // A compile-time lane count lets the compiler keep the accumulators in registers
+        // and unroll; other widths take the run-time path.
+        match self.lanes {
+            4 => self.eval_blocks::<4>(w, base, out),
+            8 => self.eval_blocks::<8>(w, base, out),
+            12 => self.eval_blocks::<12>(w, base, out),
+            16 => self.eval_blocks::<16>(w, base, out),
+            MAX_BLOCK_LANES => self.eval_blocks::<MAX_BLOCK_LANES>(w, base, out),
+            _ => self.eval_blocks_dyn(w, base, out),
         }
-        for (chunk, dst) in out.chunks_mut(BUNDLE_LANES).enumerate() {
-            let coefs = &self.coefs[chunk * self.chunk_len..(chunk + 1) * self.chunk_len];
-            let v = if D == 3 {
-                contract3_lanes(
-                    coefs,
-                    base,
-                    self.strides[0],
-                    self.strides[1],
-                    w[0].w,
-                    w[1].w,
-                    w[2].w,
-                )
+    }
+
+    #[inline(always)]
+    fn eval_blocks<const L: usize>(&self, w: &[AxisWeights; D], base: usize, out: &mut [f64]) {
+        for (block, dst) in out.chunks_mut(L).enumerate() {
+            let coefs = &self.coefs[block * self.block_len..(block + 1) * self.block_len];
+            let mut sum = [0.0; L];
+            if D == 3 {
+                let (s0, s1) = (self.strides[0], self.strides[1]);
+                let block = &coefs[base..base + 3 * s0 + 3 * s1 + 4 * L];
+                for (i, &wi) in w[0].w.iter().enumerate() {
+                    let mut si = [0.0; L];
+                    for (j, &wj) in w[1].w.iter().enumerate() {
+                        let o = i * s0 + j * s1;
+                        lanes_add_row(&mut si, wj, &block[o..o + 4 * L], &w[2].w);
+                    }
+                    for (s, &x) in sum.iter_mut().zip(si.iter()) {
+                        *s += wi * x;
+                    }
+                }
             } else {
-                contract2_lanes(coefs, base, self.strides[0], w[0].w, w[1].w)
-            };
-            dst.copy_from_slice(&v[..dst.len()]);
-        }
-    }
-}
-
-/// [`TensorSpline::eval_weights`]'s cubic 3-D contraction on [`BUNDLE_LANES`] members.
-#[inline(always)]
-fn contract3_lanes(
-    coefs: &[f64],
-    base: usize,
-    s0: usize,
-    s1: usize,
-    w0: [f64; MAX_ORDER],
-    w1: [f64; MAX_ORDER],
-    a: [f64; MAX_ORDER],
-) -> [f64; BUNDLE_LANES] {
-    const L: usize = BUNDLE_LANES;
-    let block = &coefs[base..base + 3 * s0 + 3 * s1 + 4 * L];
-    let mut sum = [0.0; L];
-    for (i, &wi) in w0.iter().enumerate() {
-        let mut si = [0.0; L];
-        for (j, &wj) in w1.iter().enumerate() {
-            let o = i * s0 + j * s1;
-            let row = &block[o..o + 4 * L];
-            for l in 0..L {
-                let r = row[l] * a[0]
-                    + row[L + l] * a[1]
-                    + row[2 * L + l] * a[2]
-                    + row[3 * L + l] * a[3];
-                si[l] += wj * r;
+                let s0 = self.strides[0];
+                let block = &coefs[base..base + 3 * s0 + 4 * L];
+                for (i, &wi) in w[0].w.iter().enumerate() {
+                    lanes_add_row(&mut sum, wi, &block[i * s0..i * s0 + 4 * L], &w[1].w);
+                }
             }
-        }
-        for l in 0..L {
-            sum[l] += wi * si[l];
+            dst.copy_from_slice(&sum[..dst.len()]);
         }
     }
-    sum
+
+    #[inline(always)]
+    fn eval_blocks_dyn(&self, w: &[AxisWeights; D], base: usize, out: &mut [f64]) {
+        let l = self.lanes;
+        for (block, dst) in out.chunks_mut(l).enumerate() {
+            let coefs = &self.coefs[block * self.block_len..(block + 1) * self.block_len];
+            let mut sum = [0.0; MAX_BLOCK_LANES];
+            let sum = &mut sum[..l];
+            if D == 3 {
+                let (s0, s1) = (self.strides[0], self.strides[1]);
+                let block = &coefs[base..base + 3 * s0 + 3 * s1 + 4 * l];
+                let mut si = [0.0; MAX_BLOCK_LANES];
+                let si = &mut si[..l];
+                for (i, &wi) in w[0].w.iter().enumerate() {
+                    si.fill(0.0);
+                    for (j, &wj) in w[1].w.iter().enumerate() {
+                        let o = i * s0 + j * s1;
+                        lanes_add_row(si, wj, &block[o..o + 4 * l], &w[2].w);
+                    }
+                    for (s, &x) in sum.iter_mut().zip(si.iter()) {
+                        *s += wi * x;
+                    }
+                }
+            } else {
+                let s0 = self.strides[0];
+                let block = &coefs[base..base + 3 * s0 + 4 * l];
+                for (i, &wi) in w[0].w.iter().enumerate() {
+                    lanes_add_row(sum, wi, &block[i * s0..i * s0 + 4 * l], &w[1].w);
+                }
+            }
+            dst.copy_from_slice(&sum[..dst.len()]);
+        }
+    }
 }
 
-/// [`TensorSpline::eval_weights`]'s cubic 2-D contraction on [`BUNDLE_LANES`] members.
+/// `acc[l] += w * (row0[l] a0 + row1[l] a1 + row2[l] a2 + row3[l] a3)` for every lane, with
+/// `row` the four cells of the last axis one after another: the innermost step of
+/// [`TensorSpline::eval_weights`], in its order of operations.
 #[inline(always)]
-fn contract2_lanes(
-    coefs: &[f64],
-    base: usize,
-    s0: usize,
-    w0: [f64; MAX_ORDER],
-    b: [f64; MAX_ORDER],
-) -> [f64; BUNDLE_LANES] {
-    const L: usize = BUNDLE_LANES;
-    let block = &coefs[base..base + 3 * s0 + 4 * L];
-    let mut sum = [0.0; L];
-    for (i, &wi) in w0.iter().enumerate() {
-        let row = &block[i * s0..i * s0 + 4 * L];
-        for l in 0..L {
-            sum[l] += wi
-                * (row[l] * b[0]
-                    + row[L + l] * b[1]
-                    + row[2 * L + l] * b[2]
-                    + row[3 * L + l] * b[3]);
-        }
+fn lanes_add_row(acc: &mut [f64], w: f64, row: &[f64], a: &[f64; MAX_ORDER]) {
+    let l = acc.len();
+    let (r0, rest) = row.split_at(l);
+    let (r1, rest) = rest.split_at(l);
+    let (r2, r3) = rest.split_at(l);
+    for ((((s, &x0), &x1), &x2), &x3) in acc.iter_mut().zip(r0).zip(r1).zip(r2).zip(&r3[..l]) {
+        *s += w * (x0 * a[0] + x1 * a[1] + x2 * a[2] + x3 * a[3]);
     }
-    sum
 }
 
 /// Piecewise-linear interpolation through `(x, y)` with linear extrapolation at the ends
@@ -783,10 +796,11 @@ mod tests {
         let a: Vec<f64> = (0..7).map(|i| i as f64 * 0.6 - 1.0).collect();
         let b: Vec<f64> = (0..6).map(|i| (i as f64).powf(1.2)).collect();
         let c: Vec<f64> = (0..9).map(|i| i as f64 * 2.5 - 10.0).collect();
-        // Five members: one full chunk of lanes and a partial one.
+        // Seventy members: a full block of 64 lanes and a partial one (the first five and
+        // the first 18 are also bundled alone: one block each, with padded lanes).
         let mut s3 = Vec::new();
         let mut s2 = Vec::new();
-        for m in 0..5 {
+        for m in 0..70 {
             let k = m as f64 + 1.0;
             let mut d3 = Vec::new();
             for &x in &a {
@@ -804,7 +818,10 @@ mod tests {
         }
         let b3 = SplineBundle::new(&s3.iter().collect::<Vec<_>>()).unwrap();
         let b2 = SplineBundle::new(&s2.iter().collect::<Vec<_>>()).unwrap();
-        assert_eq!(b3.members(), 5);
+        let b3_five = SplineBundle::new(&s3[..5].iter().collect::<Vec<_>>()).unwrap();
+        // 18 members: 20 lanes, the run-time-width path.
+        let b3_18 = SplineBundle::new(&s3[..18].iter().collect::<Vec<_>>()).unwrap();
+        assert_eq!(b3.members(), 70);
         for i in 0..300 {
             // Inside and beyond every axis (extrapolated end pieces).
             let t = i as f64 / 299.0;
@@ -818,11 +835,17 @@ mod tests {
                 s3[0].axes()[1].weights(y),
                 s3[0].axes()[2].weights(z),
             ];
-            let mut out = [0.0; 5];
+            let mut out = [0.0; 70];
             b3.eval_weights(&w3, &mut out);
-            let mut out_portable = [0.0; 5];
+            let mut out_portable = [0.0; 70];
             b3.eval_weights_portable(&w3, &mut out_portable);
-            for m in 0..5 {
+            let mut out_five = [0.0; 5];
+            b3_five.eval_weights(&w3, &mut out_five);
+            assert_eq!(out_five, out[..5]);
+            let mut out_18 = [0.0; 18];
+            b3_18.eval_weights(&w3, &mut out_18);
+            assert_eq!(out_18, out[..18]);
+            for m in 0..70 {
                 assert_eq!(
                     out[m].to_bits(),
                     s3[m].eval_weights(&w3).to_bits(),
@@ -832,7 +855,7 @@ mod tests {
             }
             let w2 = [w3[0], w3[1]];
             b2.eval_weights(&w2, &mut out);
-            for m in 0..5 {
+            for m in 0..70 {
                 assert_eq!(
                     out[m].to_bits(),
                     s2[m].eval_weights(&w2).to_bits(),

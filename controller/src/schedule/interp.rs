@@ -1,13 +1,18 @@
 //! Element-wise 3-D interpolation of the schedule (thesis section 6.1, Figure 30): one
 //! not-a-knot tensor-product cubic spline ([`plant::spline::Spline3`], the workspace spline)
 //! per entry of `A_k` (289), `B_k` (68) and `C_k` (68), plus the trim inputs and outputs
-//! (8). The basis weights are computed once per axis and shared by all 433 splines.
+//! (8). The basis weights are computed once per axis and shared by all 433 splines, and
+//! the splines are evaluated together as one [`SplineBundle`] (one pass over contiguous
+//! coefficients instead of 433 scattered tables; the same values bit for bit).
 
 use super::artifact::Schedule;
 use super::grid::Grid;
 use super::{ScheduleError, NIO, NK};
 use nalgebra::SMatrix;
-use plant::spline::{AxisWeights, Spline3};
+use plant::spline::{Axis, AxisWeights, Spline3, SplineBundle};
+
+/// Splines per schedule: `A_k`, `B_k`, `C_k`, trim inputs and trim outputs, in that order.
+const ENTRIES: usize = NK * NK + 2 * NK * NIO + 8;
 
 /// Interpolated controller and trim values at one point (scaled units, like the nodes).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -51,50 +56,59 @@ pub struct SchedulePoint {
 #[derive(Debug, Clone)]
 pub struct Interpolator {
     grid: Grid,
-    a: Vec<Spline3>,
-    b: Vec<Spline3>,
-    c: Vec<Spline3>,
-    trim_u: Vec<Spline3>,
-    trim_y: Vec<Spline3>,
+    axes: [Axis; 3],
+    entries: Entries,
+}
+
+/// The splines in [`ENTRIES`] order: bundled on a grid with at least four points per axis,
+/// one by one otherwise (a smaller grid's axes are not cubic).
+#[derive(Debug, Clone)]
+enum Entries {
+    Bundle(SplineBundle<3>),
+    Singles(Vec<Spline3>),
 }
 
 impl Interpolator {
     /// Builds the splines from the nodes.
     pub fn new(s: &Schedule) -> Result<Self, ScheduleError> {
-        let g = &s.grid;
+        Self::from_nodes(&s.grid, &s.nodes)
+    }
+
+    /// Builds the splines from `nodes` in `g`'s order.
+    fn from_nodes(g: &Grid, nodes: &[super::ScheduleNode]) -> Result<Self, ScheduleError> {
         let sites: [&[f64]; 3] = [&g.mach, &g.weight_lb, &g.alt_ft];
-        let mut data = vec![0.0; s.nodes.len()];
+        let mut data = vec![0.0; nodes.len()];
         let mut make = |f: &dyn Fn(&super::ScheduleNode) -> f64| -> Result<Spline3, ScheduleError> {
-            for (d, n) in data.iter_mut().zip(&s.nodes) {
+            for (d, n) in data.iter_mut().zip(nodes) {
                 *d = f(n);
             }
             Spline3::new(sites, &data).map_err(|e| ScheduleError::Spline(e.to_string()))
         };
-        let mut a = Vec::with_capacity(NK * NK);
+        let mut splines = Vec::with_capacity(ENTRIES);
         for e in 0..NK * NK {
-            a.push(make(&|n| n.ak[e])?);
+            splines.push(make(&|n| n.ak[e])?);
         }
-        let mut b = Vec::with_capacity(NK * NIO);
         for e in 0..NK * NIO {
-            b.push(make(&|n| n.bk[e])?);
+            splines.push(make(&|n| n.bk[e])?);
         }
-        let mut c = Vec::with_capacity(NIO * NK);
         for e in 0..NIO * NK {
-            c.push(make(&|n| n.ck[e])?);
+            splines.push(make(&|n| n.ck[e])?);
         }
-        let mut trim_u = Vec::with_capacity(4);
-        let mut trim_y = Vec::with_capacity(4);
         for e in 0..4 {
-            trim_u.push(make(&|n| n.trim_u[e])?);
-            trim_y.push(make(&|n| n.trim_y[e])?);
+            splines.push(make(&|n| n.trim_u[e])?);
         }
+        for e in 0..4 {
+            splines.push(make(&|n| n.trim_y[e])?);
+        }
+        let axes = splines[0].axes().clone();
+        let entries = match SplineBundle::new(&splines.iter().collect::<Vec<_>>()) {
+            Some(b) => Entries::Bundle(b),
+            None => Entries::Singles(splines),
+        };
         Ok(Self {
             grid: g.clone(),
-            a,
-            b,
-            c,
-            trim_u,
-            trim_y,
+            axes,
+            entries,
         })
     }
 
@@ -112,26 +126,37 @@ impl Interpolator {
         out: &mut NodeMatrices,
     ) -> SchedulePoint {
         let (p, clamped) = self.grid.clamp(mach, weight_lb, alt_ft);
-        let axes = self.a[0].axes();
         let w: [AxisWeights; 3] = [
-            axes[0].weights(p[0]),
-            axes[1].weights(p[1]),
-            axes[2].weights(p[2]),
+            self.axes[0].weights(p[0]),
+            self.axes[1].weights(p[1]),
+            self.axes[2].weights(p[2]),
         ];
+        let mut v = [0.0; ENTRIES];
+        match &self.entries {
+            Entries::Bundle(b) => b.eval_weights(&w, &mut v),
+            Entries::Singles(s) => {
+                for (v, s) in v.iter_mut().zip(s) {
+                    *v = s.eval_weights(&w);
+                }
+            }
+        }
+        let (a, rest) = v.split_at(NK * NK);
+        let (b, rest) = rest.split_at(NK * NIO);
+        let (c, trim) = rest.split_at(NIO * NK);
         for i in 0..NK {
             for j in 0..NK {
-                out.a[(i, j)] = self.a[i * NK + j].eval_weights(&w);
+                out.a[(i, j)] = a[i * NK + j];
             }
             for j in 0..NIO {
-                out.b[(i, j)] = self.b[i * NIO + j].eval_weights(&w);
+                out.b[(i, j)] = b[i * NIO + j];
             }
         }
         for i in 0..NIO {
             for j in 0..NK {
-                out.c[(i, j)] = self.c[i * NK + j].eval_weights(&w);
+                out.c[(i, j)] = c[i * NK + j];
             }
-            out.trim_u[i] = self.trim_u[i].eval_weights(&w);
-            out.trim_y[i] = self.trim_y[i].eval_weights(&w);
+            out.trim_u[i] = trim[i];
+            out.trim_y[i] = trim[4 + i];
         }
         SchedulePoint {
             at: p,
@@ -145,5 +170,87 @@ impl Interpolator {
         let mut m = NodeMatrices::default();
         let p = self.eval_into(mach, weight_lb, alt_ft, &mut m);
         (m, p)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bundled_evaluation_equals_spline_by_spline() {
+        // 5 x 4 x 4: every axis cubic, so the 433 splines form one bundle.
+        let g =
+            Grid::from_specs("4.9:7.1:0.55", "160000:220000:20000", "68000:92000:8000").unwrap();
+        let mut nodes = Vec::new();
+        let mut k = 0.0_f64;
+        for &m in &g.mach {
+            for &w in &g.weight_lb {
+                for &h in &g.alt_ft {
+                    k += 1.0;
+                    let f = |e: usize| ((e as f64 + 1.0) * 0.37 * k).sin() * (1.0 + e as f64);
+                    nodes.push(super::super::ScheduleNode {
+                        point: (m, w, h),
+                        trim_u: [f(1), f(2), f(3), f(4)],
+                        trim_y: [f(5), f(6), f(7), f(8)],
+                        trim_alpha_deg: 0.0,
+                        ak: (0..NK * NK).map(f).collect(),
+                        bk: (0..NK * NIO).map(|e| f(e + 400)).collect(),
+                        ck: (0..NIO * NK).map(|e| f(e + 500)).collect(),
+                        gamma: 1.0,
+                        gamma_opt: 1.0,
+                    });
+                }
+            }
+        }
+        assert_eq!(nodes.len(), 80);
+        let bundled = Interpolator::from_nodes(&g, &nodes).unwrap();
+        assert!(matches!(bundled.entries, Entries::Bundle(_)));
+        let Entries::Bundle(b) = &bundled.entries else {
+            unreachable!()
+        };
+        assert_eq!(b.members(), ENTRIES);
+        let mut splines = Vec::new();
+        let one_by_one = {
+            // The same splines, evaluated one at a time.
+            let sites: [&[f64]; 3] = [&g.mach, &g.weight_lb, &g.alt_ft];
+            let column = |f: &dyn Fn(&super::super::ScheduleNode) -> f64| {
+                let d: Vec<f64> = nodes.iter().map(f).collect();
+                Spline3::new(sites, &d).unwrap()
+            };
+            for e in 0..NK * NK {
+                splines.push(column(&|n| n.ak[e]));
+            }
+            for e in 0..NK * NIO {
+                splines.push(column(&|n| n.bk[e]));
+            }
+            for e in 0..NIO * NK {
+                splines.push(column(&|n| n.ck[e]));
+            }
+            for e in 0..4 {
+                splines.push(column(&|n| n.trim_u[e]));
+            }
+            for e in 0..4 {
+                splines.push(column(&|n| n.trim_y[e]));
+            }
+            Interpolator {
+                grid: g.clone(),
+                axes: bundled.axes.clone(),
+                entries: Entries::Singles(splines),
+            }
+        };
+        for i in 0..200 {
+            let t = i as f64 / 199.0;
+            let (m, w, h) = (
+                4.9 + 2.2 * t,
+                220_000.0 - 60_000.0 * (t * 3.0).fract(),
+                68_000.0 + 24_000.0 * (t * 7.0).fract(),
+            );
+            let (x, px) = bundled.eval(m, w, h);
+            let (y, py) = one_by_one.eval(m, w, h);
+            assert_eq!(px, py);
+            // Bit for bit: every element, including the trims.
+            assert_eq!(x, y, "at {m} {w} {h}");
+        }
     }
 }
