@@ -24,6 +24,13 @@ fn main() {
             )
             .to_string()
         });
+    // `cargo bench` runs in the package folder; accept paths from the workspace root too.
+    let scenario = if std::path::Path::new(&scenario).exists() {
+        scenario
+    } else {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../");
+        format!("{root}{scenario}")
+    };
     let scn = match ghv::scenario::Scenario::load(std::path::Path::new(&scenario)) {
         Ok(s) => s,
         Err(e) => {
