@@ -23,6 +23,32 @@ pub enum Table {
     MachAlphaDelta(Spline3),
 }
 
+impl Table {
+    fn two_d(&self) -> Option<&Spline2> {
+        match self {
+            Table::MachAlpha(s) => Some(s),
+            Table::MachAlphaDelta(_) => None,
+        }
+    }
+
+    fn three_d(&self) -> Option<&Spline3> {
+        match self {
+            Table::MachAlphaDelta(s) => Some(s),
+            Table::MachAlpha(_) => None,
+        }
+    }
+}
+
+/// The bundle of `members` (indices into `tables`), if their splines can form one.
+fn interleave<const D: usize>(
+    tables: &[Table],
+    members: &[usize],
+    spline: fn(&Table) -> Option<&TensorSpline<D>>,
+) -> Option<SplineBundle<D>> {
+    let s: Vec<&TensorSpline<D>> = members.iter().filter_map(|&i| spline(&tables[i])).collect();
+    SplineBundle::new(&s)
+}
+
 /// Which argument an axis is evaluated at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Arg {
@@ -216,23 +242,9 @@ impl AeroTables {
         let mut singles = Vec::new();
         for (keys, three, members) in groups {
             let splines = if three {
-                let s: Vec<&Spline3> = members
-                    .iter()
-                    .filter_map(|&i| match &tables[i] {
-                        Table::MachAlphaDelta(s) => Some(s),
-                        Table::MachAlpha(_) => None,
-                    })
-                    .collect();
-                SplineBundle::new(&s).map(BundleSplines::MachAlphaDelta)
+                interleave(tables, &members, Table::three_d).map(BundleSplines::MachAlphaDelta)
             } else {
-                let s: Vec<&Spline2> = members
-                    .iter()
-                    .filter_map(|&i| match &tables[i] {
-                        Table::MachAlpha(s) => Some(s),
-                        Table::MachAlphaDelta(_) => None,
-                    })
-                    .collect();
-                SplineBundle::new(&s).map(BundleSplines::MachAlpha)
+                interleave(tables, &members, Table::two_d).map(BundleSplines::MachAlpha)
             };
             match splines {
                 Some(splines) if members.len() > 1 => bundles.push(Bundle {
