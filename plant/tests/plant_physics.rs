@@ -200,6 +200,12 @@ fn shipped_csv_tables_equal_the_sampled_fits() {
         ..Default::default()
     };
     assert_eq!(from_disk.coefficients(&inp), embedded.coefficients(&inp));
+    // Every table, coefficient for coefficient (the files hold the fits sampled one
+    // component at a time; the embedded tables sample all 28 per evaluation).
+    assert!(
+        from_disk == embedded,
+        "embedded tables differ from the shipped files"
+    );
 }
 
 #[test]

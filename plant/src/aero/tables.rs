@@ -15,7 +15,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// One coefficient's table.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Table {
     /// C(Mach, alpha_deg).
     MachAlpha(Spline2),
@@ -58,7 +58,7 @@ enum Arg {
 }
 
 /// All 28 coefficient tables.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct AeroTables {
     tables: Vec<Table>,
     /// Distinct (axis, argument) pairs; tables sharing one reuse its basis weights.
@@ -73,14 +73,14 @@ pub struct AeroTables {
 }
 
 /// Tables sharing every axis, evaluated in one pass over interleaved coefficients.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 enum BundleSplines {
     MachAlpha(SplineBundle<2>),
     MachAlphaDelta(SplineBundle<3>),
 }
 
 /// One bundle: its splines, their shared `keys` and the table index of each member.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 struct Bundle {
     splines: BundleSplines,
     keys: [usize; 3],
@@ -155,38 +155,56 @@ fn fmt_num(v: f64) -> String {
 impl AeroTables {
     /// Samples the polynomial fits on `grid` (the published data turned into tables).
     pub fn from_polynomials(p: &AeroPolynomials, grid: &TableGrid) -> Result<Self, DataError> {
+        // One evaluation of the fits yields all 28 components, so each grid is swept once
+        // per surface and serves every table on it (sampling coefficient by coefficient
+        // evaluated the fits 28 times per value kept). The inputs are exactly those of
+        // `AeroPolynomials::component`, so the samples are the same bits.
+        let mut data: Vec<Vec<f64>> = vec![Vec::new(); 28];
+        for surface in [
+            Surface::None,
+            Surface::RightElevon,
+            Surface::LeftElevon,
+            Surface::Rudder,
+        ] {
+            let members: Vec<Coef> = Coef::ALL
+                .into_iter()
+                .filter(|c| c.surface() == surface)
+                .collect();
+            let deltas: &[f64] = match surface {
+                Surface::None => &[0.0],
+                s => grid.deltas(s),
+            };
+            for &m in &grid.mach {
+                for &a in &grid.alpha_deg {
+                    for &d in deltas {
+                        let v = p.components(&AeroInput {
+                            mach: m,
+                            alpha_deg: a,
+                            left_elevon_deg: d,
+                            right_elevon_deg: d,
+                            rudder_data_deg: d,
+                            ..Default::default()
+                        });
+                        for c in &members {
+                            data[c.index()].push(v[c.index()]);
+                        }
+                    }
+                }
+            }
+        }
         let mut tables = Vec::with_capacity(28);
         for c in Coef::ALL {
-            let t = match c.surface() {
+            let d = &data[c.index()];
+            let built = match c.surface() {
                 Surface::None => {
-                    let mut data = Vec::with_capacity(grid.mach.len() * grid.alpha_deg.len());
-                    for &m in &grid.mach {
-                        for &a in &grid.alpha_deg {
-                            data.push(p.component(c, m, a, 0.0));
-                        }
-                    }
-                    Table::MachAlpha(
-                        TensorSpline::new([&grid.mach, &grid.alpha_deg], &data)
-                            .map_err(|e| DataError::new("<grid>", c.name(), e.to_string()))?,
-                    )
+                    TensorSpline::new([&grid.mach, &grid.alpha_deg], d).map(Table::MachAlpha)
                 }
                 surface => {
-                    let deltas = grid.deltas(surface);
-                    let mut data = Vec::new();
-                    for &m in &grid.mach {
-                        for &a in &grid.alpha_deg {
-                            for &d in deltas {
-                                data.push(p.component(c, m, a, d));
-                            }
-                        }
-                    }
-                    Table::MachAlphaDelta(
-                        TensorSpline::new([&grid.mach, &grid.alpha_deg, deltas], &data)
-                            .map_err(|e| DataError::new("<grid>", c.name(), e.to_string()))?,
-                    )
+                    TensorSpline::new([&grid.mach, &grid.alpha_deg, grid.deltas(surface)], d)
+                        .map(Table::MachAlphaDelta)
                 }
             };
-            tables.push(t);
+            tables.push(built.map_err(|e| DataError::new("<grid>", c.name(), e.to_string()))?);
         }
         Ok(Self::with_keys(tables))
     }
