@@ -76,6 +76,21 @@ impl Interpolator {
 
     /// Builds the splines from `nodes` in `g`'s order.
     fn from_nodes(g: &Grid, nodes: &[super::ScheduleNode]) -> Result<Self, ScheduleError> {
+        let splines = Self::splines(g, nodes)?;
+        let axes = splines[0].axes().clone();
+        let entries = match SplineBundle::new(&splines.iter().collect::<Vec<_>>()) {
+            Some(b) => Entries::Bundle(b),
+            None => Entries::Singles(splines),
+        };
+        Ok(Self {
+            grid: g.clone(),
+            axes,
+            entries,
+        })
+    }
+
+    /// One spline per entry, in [`ENTRIES`] order.
+    fn splines(g: &Grid, nodes: &[super::ScheduleNode]) -> Result<Vec<Spline3>, ScheduleError> {
         let sites: [&[f64]; 3] = [&g.mach, &g.weight_lb, &g.alt_ft];
         let mut data = vec![0.0; nodes.len()];
         let mut make = |f: &dyn Fn(&super::ScheduleNode) -> f64| -> Result<Spline3, ScheduleError> {
@@ -100,16 +115,7 @@ impl Interpolator {
         for e in 0..4 {
             splines.push(make(&|n| n.trim_y[e])?);
         }
-        let axes = splines[0].axes().clone();
-        let entries = match SplineBundle::new(&splines.iter().collect::<Vec<_>>()) {
-            Some(b) => Entries::Bundle(b),
-            None => Entries::Singles(splines),
-        };
-        Ok(Self {
-            grid: g.clone(),
-            axes,
-            entries,
-        })
+        Ok(splines)
     }
 
     /// The grid.
@@ -210,34 +216,10 @@ mod tests {
             unreachable!()
         };
         assert_eq!(b.members(), ENTRIES);
-        let mut splines = Vec::new();
-        let one_by_one = {
-            // The same splines, evaluated one at a time.
-            let sites: [&[f64]; 3] = [&g.mach, &g.weight_lb, &g.alt_ft];
-            let column = |f: &dyn Fn(&super::super::ScheduleNode) -> f64| {
-                let d: Vec<f64> = nodes.iter().map(f).collect();
-                Spline3::new(sites, &d).unwrap()
-            };
-            for e in 0..NK * NK {
-                splines.push(column(&|n| n.ak[e]));
-            }
-            for e in 0..NK * NIO {
-                splines.push(column(&|n| n.bk[e]));
-            }
-            for e in 0..NIO * NK {
-                splines.push(column(&|n| n.ck[e]));
-            }
-            for e in 0..4 {
-                splines.push(column(&|n| n.trim_u[e]));
-            }
-            for e in 0..4 {
-                splines.push(column(&|n| n.trim_y[e]));
-            }
-            Interpolator {
-                grid: g.clone(),
-                axes: bundled.axes.clone(),
-                entries: Entries::Singles(splines),
-            }
+        let one_by_one = Interpolator {
+            grid: g.clone(),
+            axes: bundled.axes.clone(),
+            entries: Entries::Singles(Interpolator::splines(&g, &nodes).unwrap()),
         };
         for i in 0..200 {
             let t = i as f64 / 199.0;
