@@ -4,27 +4,25 @@
 //!
 //! The floor is two bare loops in their own processes, at 1 kHz and 100 Hz (the plant's and
 //! the bus's rates), that only sleep to absolute deadlines with the same sleep, scheduling
-//! (SCHED_FIFO 50, 1 ns timer slack) and statistics as the nodes. Whatever late wake-ups the
+//! (the scenario's SCHED_FIFO priority, 1 ns timer slack) and statistics as the nodes. Whatever late wake-ups the
 //! bare loops see, the OS and the host impose on any process on this machine; the nodes'
 //! count beyond that is ours.
 
 use ghv::nodes::rt::{self, LoopStats, LoopSummary};
 use std::process::Command;
 
-const PRIORITY: i32 = 50;
-
 fn arg(name: &str) -> Option<String> {
     std::env::args().skip_while(|a| a != name).nth(1)
 }
 
-/// The bare loop, run in a child process: `--bare-hz HZ --seconds N`; prints its summary.
-fn bare(rate_hz: u32, seconds: f64) {
-    // SAFETY: PR_SET_TIMERSLACK takes a plain integer and only affects this thread.
-    unsafe {
-        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong);
-    }
-    if let Err(e) = rt::set_fifo_priority(PRIORITY) {
-        eprintln!("warning: SCHED_FIFO refused ({e}); bare loop at normal priority");
+/// The bare loop, run in a child process: `--bare-hz HZ --seconds N --priority P`; prints
+/// its summary.
+fn bare(rate_hz: u32, seconds: f64, priority: i32) {
+    rt::set_min_timer_slack();
+    if priority > 0 {
+        if let Err(e) = rt::set_fifo_priority(priority) {
+            eprintln!("warning: SCHED_FIFO refused ({e}); bare loop at normal priority");
+        }
     }
     let period_ns = 1_000_000_000 / u64::from(rate_hz);
     let n = (seconds * f64::from(rate_hz)) as u64;
@@ -55,7 +53,8 @@ fn main() {
         .unwrap_or(60.0_f64)
         .max(1.0);
     if let Some(hz) = arg("--bare-hz").and_then(|v| v.parse().ok()) {
-        bare(hz, seconds);
+        let priority = arg("--priority").and_then(|v| v.parse().ok()).unwrap_or(0);
+        bare(hz, seconds, priority);
         return;
     }
     let rounds: usize = arg("--rounds")
@@ -74,6 +73,12 @@ fn main() {
     std::fs::create_dir_all(&dir).expect("temp dir");
     let scn = dir.join("realtime_bench.toml");
     std::fs::write(&scn, toml::to_string(&doc).expect("toml")).expect("write scenario");
+    // The bare loops run at the nodes' priority, read from the scenario as they read it.
+    let priority = ghv::scenario::Scenario::load(&scn)
+        .expect("the bench scenario loads")
+        .cpu
+        .realtime_priority
+        .to_string();
     let me = std::env::current_exe().expect("own path");
     let ghv = env!("CARGO_BIN_EXE_ghv");
     println!("real time, {seconds} s per run, {rounds} rounds (bare floor, then the process set)");
@@ -88,6 +93,8 @@ fn main() {
                         &hz.to_string(),
                         "--seconds",
                         &seconds.to_string(),
+                        "--priority",
+                        &priority,
                     ])
                     .stdout(std::process::Stdio::piped())
                     .spawn()

@@ -167,16 +167,13 @@ pub fn stop_requested() -> bool {
     STOP.load(Ordering::Relaxed)
 }
 
-/// Prepares this thread for its real-time loop: 1 us timer slack (default 50 us) so
+/// Prepares this thread for its real-time loop: 1 ns timer slack (default 50 us) so
 /// absolute-deadline sleeps wake on time, and SCHED_FIFO at `[cpu] realtime_priority` so
 /// other processes (builds, a lockstep run next door) cannot delay a wake-up. The loops
 /// sleep most of each period, so a fixed priority starves nobody; the kernel's real-time
 /// throttling is the backstop.
 pub fn enter_realtime(scn: &Scenario) {
-    // SAFETY: PR_SET_TIMERSLACK takes a plain integer and only affects this thread.
-    unsafe {
-        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong);
-    }
+    rt::set_min_timer_slack();
     let prio = scn.cpu.realtime_priority;
     if prio == 0 {
         return;

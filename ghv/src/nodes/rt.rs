@@ -28,6 +28,15 @@ pub fn sleep_until_ns(deadline_ns: u64) {
     }
 }
 
+/// Sets this thread's timer slack to 1 ns (default 50 us), so absolute-deadline sleeps
+/// wake on time rather than being batched with other timers.
+pub fn set_min_timer_slack() {
+    // SAFETY: PR_SET_TIMERSLACK takes a plain integer and only affects this thread.
+    unsafe {
+        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong);
+    }
+}
+
 /// CPUs this process may run on (its affinity mask), in increasing order.
 pub fn allowed_cpus() -> std::io::Result<Vec<usize>> {
     // SAFETY: cpu_set_t is plain data; sched_getaffinity writes at most `size_of` bytes.
