@@ -1,4 +1,4 @@
-//! Acceptance on the reference cases of shared/hinf-cases.
+//! Acceptance on the reference cases of configs/hinf-cases.
 
 use controller::synthesis::case::HinfCase;
 use controller::synthesis::{check_loop, hinfsyn, hinfsyn_gamma, HinfOptions};
@@ -7,7 +7,7 @@ use std::path::PathBuf;
 fn cases_dir() -> PathBuf {
     PathBuf::from(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/hinf-cases"
+        "/../configs/hinf-cases"
     ))
 }
 

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 fn case(name: &str) -> HinfCase {
     let dir = PathBuf::from(concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../../shared/hinf-cases"
+        "/../configs/hinf-cases"
     ));
     HinfCase::from_path(&dir.join(format!("{name}.json"))).unwrap()
 }

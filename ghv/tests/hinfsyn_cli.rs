@@ -2,7 +2,7 @@
 
 use std::process::Command;
 
-const CASES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/hinf-cases");
+const CASES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/hinf-cases");
 
 fn ghv(args: &[&str]) -> std::process::Output {
     Command::new(env!("CARGO_BIN_EXE_ghv"))

@@ -1,4 +1,4 @@
-//! Case files of `shared/hinf-cases/` (plant G, diagonal weights W1..W3, expected results).
+//! Case files of `configs/hinf-cases/` (plant G, diagonal weights W1..W3, expected results).
 
 use super::mixsyn::{diag_weight, mixsyn, GeneralizedPlant, Tf};
 use super::statespace::StateSpace;

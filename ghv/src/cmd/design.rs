@@ -78,7 +78,7 @@ pub enum DesignCommand {
         #[arg(long, default_value_t = 80_000.0)]
         alt: f64,
     },
-    /// Write one node's design model and weights as a case file (shared/hinf-cases format,
+    /// Write one node's design model and weights as a case file (configs/hinf-cases format,
     /// plus the generalized plant under "P"), e.g. for scripts/slycot_baseline.py.
     ExportCase {
         /// Weights file (default: the embedded default).

@@ -11,7 +11,7 @@ use std::io::Write as _;
 /// Arguments of `ghv hinfsyn`.
 #[derive(clap::Args)]
 pub struct HinfsynArgs {
-    /// Case file in the format of shared/hinf-cases.
+    /// Case file in the format of configs/hinf-cases.
     pub case: std::path::PathBuf,
     /// Print the full result (controller matrices, poles) as JSON.
     #[arg(long)]
