@@ -1,47 +1,27 @@
-//! GHV bus contract: every payload that crosses the iceoryx2 bus, its layout, the service
-//! names and rates, and a thin transport that enforces the contract.
+//! GHV bus contract, the messages: every payload that crosses the bus, its layout, the
+//! service names, limits and rates. Plain data and constants, no IPC: the algorithms
+//! (`plant`, `controller`, `guidance`) depend on this crate only, and the transport
+//! (`bus-transport`, iceoryx2) carries these types without them knowing it.
 //!
 //! * [`payloads`] – `#[repr(C)]` plain-old-data messages (`f64`/`u64`/fixed arrays only).
 //! * [`layout`] – the per-payload field table, fingerprint and versioned type name.
 //! * [`services`] – service names, limits and rates, all in one place.
-//! * [`transport`] – open publishers/subscribers paired with event notifiers/listeners,
-//!   refuse mismatched peers with typed errors, clean stale resources of dead nodes.
 //! * [`doc`] – renders the README tables from the field tables.
 //!
 //! The README (`bus-schema/README.md`) is the cross-language contract; `tests/layout_doc.rs`
 //! fails when it no longer matches the compiled layout.
-//!
-//! One lockstep tick as the plant sees it:
-//!
-//! ```no_run
-//! use bus_schema::{services::DEFAULT_PREFIX, Bus, PlantState, SurfaceCommand};
-//! use std::time::Duration;
-//!
-//! let bus = Bus::new("plant", DEFAULT_PREFIX)?;
-//! bus.cleanup_dead_nodes()?; // a killed predecessor must not block our ports
-//! let state_pub = bus.publisher::<PlantState>()?;
-//! let cmd_sub = bus.subscriber::<SurfaceCommand>()?;
-//! let k = 0;
-//! state_pub.publish(&PlantState { seq: k, ..Default::default() })?;
-//! let cmd = cmd_sub.wait_for(Duration::from_millis(50), |c| c.plant_seq == k)?;
-//! # let _ = cmd;
-//! # Ok::<(), bus_schema::BusError>(())
-//! ```
 
-pub mod clock;
 pub mod doc;
 pub mod layout;
 pub mod payloads;
 pub mod services;
-pub mod transport;
 
-/// Re-export so the [`bus_payload!`] macro and downstream crates use the same iceoryx2.
-pub use iceoryx2;
+/// Re-export so the [`bus_payload!`] macro and downstream crates use the same bytemuck.
+pub use bytemuck;
 
 pub use layout::{FieldDesc, FieldKind, ScalarType};
 pub use payloads::*;
 pub use services::ServiceSpec;
-pub use transport::{Bus, BusError, BusPublisher, BusSubscriber, CleanupReport, PolledSubscriber};
 
 /// Bus-wide schema version; part of every type name. Bump it on any layout or meaning change.
 pub const SCHEMA_VERSION: u32 = 1;
@@ -51,7 +31,7 @@ pub const SCHEMA_VERSION: u32 = 1;
 /// Implemented by [`bus_payload!`]; implementing it by hand is possible but then the
 /// field table must be kept exact by hand too.
 pub trait BusPayload:
-    iceoryx2::prelude::ZeroCopySend + Copy + core::fmt::Debug + Default + PartialEq + 'static
+    bytemuck::Pod + Copy + core::fmt::Debug + Default + PartialEq + Send + 'static
 {
     /// Base name inside the type name, e.g. `PlantState`.
     const BASE_NAME: &'static str;
@@ -66,7 +46,8 @@ pub trait BusPayload:
     /// One-paragraph description of the payload.
     const DOC: &'static str;
 
-    /// iceoryx2 type name: `ghv.<BASE_NAME>.v<VERSION>.<FINGERPRINT as 16 hex>`.
+    /// Bus type name: `ghv.<BASE_NAME>.v<VERSION>.<FINGERPRINT as 16 hex>` (what iceoryx2
+    /// matches peers by, with size and alignment).
     fn bus_type_name() -> &'static str;
     /// Sequence number (header field `seq`).
     fn seq(&self) -> u64;
@@ -79,9 +60,9 @@ pub trait BusPayload:
 }
 
 /// Defines a bus payload: the `#[repr(C)]` struct with the common header
-/// (`seq`, `sim_time_ns`, `mono_ns`), its `Default`, its `ZeroCopySend` impl with the
-/// versioned type name, its [`BusPayload`] impl with the field table, and a compile-time
-/// check that the table covers the struct without padding.
+/// (`seq`, `sim_time_ns`, `mono_ns`), its `Default`, its `bytemuck::Pod` impl (byte views),
+/// its [`BusPayload`] impl with the field table and versioned type name, and a
+/// compile-time check that the table covers the struct without padding.
 ///
 /// Every field must be written as `/// doc` then `pub name: Type => "unit"`; `Type` must
 /// implement [`FieldKind`].
@@ -152,13 +133,12 @@ macro_rules! bus_payload {
         }
 
         // SAFETY: `#[repr(C)]`, every field is a `FieldKind` (plain numbers or arrays of them,
-        // no pointers, every bit pattern valid) and the const assertion below proves the
-        // field table covers every byte, so the layout is fully described by the type name.
-        unsafe impl $crate::iceoryx2::prelude::ZeroCopySend for $name {
-            unsafe fn type_name() -> &'static str {
-                <$name as $crate::BusPayload>::bus_type_name()
-            }
-        }
+        // no pointers, every bit pattern valid, all-zero a valid value) and the const
+        // assertion below proves the field table covers every byte (no padding), which is
+        // exactly what `Zeroable` and `Pod` require.
+        unsafe impl $crate::bytemuck::Zeroable for $name {}
+        // SAFETY: as above.
+        unsafe impl $crate::bytemuck::Pod for $name {}
 
         impl $crate::BusPayload for $name {
             const BASE_NAME: &'static str = $base;

@@ -91,6 +91,20 @@ pub mod severity {
     pub const FATAL: u64 = 3;
 }
 
+/// Values of [`Fault::code`](crate::Fault::code): what the raising process detected.
+pub mod fault_code {
+    /// The controller stopped publishing surface commands (raised by the plant).
+    pub const CONTROLLER_LOST: u64 = 1;
+    /// The guidance stopped publishing inner-loop references (raised by the controller).
+    pub const GUIDANCE_LOST: u64 = 2;
+    /// The recorder stopped acknowledging its progress (raised by the plant).
+    pub const RECORDER_LOST: u64 = 3;
+    /// A lost controller publishes on time again and is back in the loop (plant).
+    pub const CONTROLLER_RECOVERED: u64 = 4;
+    /// A lost guidance publishes on time again and is back in the loop (controller).
+    pub const GUIDANCE_RECOVERED: u64 = 5;
+}
+
 /// One enumerated value of a code/bit field, for the README.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CodeDesc {
@@ -104,6 +118,31 @@ pub struct CodeDesc {
 
 /// Every enumerated code and bit, in README order.
 pub const CODES: &[CodeDesc] = &[
+    CodeDesc {
+        field: "Fault.code",
+        name: "fault_code::CONTROLLER_LOST",
+        value: fault_code::CONTROLLER_LOST,
+    },
+    CodeDesc {
+        field: "Fault.code",
+        name: "fault_code::GUIDANCE_LOST",
+        value: fault_code::GUIDANCE_LOST,
+    },
+    CodeDesc {
+        field: "Fault.code",
+        name: "fault_code::RECORDER_LOST",
+        value: fault_code::RECORDER_LOST,
+    },
+    CodeDesc {
+        field: "Fault.code",
+        name: "fault_code::CONTROLLER_RECOVERED",
+        value: fault_code::CONTROLLER_RECOVERED,
+    },
+    CodeDesc {
+        field: "Fault.code",
+        name: "fault_code::GUIDANCE_RECOVERED",
+        value: fault_code::GUIDANCE_RECOVERED,
+    },
     CodeDesc {
         field: "role",
         name: "role::PLANT",
@@ -692,9 +731,6 @@ mod tests {
         assert_eq!(p.base, "PlantState");
         assert_eq!(p.version, SCHEMA_VERSION);
         assert_eq!(p.fingerprint, PlantState::FINGERPRINT);
-        // SAFETY: type_name() only returns a static string.
-        let iox = unsafe { <PlantState as iceoryx2::prelude::ZeroCopySend>::type_name() };
-        assert_eq!(iox, n);
     }
 
     #[test]

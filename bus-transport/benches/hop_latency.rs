@@ -9,7 +9,7 @@
 //! hops and hands them back in a file.
 //!
 //! * `bare`: raw iceoryx2 publish-subscribe + event, 16-byte payload, default QoS.
-//! * `ours`: `bus_schema::Bus` publisher/subscriber with the 264-byte `PlantState`.
+//! * `ours`: `bus_transport::Bus` publisher/subscriber with the 264-byte `PlantState`.
 //!
 //! Every round plays one bare and then one bus-schema ping-pong between the same two
 //! processes, so bursts of background load (2-core machine, shared with builds) hit both
@@ -20,11 +20,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
 
-use bus_schema::clock::monotonic_ns;
-use bus_schema::iceoryx2::config::Config;
-use bus_schema::iceoryx2::prelude::*;
-use bus_schema::transport::isolated_config;
-use bus_schema::{Bus, PlantState};
+use bus_schema::PlantState;
+use bus_transport::iceoryx2::config::Config;
+use bus_transport::iceoryx2::prelude::*;
+use bus_transport::isolated_config;
+use bus_transport::Bus;
+use ghv_sys::monotonic_ns;
 
 /// iceoryx2 file prefix of the benchmark (fixed, so no per-run leftovers accumulate).
 const IOX_PREFIX: &str = "ghvbench_";
@@ -68,10 +69,10 @@ trait Endpoint {
 }
 
 struct BareEnd {
-    publisher: bus_schema::iceoryx2::port::publisher::Publisher<ipc::Service, BarePing, ()>,
-    notifier: bus_schema::iceoryx2::port::notifier::Notifier<ipc::Service>,
-    subscriber: bus_schema::iceoryx2::port::subscriber::Subscriber<ipc::Service, BarePing, ()>,
-    listener: bus_schema::iceoryx2::port::listener::Listener<ipc::Service>,
+    publisher: bus_transport::iceoryx2::port::publisher::Publisher<ipc::Service, BarePing, ()>,
+    notifier: bus_transport::iceoryx2::port::notifier::Notifier<ipc::Service>,
+    subscriber: bus_transport::iceoryx2::port::subscriber::Subscriber<ipc::Service, BarePing, ()>,
+    listener: bus_transport::iceoryx2::port::listener::Listener<ipc::Service>,
     _node: Node<ipc::Service>,
 }
 
@@ -140,8 +141,8 @@ impl Endpoint for BareEnd {
 }
 
 struct OursEnd {
-    publisher: bus_schema::BusPublisher<PlantState>,
-    subscriber: bus_schema::BusSubscriber<PlantState>,
+    publisher: bus_transport::BusPublisher<PlantState>,
+    subscriber: bus_transport::BusSubscriber<PlantState>,
     _bus_tx: Bus,
     _bus_rx: Bus,
 }

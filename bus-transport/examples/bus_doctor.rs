@@ -7,11 +7,11 @@
 
 use core::time::Duration;
 
-use bus_schema::iceoryx2::config::Config;
-use bus_schema::iceoryx2::prelude::*;
-use bus_schema::iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Pattern;
 use bus_schema::layout::ParsedTypeName;
-use bus_schema::transport::{cleanup_dead_nodes, isolated_config, BusError};
+use bus_transport::iceoryx2::config::Config;
+use bus_transport::iceoryx2::prelude::*;
+use bus_transport::iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Pattern;
+use bus_transport::{cleanup_dead_nodes, isolated_config, BusError};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut iox_prefix = None;
@@ -45,7 +45,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     .map_err(|e| format!("listing nodes failed: {e:?}"))?;
     println!("nodes: {alive} alive, {dead} dead, {other} inaccessible/undefined");
 
-    <ipc::Service as bus_schema::iceoryx2::service::Service>::list(&config, |s| {
+    <ipc::Service as bus_transport::iceoryx2::service::Service>::list(&config, |s| {
         if let Pattern::PublishSubscribe(ps) = s.static_details.messaging_pattern() {
             let p = &ps.message_type_details().payload;
             let name = p.type_name().to_string();

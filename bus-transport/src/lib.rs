@@ -1,4 +1,23 @@
-//! Thin iceoryx2 transport that enforces the bus contract.
+//! The GHV bus transport: the `bus-schema` payloads on iceoryx2 zero-copy shared memory,
+//! enforcing the bus contract. The only crate that links iceoryx2.
+//!
+//! One lockstep tick as the plant sees it:
+//!
+//! ```no_run
+//! use bus_schema::{services::DEFAULT_PREFIX, PlantState, SurfaceCommand};
+//! use bus_transport::Bus;
+//! use std::time::Duration;
+//!
+//! let bus = Bus::new("plant", DEFAULT_PREFIX)?;
+//! bus.cleanup_dead_nodes()?; // a killed predecessor must not block our ports
+//! let state_pub = bus.publisher::<PlantState>()?;
+//! let cmd_sub = bus.subscriber::<SurfaceCommand>()?;
+//! let k = 0;
+//! state_pub.publish(&PlantState { seq: k, ..Default::default() })?;
+//! let cmd = cmd_sub.wait_for(Duration::from_millis(50), |c| c.plant_seq == k)?;
+//! # let _ = cmd;
+//! # Ok::<(), bus_transport::BusError>(())
+//! ```
 //!
 //! Pattern: every payload `T` lives on the publish-subscribe service `<prefix>/<topic>` and
 //! on an event service with the same name. [`BusPublisher::publish`] sends the sample and
@@ -33,16 +52,40 @@ use iceoryx2::service::builder::publish_subscribe::{
 };
 use iceoryx2::service::static_config::messaging_pattern::MessagingPattern as StaticPattern;
 
-use crate::clock::monotonic_ns;
-use crate::layout::ParsedTypeName;
-use crate::services::{
+use bus_schema::layout::ParsedTypeName;
+use bus_schema::services::{
     ServiceKind, ServiceSpec, EVENT_ID_MAX, EVENT_PUBLISHER_DEAD, EVENT_PUBLISHER_DROPPED,
     EVENT_SAMPLE,
 };
-use crate::BusPayload;
+use bus_schema::BusPayload;
+use ghv_sys::monotonic_ns;
+
+/// Re-export, so tools and tests use the same iceoryx2 as the transport.
+pub use iceoryx2;
+
+/// A payload as iceoryx2 carries it. `bus-schema` knows nothing of iceoryx2 (the
+/// algorithms depend on it alone), so the transport gives each payload its bus type name
+/// through this transparent wrapper: same size, alignment and bytes as `T`.
+#[repr(transparent)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wire<T>(pub T);
+
+// SAFETY: `Wire<T>` is `repr(transparent)` over a `BusPayload`, which is `Pod` (plain
+// numbers, no pointers, no padding, proven by `bus_payload!`'s compile-time check), and its
+// type name carries the layout fingerprint, so every peer that iceoryx2 matches by name,
+// size and alignment has the same memory layout.
+unsafe impl<T: BusPayload> ZeroCopySend for Wire<T> {
+    unsafe fn type_name() -> &'static str {
+        T::bus_type_name()
+    }
+}
 
 /// The iceoryx2 service flavour used on the bus (inter-process, single-threaded ports).
 pub type Ipc = ipc::Service;
+
+/// The port factory of payload `T`'s publish-subscribe service.
+type PubSubFactory<T> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, Wire<T>, ()>;
 
 /// Service attribute holding the full type name, for tools and foreign peers.
 pub const ATTR_TYPE_NAME: &str = "ghv.type_name";
@@ -199,7 +242,7 @@ impl BusError {
     }
 }
 
-pub use crate::services::RECORDER_BUFFER;
+pub use bus_schema::services::RECORDER_BUFFER;
 
 /// A bus endpoint: one iceoryx2 node plus the service-name prefix.
 ///
@@ -233,7 +276,7 @@ pub fn isolated_config(iox_prefix: &str) -> Result<Config, BusError> {
 
 impl Bus {
     /// Opens a bus endpoint with the global iceoryx2 config; `prefix` is usually
-    /// [`DEFAULT_PREFIX`](crate::services::DEFAULT_PREFIX).
+    /// [`DEFAULT_PREFIX`](bus_schema::services::DEFAULT_PREFIX).
     pub fn new(node_name: &str, prefix: &str) -> Result<Self, BusError> {
         Self::with_config(node_name, prefix, Config::global_config())
     }
@@ -287,15 +330,7 @@ impl Bus {
         })
     }
 
-    fn open_pubsub<T: BusPayload>(
-        &self,
-    ) -> Result<
-        (
-            iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
-            String,
-        ),
-        BusError,
-    > {
+    fn open_pubsub<T: BusPayload>(&self) -> Result<(PubSubFactory<T>, String), BusError> {
         let spec = T::SERVICE;
         let full = spec.service_name(&self.prefix);
         let name = self.service_name(&full)?;
@@ -304,7 +339,7 @@ impl Bus {
         let builder = || {
             self.node
                 .service_builder(&name)
-                .publish_subscribe::<T>()
+                .publish_subscribe::<Wire<T>>()
                 .max_publishers(spec.max_publishers)
                 .max_subscribers(spec.max_subscribers)
                 .subscriber_max_buffer_size(spec.max_queue())
@@ -481,7 +516,7 @@ impl Bus {
 impl Bus {
     /// Opens a subscriber without a listener: publishers then never signal it, and its
     /// owner drains it on its own schedule (the recorder polls every
-    /// [`crate::services::RECORDER_POLL`], so recording costs the control chain no
+    /// [`bus_schema::services::RECORDER_POLL`], so recording costs the control chain no
     /// wake-ups or notifier system calls).
     pub fn polled_subscriber<T: BusPayload>(
         &self,
@@ -498,11 +533,11 @@ impl Bus {
 }
 
 fn create_subscriber<T: BusPayload>(
-    ps: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
+    ps: &PubSubFactory<T>,
     full: &str,
     spec: &ServiceSpec,
     buffer: usize,
-) -> Result<Subscriber<Ipc, T, ()>, BusError> {
+) -> Result<Subscriber<Ipc, Wire<T>, ()>, BusError> {
     ps.subscriber_builder()
         .buffer_size(buffer.clamp(1, spec.max_queue()))
         .create()
@@ -511,7 +546,7 @@ fn create_subscriber<T: BusPayload>(
 
 /// Subscriber of one payload type that nobody wakes: see [`Bus::polled_subscriber`].
 pub struct PolledSubscriber<T: BusPayload> {
-    subscriber: Subscriber<Ipc, T, ()>,
+    subscriber: Subscriber<Ipc, Wire<T>, ()>,
     service: String,
 }
 
@@ -523,11 +558,11 @@ impl<T: BusPayload> PolledSubscriber<T> {
 }
 
 fn receive<T: BusPayload>(
-    sub: &Subscriber<Ipc, T, ()>,
+    sub: &Subscriber<Ipc, Wire<T>, ()>,
     service: &str,
 ) -> Result<Option<T>, BusError> {
     match sub.receive() {
-        Ok(Some(s)) => Ok(Some(*s.payload())),
+        Ok(Some(s)) => Ok(Some(s.payload().0)),
         Ok(None) => Ok(None),
         Err(e) => Err(BusError::iox(service, "receive", e)),
     }
@@ -576,7 +611,7 @@ fn check_policy(
 
 /// Publisher of one payload type, paired with the notifier that wakes subscribers.
 pub struct BusPublisher<T: BusPayload> {
-    publisher: Publisher<Ipc, T, ()>,
+    publisher: Publisher<Ipc, Wire<T>, ()>,
     notifier: Notifier<Ipc>,
     service: String,
 }
@@ -612,7 +647,7 @@ impl<T: BusPayload> BusPublisher<T> {
             .loan_uninit()
             .map_err(|e| BusError::iox(&self.service, "loan sample", e))?;
         let receivers = sample
-            .write_payload(m)
+            .write_payload(Wire(m))
             .send()
             .map_err(|e| BusError::iox(&self.service, "send sample", e))?;
         self.notifier
@@ -643,10 +678,10 @@ pub struct Wake {
 
 /// Subscriber of one payload type, paired with the listener it blocks on.
 pub struct BusSubscriber<T: BusPayload> {
-    subscriber: Subscriber<Ipc, T, ()>,
+    subscriber: Subscriber<Ipc, Wire<T>, ()>,
     listener: Listener<Ipc>,
     // Kept for the dynamic config (live publisher count).
-    factory: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
+    factory: PubSubFactory<T>,
     service: String,
     kind: ServiceKind,
     // A drop/dead event may be consumed by a wait that also returned data, so remember it
@@ -697,26 +732,13 @@ impl<T: BusPayload> BusSubscriber<T> {
 
     /// True when the listener's socket is readable, false on timeout or a signal.
     fn poll_listener(&self, timeout: Duration) -> Result<bool, BusError> {
-        // SAFETY: the descriptor belongs to `self.listener`, which outlives this call; poll
-        // only reads it.
-        let fd = unsafe { self.listener.file_descriptor().native_handle() };
-        let mut pfd = libc::pollfd {
-            fd,
-            events: libc::POLLIN,
-            revents: 0,
+        // SAFETY: the descriptor belongs to `self.listener`, which outlives the borrow made
+        // here; poll only reads it.
+        let fd = unsafe {
+            std::os::fd::BorrowedFd::borrow_raw(self.listener.file_descriptor().native_handle())
         };
-        // Round up so a short wait does not become a busy poll with timeout 0.
-        let ms = timeout.as_micros().div_ceil(1000).min(i32::MAX as u128) as libc::c_int;
-        // SAFETY: one valid pollfd, count 1.
-        let rc = unsafe { libc::poll(&mut pfd, 1, ms) };
-        if rc < 0 {
-            let e = std::io::Error::last_os_error();
-            if e.kind() == std::io::ErrorKind::Interrupted {
-                return Ok(false);
-            }
-            return Err(BusError::iox(&self.service, "poll listener", e));
-        }
-        Ok(rc > 0)
+        ghv_sys::wait_readable(fd, timeout)
+            .map_err(|e| BusError::iox(&self.service, "poll listener", e))
     }
 
     fn note_leave(&self, wake: &Wake) {
@@ -865,10 +887,10 @@ pub fn cleanup_dead_nodes(config: &Config, timeout: Duration) -> Result<CleanupR
     Ok(report)
 }
 
-/// Keeps a lockstep publisher within [`crate::services::RECORDER_MAX_LAG_TICKS`] of the
+/// Keeps a lockstep publisher within [`bus_schema::services::RECORDER_MAX_LAG_TICKS`] of the
 /// recorder, so the recorder's queues cannot overflow however fast the loop runs.
 pub struct RecorderGate {
-    progress: BusSubscriber<crate::RecorderProgress>,
+    progress: BusSubscriber<bus_schema::RecorderProgress>,
     acked: Option<u64>,
 }
 
@@ -876,7 +898,7 @@ impl RecorderGate {
     /// Subscribes to the recorder's progress.
     pub fn new(bus: &Bus) -> Result<Self, BusError> {
         Ok(Self {
-            progress: bus.subscriber::<crate::RecorderProgress>()?,
+            progress: bus.subscriber::<bus_schema::RecorderProgress>()?,
             acked: None,
         })
     }
@@ -884,7 +906,7 @@ impl RecorderGate {
     /// Blocks (event-driven) until publishing tick `seq` keeps within the allowed lag; gives
     /// up after `timeout` and returns false (the recorder is gone or stuck).
     pub fn wait_room(&mut self, seq: u64, timeout: Duration) -> Result<bool, BusError> {
-        let lag = crate::services::RECORDER_MAX_LAG_TICKS;
+        let lag = bus_schema::services::RECORDER_MAX_LAG_TICKS;
         let room = |a: Option<u64>| seq < lag || a.is_some_and(|a| a + lag >= seq);
         if let Some(p) = self.progress.latest()? {
             self.acked = Some(p.recorded_plant_seq);

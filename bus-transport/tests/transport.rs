@@ -7,13 +7,13 @@ use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use bus_schema::iceoryx2::prelude::*;
 use bus_schema::layout::ScalarType;
-use bus_schema::transport::{cleanup_dead_nodes, BusError};
 use bus_schema::{
     services, BusPayload, ControllerStatus, Fault, GuidanceCommand, Heartbeat, InnerLoopRef,
     Measurement, PlantState, SurfaceCommand,
 };
+use bus_transport::iceoryx2::prelude::*;
+use bus_transport::{cleanup_dead_nodes, BusError};
 
 bus_schema::bus_payload! {
     /// SurfaceCommand as a future v2 peer defines it (one more field).
@@ -62,23 +62,18 @@ bus_schema::bus_payload! {
 /// A value of `T` where every element of every field holds a distinct, non-zero value.
 fn patterned<T: BusPayload>(salt: u64) -> T {
     let mut v = T::default();
-    let base = (&mut v as *mut T).cast::<u8>();
+    let bytes = bytemuck::bytes_of_mut(&mut v);
     for (i, f) in T::FIELDS.iter().enumerate() {
         for e in 0..f.count {
             let off = f.offset + e * f.scalar.size();
-            assert!(off + f.scalar.size() <= core::mem::size_of::<T>());
             let x = salt * 10_000 + i as u64 * 100 + e as u64 + 1;
-            // SAFETY: `off` lies inside `v` (asserted above), the field table says which
-            // scalar lives there, and every bit pattern of these scalars is valid.
-            unsafe {
-                let p = base.add(off);
-                match f.scalar {
-                    ScalarType::F64 => p.cast::<f64>().write_unaligned(x as f64 + 0.25),
-                    ScalarType::U64 => p.cast::<u64>().write_unaligned(x),
-                    ScalarType::I64 => p.cast::<i64>().write_unaligned(-(x as i64)),
-                    ScalarType::U32 => p.cast::<u32>().write_unaligned(x as u32),
-                    ScalarType::U8 => p.write((x % 250) as u8 + 1),
-                }
+            let at = &mut bytes[off..off + f.scalar.size()];
+            match f.scalar {
+                ScalarType::F64 => at.copy_from_slice(&(x as f64 + 0.25).to_le_bytes()),
+                ScalarType::U64 => at.copy_from_slice(&x.to_le_bytes()),
+                ScalarType::I64 => at.copy_from_slice(&(-(x as i64)).to_le_bytes()),
+                ScalarType::U32 => at.copy_from_slice(&(x as u32).to_le_bytes()),
+                ScalarType::U8 => at[0] = (x % 250) as u8 + 1,
             }
         }
     }
@@ -86,13 +81,10 @@ fn patterned<T: BusPayload>(salt: u64) -> T {
 }
 
 fn bytes_of<T: BusPayload>(v: &T) -> Vec<u8> {
-    // SAFETY: payloads are dense plain data (checked at compile time), so every byte is
-    // initialised and reading them as u8 is valid.
-    unsafe { core::slice::from_raw_parts((v as *const T).cast::<u8>(), core::mem::size_of::<T>()) }
-        .to_vec()
+    bytemuck::bytes_of(v).to_vec()
 }
 
-fn round_trip<T: BusPayload>(bus: &bus_schema::Bus, salt: u64) {
+fn round_trip<T: BusPayload>(bus: &bus_transport::Bus, salt: u64) {
     let sub = bus.subscriber::<T>().expect("subscriber");
     let publ = bus.publisher::<T>().expect("publisher");
     let sent = patterned::<T>(salt);
@@ -288,7 +280,7 @@ fn command_service_created_with_several_publishers_is_refused() {
     let _rogue = bus
         .node()
         .service_builder(&name)
-        .publish_subscribe::<SurfaceCommand>()
+        .publish_subscribe::<bus_transport::Wire<SurfaceCommand>>()
         .max_publishers(4)
         .subscriber_max_buffer_size(services::SURFACE_CMD.max_queue())
         .enable_safe_overflow(true)
@@ -308,7 +300,7 @@ fn service_carries_informational_attributes() {
     let bus = common::bus("attr", &iox, &prefix);
     let _p = bus.publisher::<SurfaceCommand>().expect("publisher");
     let name = ServiceName::new(&format!("{prefix}/surface_cmd")).expect("name");
-    let details = <ipc::Service as bus_schema::iceoryx2::service::Service>::details(
+    let details = <ipc::Service as bus_transport::iceoryx2::service::Service>::details(
         &name,
         bus.node().config(),
         MessagingPattern::PublishSubscribe,
@@ -317,7 +309,8 @@ fn service_carries_informational_attributes() {
     .expect("exists");
     let attrs = details.static_details.attributes();
     let get = |k: &str| {
-        let key = bus_schema::iceoryx2::service::attribute::AttributeKey::try_from(k).expect("key");
+        let key =
+            bus_transport::iceoryx2::service::attribute::AttributeKey::try_from(k).expect("key");
         attrs.key_value(&key, 0).map(|v| v.to_string())
     };
     assert_eq!(
@@ -341,7 +334,7 @@ fn lockstep_plant_waits_for_command_of_each_tick() {
     let ctrl_cfg = cfg.clone();
     let ctrl_prefix = prefix.clone();
     let controller = std::thread::spawn(move || -> Result<u64, BusError> {
-        let bus = bus_schema::Bus::with_config("controller", &ctrl_prefix, &ctrl_cfg)?;
+        let bus = bus_transport::Bus::with_config("controller", &ctrl_prefix, &ctrl_cfg)?;
         let states = bus.subscriber::<PlantState>()?;
         let cmds = bus.publisher::<SurfaceCommand>()?;
         ready_tx.send(()).ok();
@@ -360,7 +353,7 @@ fn lockstep_plant_waits_for_command_of_each_tick() {
         Ok(served)
     });
 
-    let bus = bus_schema::Bus::with_config("plant", &prefix, &cfg).expect("bus");
+    let bus = bus_transport::Bus::with_config("plant", &prefix, &cfg).expect("bus");
     let cmds = bus.subscriber::<SurfaceCommand>().expect("cmd sub");
     let states = bus.publisher::<PlantState>().expect("state pub");
     ready_rx
@@ -392,7 +385,7 @@ fn lockstep_plant_waits_for_command_of_each_tick() {
 fn waitset_multiplexes_subscribers_and_blocks_until_data() {
     let (iox, prefix) = common::unique("ws");
     let cfg = common::config(&iox, true);
-    let bus = bus_schema::Bus::with_config("ctrl", &prefix, &cfg).expect("bus");
+    let bus = bus_transport::Bus::with_config("ctrl", &prefix, &cfg).expect("bus");
     let meas = bus.subscriber::<Measurement>().expect("meas");
     let guid = bus.subscriber::<GuidanceCommand>().expect("guid");
 
@@ -400,7 +393,7 @@ fn waitset_multiplexes_subscribers_and_blocks_until_data() {
     let pub_prefix = prefix.clone();
     let (ready_tx, ready_rx) = std::sync::mpsc::channel();
     let publisher = std::thread::spawn(move || {
-        let bus = bus_schema::Bus::with_config("plant", &pub_prefix, &pub_cfg).expect("bus");
+        let bus = bus_transport::Bus::with_config("plant", &pub_prefix, &pub_cfg).expect("bus");
         let p = bus.publisher::<Measurement>().expect("pub");
         ready_tx.send(()).ok();
         std::thread::sleep(Duration::from_millis(100));
@@ -493,7 +486,7 @@ fn child_holds_surface_publisher() {
     };
     let (iox, prefix) = spec.split_once('|').expect("iox|prefix");
     let cfg = common::config(iox, true);
-    let bus = bus_schema::Bus::with_config("doomed_controller", prefix, &cfg).expect("bus");
+    let bus = bus_transport::Bus::with_config("doomed_controller", prefix, &cfg).expect("bus");
     let p = bus.publisher::<SurfaceCommand>().expect("child publisher");
     p.publish(&SurfaceCommand::mixed(1, 1.0, 1.0, 0.0, 0.3))
         .expect("publish");
@@ -532,7 +525,7 @@ fn spawn_child(iox: &str, prefix: &str) -> std::process::Child {
 
 /// Spawns the child, checks the live child blocks a second publisher, then SIGKILLs it.
 /// Returns its pid.
-fn spawn_and_kill_child(iox: &str, prefix: &str, probe: &bus_schema::Bus) -> u32 {
+fn spawn_and_kill_child(iox: &str, prefix: &str, probe: &bus_transport::Bus) -> u32 {
     let mut child = spawn_child(iox, prefix);
     let pid = child.id();
     // Cross-process: the live child's publisher blocks ours.
@@ -578,7 +571,7 @@ fn stale_publisher_of_killed_process_is_removed_by_cleanup() {
     let (_, prefix) = common::unique("stale");
     // Auto-cleanup off: only our explicit call may release the dead child's resources.
     let cfg = common::config(&iox, false);
-    let bus = bus_schema::Bus::with_config("next_run", &prefix, &cfg).expect("bus");
+    let bus = bus_transport::Bus::with_config("next_run", &prefix, &cfg).expect("bus");
     let pid = spawn_and_kill_child(&iox, &prefix, &bus);
 
     // The dead child's publisher still occupies the only slot...
@@ -621,11 +614,11 @@ fn next_run_starts_after_killed_run_with_startup_cleanup() {
     let iox = "ghvtstale2_".to_string();
     let (_, prefix) = common::unique("next");
     let cfg = common::config(&iox, false);
-    let probe = bus_schema::Bus::with_config("probe", &prefix, &cfg).expect("bus");
+    let probe = bus_transport::Bus::with_config("probe", &prefix, &cfg).expect("bus");
     let pid = spawn_and_kill_child(&iox, &prefix, &probe);
     drop(probe);
     // What a real process does at start-up: new node, cleanup, open its ports.
-    let bus = bus_schema::Bus::with_config("controller", &prefix, &cfg).expect("bus");
+    let bus = bus_transport::Bus::with_config("controller", &prefix, &cfg).expect("bus");
     let report = bus.cleanup_dead_nodes().expect("cleanup");
     assert!(
         report.removed.iter().any(|d| d.pid == Some(i64::from(pid))),

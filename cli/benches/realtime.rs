@@ -8,7 +8,7 @@
 //! bare loops see, the OS and the host impose on any process on this machine; the nodes'
 //! count beyond that is ours.
 
-use ghv::nodes::rt::{self, LoopStats, LoopSummary};
+use ghv_runtime::node::rt::{LoopStats, LoopSummary};
 use std::process::Command;
 
 fn arg(name: &str) -> Option<String> {
@@ -18,21 +18,21 @@ fn arg(name: &str) -> Option<String> {
 /// The bare loop, run in a child process: `--bare-hz HZ --seconds N --priority P`; prints
 /// its summary.
 fn bare(rate_hz: u32, seconds: f64, priority: i32) {
-    rt::set_min_timer_slack();
+    ghv_sys::set_min_timer_slack();
     if priority > 0 {
-        if let Err(e) = rt::set_fifo_priority(priority) {
+        if let Err(e) = ghv_sys::set_fifo_priority(priority) {
             eprintln!("warning: SCHED_FIFO refused ({e}); bare loop at normal priority");
         }
     }
     let period_ns = 1_000_000_000 / u64::from(rate_hz);
     let n = (seconds * f64::from(rate_hz)) as u64;
     let mut stats = LoopStats::new("bare", f64::from(rate_hz), n as usize);
-    let epoch = bus_schema::clock::monotonic_ns() + 2_000_000;
+    let epoch = ghv_sys::monotonic_ns() + 2_000_000;
     for j in 0..n {
         let deadline = epoch + j * period_ns;
-        rt::sleep_until_ns(deadline);
-        stats.woke(deadline, bus_schema::clock::monotonic_ns());
-        stats.finished(deadline + period_ns, bus_schema::clock::monotonic_ns());
+        ghv_sys::sleep_until_ns(deadline);
+        stats.woke(deadline, ghv_sys::monotonic_ns());
+        stats.finished(deadline + period_ns, ghv_sys::monotonic_ns());
     }
     println!(
         "{}",
@@ -74,7 +74,7 @@ fn main() {
     let scn = dir.join("realtime_bench.toml");
     std::fs::write(&scn, toml::to_string(&doc).expect("toml")).expect("write scenario");
     // The bare loops run at the nodes' priority, read from the scenario as they read it.
-    let priority = ghv::scenario::Scenario::load(&scn)
+    let priority = ghv_runtime::scenario::Scenario::load(&scn)
         .expect("the bench scenario loads")
         .cpu
         .realtime_priority

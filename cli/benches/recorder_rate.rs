@@ -1,29 +1,29 @@
 //! Recorder figure of issue 5: the highest sustained message rate the recorder process
 //! keeps up with before it misses a sample, with no lockstep gate (a real-time publisher).
 //!
-//! Run: `cargo bench -p ghv --bench recorder_rate` (needs `cargo build --release -p ghv`
-//! first, for the `ghv-recorder` binary next to the bench).
+//! Run: `cargo bench -p ghv --bench recorder_rate` (starts `ghv-node recorder`).
 
-use bus_schema::{Bus, ControllerStatus, InnerLoopRef, Measurement, PlantState, SurfaceCommand};
+use bus_schema::{ControllerStatus, InnerLoopRef, Measurement, PlantState, SurfaceCommand};
+use bus_transport::Bus;
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn recorder_bin() -> std::path::PathBuf {
-    let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().and_then(|d| d.parent()).unwrap();
-    dir.join("ghv-recorder")
-}
 
 /// Publishes 5 topics at `ticks_per_s` for `secs`; returns (messages/s achieved, missed).
 fn trial(ticks_per_s: f64, secs: f64) -> (f64, u64) {
     let prefix = format!("ghvrate{}x{}", std::process::id(), ticks_per_s as u64);
     let out = std::env::temp_dir().join(format!("{prefix}.mcap"));
-    let mut rec = Command::new(recorder_bin())
-        .args(["--prefix", &prefix, "--out", out.to_str().unwrap()])
+    let mut rec = Command::new(env!("CARGO_BIN_EXE_ghv-node"))
+        .args([
+            "recorder",
+            "--prefix",
+            &prefix,
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .stderr(Stdio::piped())
         .spawn()
-        .expect("ghv-recorder (build it with cargo build --release -p ghv)");
+        .expect("ghv-node recorder");
     let mut lines = BufReader::new(rec.stderr.take().unwrap()).lines();
     for l in lines.by_ref() {
         if l.unwrap().contains("recorder ready") {
@@ -72,7 +72,7 @@ fn trial(ticks_per_s: f64, secs: f64) -> (f64, u64) {
     let rate = ticks as f64 * 5.0 / t0.elapsed().as_secs_f64();
     // Let it drain, then stop it; samples must not leave with our process before that.
     std::thread::sleep(Duration::from_millis(1500));
-    unsafe { libc::kill(rec.id() as i32, libc::SIGTERM) };
+    ghv_sys::send_signal(rec.id(), ghv_sys::Sig::Terminate).expect("the recorder runs");
     let _ = rec.wait();
     let lines = collected.join().unwrap();
     let missed = lines

@@ -45,20 +45,8 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    // `ghv node ROLE ARGS...`: how the launcher starts each process (not in --help; the
-    // `ghv-ROLE` binaries are the documented way to start one by hand).
-    let mut argv = std::env::args_os();
-    if std::env::args_os().nth(1).as_deref() == Some(std::ffi::OsStr::new("node")) {
-        let role = argv.nth(2).unwrap_or_default();
-        let role = role.to_string_lossy();
-        return ghv::nodes::run_role(&role, argv).unwrap_or_else(|| {
-            eprintln!(
-                "error: ghv node: unknown role `{role}` (available: {})",
-                ghv::nodes::ROLES.join(", ")
-            );
-            ExitCode::FAILURE
-        });
-    }
+    // `ghv ... | head` ends quietly, like any command-line tool.
+    ghv_sys::default_sigpipe();
     let cli = Cli::parse();
     let result = match &cli.command {
         Command::Trim(a) => cmd::plant::trim(a),

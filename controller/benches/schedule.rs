@@ -6,7 +6,7 @@
 //! The full-grid build time is measured by `ghv design schedule` (docs/bench/schedule.md).
 
 use bus_schema::{InnerLoopRef, Measurement};
-use controller::control::Controller;
+use controller::law::Controller;
 use controller::schedule::artifact;
 use controller::schedule::design::{
     build_schedule, design_model, gamma_opt, generalized_plant, synthesize_at, BuildOptions,

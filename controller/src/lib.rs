@@ -1,9 +1,12 @@
 //! GHV controllers.
 //!
 //! [`synthesis`] holds the native H-infinity / LQR synthesis used by the gain schedule;
-//! [`control`] the controller interface and the LQR baseline the runtime flies;
-//! [`schedule`] the gain-scheduled H-infinity inner loop (`hinf-schedule`).
+//! [`law`] the controller interface and what every law shares (a leaf); [`lqr_point`] the
+//! LQR baseline; [`schedule`] the gain-scheduled H-infinity inner loop (`hinf-schedule`);
+//! [`registry`] the controllers a scenario can name, above both.
 
-pub mod control;
+pub mod law;
+pub mod lqr_point;
+pub mod registry;
 pub mod schedule;
 pub mod synthesis;

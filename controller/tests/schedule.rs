@@ -2,7 +2,7 @@
 //! verification of the default weights on a reduced grid, Tustin stability, the controller.
 
 use bus_schema::{health, InnerLoopRef, Measurement};
-use controller::control::build_controller_with;
+use controller::registry::build_controller_with;
 use controller::schedule::artifact::{self, decode, encode};
 use controller::schedule::design::{build_schedule, BuildOptions};
 use controller::schedule::verify::{verify, Summary, VerifyOptions};

@@ -4,6 +4,7 @@
 
 use bus_schema::layout::{FieldDesc, ScalarType};
 use bus_schema::BusPayload;
+use prost::encoding::{encode_key, encode_varint, WireType};
 use prost::Message as _;
 use prost_types::field_descriptor_proto::{Label, Type};
 use prost_types::{DescriptorProto, FieldDescriptorProto, FileDescriptorProto, FileDescriptorSet};
@@ -73,20 +74,15 @@ pub fn descriptor_set_for(name: &str, fields: &[FieldDesc]) -> Vec<u8> {
     FileDescriptorSet { file: vec![file] }.encode_to_vec()
 }
 
-/// The bytes of a payload (payloads are `#[repr(C)]` with no padding, checked at compile
-/// time by bus-schema, so every byte is initialized).
+/// The bytes of a payload (payloads are `Pod`: `#[repr(C)]` with no padding, checked at
+/// compile time by bus-schema).
 pub fn payload_bytes<T: BusPayload>(p: &T) -> &[u8] {
-    // SAFETY: T is a dense #[repr(C)] plain-old-data payload (bus_payload! asserts the
-    // field table covers every byte), so viewing it as bytes reads only initialized memory.
-    unsafe { std::slice::from_raw_parts((p as *const T).cast::<u8>(), std::mem::size_of::<T>()) }
+    bytemuck::bytes_of(p)
 }
 
-fn varint(mut v: u64, out: &mut Vec<u8>) {
-    while v >= 0x80 {
-        out.push((v as u8) | 0x80);
-        v >>= 7;
-    }
-    out.push(v as u8);
+fn field_key(num: u64, wire: WireType, out: &mut Vec<u8>) {
+    // Field numbers are table indexes + 1, far below protobuf's 2^29 limit.
+    encode_key(num as u32, wire, out);
 }
 
 fn read_scalar(bytes: &[u8], off: usize, s: ScalarType) -> u64 {
@@ -112,8 +108,8 @@ pub fn encode_fields(fields: &[FieldDesc], bytes: &[u8], out: &mut Vec<u8>) {
         if is_text(f) {
             let raw = &bytes[f.offset..f.offset + f.count];
             let end = raw.iter().position(|&c| c == 0).unwrap_or(raw.len());
-            varint(num << 3 | 2, out);
-            varint(end as u64, out);
+            field_key(num, WireType::LengthDelimited, out);
+            encode_varint(end as u64, out);
             out.extend_from_slice(&raw[..end]);
             continue;
         }
@@ -125,23 +121,23 @@ pub fn encode_fields(fields: &[FieldDesc], bytes: &[u8], out: &mut Vec<u8>) {
                 let v = read_scalar(bytes, f.offset + k * sz, f.scalar);
                 match f.scalar {
                     ScalarType::F64 => body.extend_from_slice(&v.to_le_bytes()),
-                    _ => varint(v, &mut body),
+                    _ => encode_varint(v, &mut body),
                 }
             }
-            varint(num << 3 | 2, out);
-            varint(body.len() as u64, out);
+            field_key(num, WireType::LengthDelimited, out);
+            encode_varint(body.len() as u64, out);
             out.extend_from_slice(&body);
             continue;
         }
         let v = read_scalar(bytes, f.offset, f.scalar);
         match f.scalar {
             ScalarType::F64 => {
-                varint(num << 3 | 1, out);
+                field_key(num, WireType::SixtyFourBit, out);
                 out.extend_from_slice(&v.to_le_bytes());
             }
             _ => {
-                varint(num << 3, out);
-                varint(v, out);
+                field_key(num, WireType::Varint, out);
+                encode_varint(v, out);
             }
         }
     }
@@ -186,16 +182,19 @@ impl std::fmt::Display for Value {
 pub struct DecodeError(pub usize);
 
 fn read_varint(b: &[u8], pos: &mut usize) -> Result<u64, DecodeError> {
-    let mut v = 0u64;
-    for shift in (0..64).step_by(7) {
-        let byte = *b.get(*pos).ok_or(DecodeError(*pos))?;
-        *pos += 1;
-        v |= ((byte & 0x7f) as u64) << shift;
-        if byte & 0x80 == 0 {
-            return Ok(v);
-        }
-    }
-    Err(DecodeError(*pos))
+    let mut rest = b.get(*pos..).ok_or(DecodeError(*pos))?;
+    let before = rest.len();
+    let v = prost::encoding::decode_varint(&mut rest).map_err(|_| DecodeError(*pos))?;
+    *pos += before - rest.len();
+    Ok(v)
+}
+
+/// `b[pos..pos + len]`, or the offset where the message ends too early (a forged length
+/// must not overflow or panic).
+fn slice_at(b: &[u8], pos: usize, len: usize) -> Result<&[u8], DecodeError> {
+    pos.checked_add(len)
+        .and_then(|end| b.get(pos..end))
+        .ok_or(DecodeError(pos))
 }
 
 /// Decodes a message written by [`encode_fields`] for `fields`, in field order.
@@ -212,15 +211,16 @@ pub fn decode_fields(fields: &[FieldDesc], b: &[u8]) -> Result<Vec<Value>, Decod
         let v = match wire {
             0 => Value::U64(read_varint(b, &mut pos)?),
             1 => {
-                let s = b.get(pos..pos + 8).ok_or(DecodeError(pos))?;
+                let s = slice_at(b, pos, 8)?;
                 pos += 8;
                 Value::F64(f64::from_le_bytes(
                     s.try_into().map_err(|_| DecodeError(pos))?,
                 ))
             }
             2 => {
-                let len = read_varint(b, &mut pos)? as usize;
-                let s = b.get(pos..pos + len).ok_or(DecodeError(pos))?;
+                let len =
+                    usize::try_from(read_varint(b, &mut pos)?).map_err(|_| DecodeError(pos))?;
+                let s = slice_at(b, pos, len)?;
                 pos += len;
                 if is_text(f) {
                     Value::Text(String::from_utf8_lossy(s).into_owned())
@@ -258,11 +258,7 @@ pub fn decode_fields(fields: &[FieldDesc], b: &[u8]) -> Result<Vec<Value>, Decod
 /// Builds payload `T` from decoded field values (the inverse of [`encode`]).
 pub fn payload_from_values<T: BusPayload>(vals: &[Value]) -> T {
     let mut p = T::default();
-    // SAFETY: T is a dense #[repr(C)] payload of plain numbers and byte arrays (checked by
-    // bus_payload!), so every bit pattern written below is a valid value of its field.
-    let bytes = unsafe {
-        std::slice::from_raw_parts_mut((&mut p as *mut T).cast::<u8>(), std::mem::size_of::<T>())
-    };
+    let bytes = bytemuck::bytes_of_mut(&mut p);
     for (f, v) in T::FIELDS.iter().zip(vals) {
         let sz = s_size(f.scalar);
         let put = |bytes: &mut [u8], off: usize, v: &Value| {

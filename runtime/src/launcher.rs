@@ -1,16 +1,20 @@
-//! The launcher behind `ghv run`: cleans what dead nodes left, starts the process set,
-//! waits until every node is connected, starts the clock, streams each child's output with a
-//! `[role]` prefix, stops the set at the scenario's end or on Ctrl-C and reports how each
-//! process ended.
+//! The launcher behind `ghv run`: cleans what dead nodes left, starts the process set as
+//! `ghv-node ROLE` processes, waits until every node is connected, starts the clock, streams
+//! each child's output with a `[role]` prefix, stops the set at the scenario's end or on
+//! Ctrl-C and reports how each process ended.
 //!
-//! Tokio lives here only (child I/O, signals, timeouts). The bus side of the supervisor
+//! Tokio lives here only (child I/O and timers). The bus side of the supervisor
 //! (heartbeats, faults, dead-node cleanup) runs on one plain thread because iceoryx2 ports
-//! are single-threaded.
+//! are single-threaded. Children are reaped by this module's own `try_wait` calls only,
+//! so a signal is never sent to a process id that was already reaped (and could have been
+//! reused).
 
-use crate::nodes::rt::LoopSummary;
-use crate::nodes::EXIT_INTERRUPTED;
+use crate::node::rt::LoopSummary;
+use crate::node::EXIT_INTERRUPTED;
 use crate::scenario::{Mode, Scenario};
-use bus_schema::{hb_state, role, Bus, CleanupReport, Fault, Heartbeat, LogLine, SCHEMA_VERSION};
+use bus_schema::{hb_state, role, Fault, Heartbeat, LogLine, SCHEMA_VERSION};
+use bus_transport::{Bus, CleanupReport};
+use ghv_sys::Sig;
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
@@ -20,6 +24,10 @@ use std::time::Duration;
 use tokio::io::{AsyncBufReadExt, AsyncRead, BufReader};
 use tokio::sync::mpsc;
 use tokio::time::Instant;
+
+/// Environment variable naming the node executable (default: `ghv-node` beside the
+/// running executable).
+pub const NODE_EXE_ENV: &str = "GHV_NODE_EXE";
 
 /// What to launch.
 #[derive(Debug, Clone)]
@@ -32,10 +40,29 @@ pub struct LaunchOptions {
     pub prefix: String,
     /// Output folder.
     pub out: PathBuf,
-    /// The `ghv` executable, started as `ghv node ROLE` for each process.
-    pub exe: PathBuf,
+    /// The node executable, started as `NODE_EXE ROLE ARGS` for each process.
+    pub node_exe: PathBuf,
     /// How long to wait for every node to connect.
     pub ready_timeout: Duration,
+}
+
+/// The node executable: `$GHV_NODE_EXE`, else `ghv-node` beside the running executable
+/// (every node is then the same build as the launcher).
+pub fn node_exe() -> Result<PathBuf, LaunchError> {
+    if let Some(p) = std::env::var_os(NODE_EXE_ENV) {
+        return Ok(PathBuf::from(p));
+    }
+    let me = std::env::current_exe().map_err(|e| LaunchError::NodeExe(e.to_string()))?;
+    let p = me.with_file_name("ghv-node");
+    if p.is_file() {
+        Ok(p)
+    } else {
+        Err(LaunchError::NodeExe(format!(
+            "{} not found beside {} (build both with `cargo build --release`, or set {NODE_EXE_ENV})",
+            p.display(),
+            me.display()
+        )))
+    }
 }
 
 /// How one process ended.
@@ -71,12 +98,12 @@ impl ChildOutcome {
 
 fn signal_name(s: i32) -> &'static str {
     match s {
-        libc::SIGKILL => "SIGKILL",
-        libc::SIGTERM => "SIGTERM",
-        libc::SIGINT => "SIGINT",
-        libc::SIGSEGV => "SIGSEGV",
-        libc::SIGABRT => "SIGABRT",
-        libc::SIGBUS => "SIGBUS",
+        9 => "SIGKILL",
+        15 => "SIGTERM",
+        2 => "SIGINT",
+        11 => "SIGSEGV",
+        6 => "SIGABRT",
+        7 => "SIGBUS",
         _ => "signal",
     }
 }
@@ -110,7 +137,7 @@ impl LaunchReport {
 /// Why the launcher itself failed.
 #[derive(Debug, thiserror::Error)]
 pub enum LaunchError {
-    /// A node binary is missing or could not be started.
+    /// The node executable is missing or could not be started.
     #[error("cannot start {bin}: {err}")]
     Spawn {
         /// Binary path.
@@ -118,6 +145,9 @@ pub enum LaunchError {
         /// OS error.
         err: std::io::Error,
     },
+    /// The node executable could not be located.
+    #[error("node executable: {0}")]
+    NodeExe(String),
     /// The supervisor's bus endpoint failed.
     #[error("supervisor bus: {0}")]
     Bus(String),
@@ -145,10 +175,14 @@ enum BusCmd {
     Log(u64, u64, String),
 }
 
-/// The running `ghv` executable: every node is the same build as the launcher.
-pub fn default_exe() -> PathBuf {
-    std::env::current_exe().unwrap_or_else(|_| PathBuf::from("ghv"))
-}
+/// The processes of a run, in start order: the recorder first, so it is subscribed to
+/// everything before anyone publishes.
+const ROLES: [(&str, u64); 4] = [
+    ("recorder", role::RECORDER),
+    ("guidance", role::GUIDANCE),
+    ("controller", role::CONTROLLER),
+    ("plant", role::PLANT),
+];
 
 /// Launches the process set and supervises it to the end.
 pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
@@ -157,6 +191,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
         .enable_all()
         .build()
         .map_err(LaunchError::Runtime)?;
+    ghv_sys::install_stop_signals().map_err(LaunchError::Runtime)?;
     rt.block_on(supervise(opts))
 }
 
@@ -164,12 +199,14 @@ fn say(msg: &str) {
     eprintln!("[ghv] {msg}");
 }
 
+/// The supervisor's bus side: cleans dead nodes, forwards RUNNING/STOPPING heartbeats and
+/// faults as events, beats for the supervisor once started, publishes children's log lines.
 fn bus_thread(
     prefix: String,
     events: mpsc::UnboundedSender<BusEvent>,
     cmds: std_mpsc::Receiver<BusCmd>,
 ) {
-    let run = || -> Result<(), bus_schema::BusError> {
+    let run = || -> Result<(), bus_transport::BusError> {
         let bus = Bus::new("ghv-launcher", &prefix)?;
         let _ = events.send(BusEvent::Cleaned(bus.cleanup_dead_nodes()?));
         let hb_sub = bus.subscriber::<Heartbeat>()?;
@@ -262,14 +299,13 @@ fn level_of(line: &str) -> u64 {
     }
 }
 
-async fn stream<R: AsyncRead + Unpin>(role: &'static str, r: R, log: std_mpsc::Sender<BusCmd>) {
-    let role_id = match role {
-        "plant" => role::PLANT,
-        "controller" => role::CONTROLLER,
-        "guidance" => role::GUIDANCE,
-        "recorder" => role::RECORDER,
-        _ => role::SUPERVISOR,
-    };
+/// Echoes a child's output lines with its role and forwards them to the Log channel.
+async fn stream<R: AsyncRead + Unpin>(
+    role_name: &'static str,
+    role_id: u64,
+    r: R,
+    log: std_mpsc::Sender<BusCmd>,
+) {
     let mut r = BufReader::new(r);
     let mut line = Vec::new();
     loop {
@@ -279,9 +315,9 @@ async fn stream<R: AsyncRead + Unpin>(role: &'static str, r: R, log: std_mpsc::S
             Ok(_) => {
                 let text = String::from_utf8_lossy(&line);
                 let text = text.trim_end();
-                eprintln!("[{role}] {text}");
+                eprintln!("[{role_name}] {text}");
                 // The recorder's own lines would only echo what it is writing.
-                if role != "recorder" && !text.is_empty() {
+                if role_id != role::RECORDER && !text.is_empty() {
                     let _ = log.send(BusCmd::Log(role_id, level_of(text), text.to_string()));
                 }
             }
@@ -289,26 +325,280 @@ async fn stream<R: AsyncRead + Unpin>(role: &'static str, r: R, log: std_mpsc::S
     }
 }
 
-fn send_signal(pid: u32, sig: i32) {
-    // SAFETY: plain kill(2) on a child we spawned and have not reaped yet.
-    unsafe {
-        libc::kill(pid as libc::pid_t, sig);
-    }
-}
-
-struct Slot {
+/// One child process; only [`Proc::reap`] collects its status.
+struct Proc {
     role: &'static str,
     pid: u32,
+    child: tokio::process::Child,
     status: Option<ExitStatus>,
 }
 
-async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
+impl Proc {
+    /// Collects the exit status if the child has ended (once).
+    fn reap(&mut self) -> Option<ExitStatus> {
+        if self.status.is_some() {
+            return None;
+        }
+        match self.child.try_wait() {
+            Ok(Some(st)) => {
+                self.status = Some(st);
+                Some(st)
+            }
+            _ => None,
+        }
+    }
+
+    /// Signals a child that has not been reaped yet: its pid cannot have been reused.
+    fn signal(&self, sig: Sig) {
+        if self.status.is_none() {
+            let _ = ghv_sys::send_signal(self.pid, sig);
+        }
+    }
+
+    fn outcome(&self) -> Option<ChildOutcome> {
+        self.status.map(|status| ChildOutcome {
+            role: self.role,
+            pid: self.pid,
+            status,
+        })
+    }
+}
+
+/// The node command line of `role`.
+fn node_command(opts: &LaunchOptions, role_name: &str) -> tokio::process::Command {
     let scn = &opts.scenario;
-    // Before anything is started, so a Ctrl-C during start-up is handled too.
-    let mut sigint = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::interrupt())
-        .map_err(LaunchError::Runtime)?;
-    let mut sigterm = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-        .map_err(LaunchError::Runtime)?;
+    let mut cmd = tokio::process::Command::new(&opts.node_exe);
+    cmd.arg(role_name);
+    if let Some(f) = &opts.scenario_file {
+        cmd.arg("--config").arg(f);
+    }
+    cmd.args(["--prefix", &opts.prefix, "--mode", mode_name(scn.mode)]);
+    if role_name == "recorder" {
+        cmd.arg("--out").arg(opts.out.join("run.mcap"));
+    } else {
+        cmd.args(["--controller", &scn.controller])
+            .arg("--out")
+            .arg(&opts.out);
+    }
+    if role_name == "plant" {
+        cmd.args(["--wait-start", "--recorder"]);
+    }
+    cmd.stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        // Own process group: a terminal's Ctrl-C reaches only the launcher, which then
+        // stops the children in order.
+        .process_group(0)
+        .kill_on_drop(true);
+    cmd
+}
+
+fn mode_name(m: Mode) -> &'static str {
+    match m {
+        Mode::Lockstep => "lockstep",
+        Mode::Realtime => "realtime",
+    }
+}
+
+/// Starts every role; on a spawn failure kills what was started.
+fn spawn_all(
+    opts: &LaunchOptions,
+    log: &std_mpsc::Sender<BusCmd>,
+    streams: &mut Vec<tokio::task::JoinHandle<()>>,
+) -> Result<Vec<Proc>, LaunchError> {
+    let mut procs: Vec<Proc> = Vec::new();
+    for (name, role_id) in ROLES {
+        let mut child = match node_command(opts, name).spawn() {
+            Ok(c) => c,
+            Err(err) => {
+                for p in &procs {
+                    p.signal(Sig::Kill);
+                }
+                return Err(LaunchError::Spawn {
+                    bin: opts.node_exe.display().to_string(),
+                    err,
+                });
+            }
+        };
+        let pid = child.id().unwrap_or(0);
+        say(&format!("started {name} (pid {pid})"));
+        if let Some(o) = child.stdout.take() {
+            streams.push(tokio::spawn(stream(name, role_id, o, log.clone())));
+        }
+        if let Some(e) = child.stderr.take() {
+            streams.push(tokio::spawn(stream(name, role_id, e, log.clone())));
+        }
+        procs.push(Proc {
+            role: name,
+            pid,
+            child,
+            status: None,
+        });
+    }
+    Ok(procs)
+}
+
+/// The supervisor's state over one run.
+struct Supervisor<'a> {
+    opts: &'a LaunchOptions,
+    procs: Vec<Proc>,
+    cmd_tx: std_mpsc::Sender<BusCmd>,
+    ready: usize,
+    started_at: Option<Instant>,
+    wall_s: f64,
+    flight_s: Option<f64>,
+    faults: Vec<(String, String)>,
+    interrupted: bool,
+    start_error: Option<String>,
+    any_killed: bool,
+    // Deadlines of the start and of the shutdown sequence: SIGINT the stragglers, then
+    // SIGKILL them.
+    ready_deadline: Option<Instant>,
+    int_deadline: Option<Instant>,
+    kill_deadline: Option<Instant>,
+}
+
+impl Supervisor<'_> {
+    fn running(&self) -> usize {
+        self.procs.iter().filter(|p| p.status.is_none()).count()
+    }
+
+    fn next_deadline(&self) -> Instant {
+        [self.ready_deadline, self.int_deadline, self.kill_deadline]
+            .into_iter()
+            .flatten()
+            .min()
+            .unwrap_or_else(|| Instant::now() + Duration::from_secs(3600))
+    }
+
+    fn stop_all(&mut self) {
+        for p in &self.procs {
+            p.signal(Sig::Interrupt);
+        }
+        if self.kill_deadline.is_none() {
+            self.kill_deadline = Some(Instant::now() + Duration::from_secs(5));
+        }
+    }
+
+    fn on_bus(&mut self, ev: BusEvent) {
+        match ev {
+            BusEvent::Ready(r) => {
+                if ROLES.iter().any(|(_, x)| *x == r) {
+                    self.ready += 1;
+                    say(&format!("{} connected", role::name(r)));
+                }
+                if self.ready == ROLES.len() && self.started_at.is_none() {
+                    let _ = self.cmd_tx.send(BusCmd::Start);
+                    self.started_at = Some(Instant::now());
+                    self.ready_deadline = None;
+                    say(&format!(
+                        "all {} nodes connected; clock started ({}, prefix {})",
+                        ROLES.len(),
+                        mode_name(self.opts.scenario.mode),
+                        self.opts.prefix
+                    ));
+                }
+            }
+            BusEvent::Fault(f) => {
+                let who = role::name(f.role).to_string();
+                say(&format!(
+                    "fault from {who} (pid {}) at tick {}: {}",
+                    f.pid,
+                    f.seq,
+                    f.text()
+                ));
+                self.faults.push((who, f.text()));
+            }
+            BusEvent::Stopping(r) if r == role::PLANT && self.flight_s.is_none() => {
+                self.flight_s = self.started_at.map(|t| t.elapsed().as_secs_f64());
+            }
+            BusEvent::Stopping(_) => {}
+            BusEvent::Cleaned(r) => report_cleanup(&r, "after the run"),
+            BusEvent::Failed(e) => say(&format!("supervisor bus failed: {e}")),
+        }
+    }
+
+    /// Reaps every child that ended and reacts: the recorder is stopped once nothing flies,
+    /// a death before the start ends the run, the plant's end starts the shutdown.
+    fn reap(&mut self) {
+        for i in 0..self.procs.len() {
+            let Some(st) = self.procs[i].reap() else {
+                continue;
+            };
+            let o = self.procs[i].outcome().expect("reaped");
+            say(&o.describe());
+            self.any_killed |= st.signal().is_some();
+            let role_name = self.procs[i].role;
+            if role_name == "plant" {
+                if let Some(t) = self.started_at {
+                    self.wall_s = t.elapsed().as_secs_f64();
+                }
+            }
+            // Once plant, controller and guidance are gone, nothing more will be
+            // published: let the recorder drain its queues and finalize the log.
+            let flying = self
+                .procs
+                .iter()
+                .filter(|p| p.role != "recorder" && p.status.is_none())
+                .count();
+            if flying == 0 {
+                for p in self.procs.iter().filter(|p| p.role == "recorder") {
+                    p.signal(Sig::Terminate);
+                }
+            }
+            let stopping = self.int_deadline.is_some() || self.kill_deadline.is_some();
+            if self.started_at.is_none() && !stopping {
+                // A node died before the start: the others would wait for it in vain.
+                self.start_error = Some(format!("{} before every node connected", o.describe()));
+                self.stop_all();
+            } else if role_name == "plant" && !stopping {
+                // The plant owns the clock; its peers finish within a period of it.
+                self.int_deadline = Some(Instant::now() + Duration::from_secs(3));
+            }
+        }
+    }
+
+    fn on_deadline(&mut self) {
+        let now = Instant::now();
+        if self.ready_deadline.is_some_and(|d| now >= d) {
+            self.ready_deadline = None;
+            let e = format!(
+                "not every node connected within {:.0} s ({} of {})",
+                self.opts.ready_timeout.as_secs_f64(),
+                self.ready,
+                ROLES.len()
+            );
+            say(&e);
+            self.start_error = Some(e);
+            self.stop_all();
+        }
+        if self.int_deadline.is_some_and(|d| now >= d) {
+            self.int_deadline = None;
+            say("the plant has ended; stopping the remaining processes");
+            self.stop_all();
+        }
+        if self.kill_deadline.is_some_and(|d| now >= d) {
+            self.kill_deadline = None;
+            for p in self.procs.iter().filter(|p| p.status.is_none()) {
+                say(&format!(
+                    "{} (pid {}) did not stop; killing it",
+                    p.role, p.pid
+                ));
+                p.signal(Sig::Kill);
+            }
+        }
+    }
+
+    fn on_stop_request(&mut self) {
+        if !self.interrupted {
+            say("interrupted: stopping the process set");
+            self.interrupted = true;
+            self.stop_all();
+        }
+    }
+}
+
+async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
     let (ev_tx, mut ev_rx) = mpsc::unbounded_channel();
     let (cmd_tx, cmd_rx) = std_mpsc::channel();
     let prefix = opts.prefix.clone();
@@ -320,196 +610,51 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
         Some(BusEvent::Failed(e)) => return Err(LaunchError::Bus(e)),
         _ => return Err(LaunchError::Bus("supervisor thread ended".into())),
     }
-
-    let mode = match scn.mode {
-        Mode::Lockstep => "lockstep",
-        Mode::Realtime => "realtime",
-    };
-    // The recorder first, so it is subscribed to everything before anyone publishes.
-    let roles: [(&'static str, u64); 4] = [
-        ("recorder", role::RECORDER),
-        ("guidance", role::GUIDANCE),
-        ("controller", role::CONTROLLER),
-        ("plant", role::PLANT),
-    ];
-    let (exit_tx, mut exit_rx) = mpsc::unbounded_channel::<(usize, ExitStatus)>();
-    let mut slots = Vec::new();
     let mut streams = Vec::new();
-    for (i, (name, _)) in roles.iter().enumerate() {
-        let bin = &opts.exe;
-        let mut cmd = tokio::process::Command::new(bin);
-        cmd.args(["node", name]);
-        if let Some(f) = &opts.scenario_file {
-            cmd.arg("--config").arg(f);
+    let procs = match spawn_all(opts, &cmd_tx, &mut streams) {
+        Ok(p) => p,
+        Err(e) => {
+            let _ = cmd_tx.send(BusCmd::Stop);
+            let _ = bus.join();
+            return Err(e);
         }
-        cmd.args(["--prefix", &opts.prefix, "--mode", mode]);
-        if *name == "recorder" {
-            cmd.arg("--out").arg(opts.out.join("run.mcap"));
-        } else {
-            cmd.args(["--controller", &scn.controller])
-                .arg("--out")
-                .arg(&opts.out);
-        }
-        cmd.stdin(Stdio::null())
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            // Own process group: a terminal's Ctrl-C reaches only the launcher, which then
-            // stops the children in order.
-            .process_group(0)
-            .kill_on_drop(true);
-        if *name == "plant" {
-            cmd.args(["--wait-start", "--recorder"]);
-        }
-        let mut child = match cmd.spawn() {
-            Ok(c) => c,
-            Err(err) => {
-                for s in &slots {
-                    let s: &Slot = s;
-                    send_signal(s.pid, libc::SIGKILL);
-                }
-                return Err(LaunchError::Spawn {
-                    bin: bin.display().to_string(),
-                    err,
-                });
-            }
-        };
-        let pid = child.id().unwrap_or(0);
-        say(&format!("started {name} (pid {pid})"));
-        if let Some(o) = child.stdout.take() {
-            streams.push(tokio::spawn(stream(name, o, cmd_tx.clone())));
-        }
-        if let Some(e) = child.stderr.take() {
-            streams.push(tokio::spawn(stream(name, e, cmd_tx.clone())));
-        }
-        let tx = exit_tx.clone();
-        tokio::spawn(async move {
-            if let Ok(st) = child.wait().await {
-                let _ = tx.send((i, st));
-            }
-        });
-        slots.push(Slot {
-            role: name,
-            pid,
-            status: None,
-        });
-    }
-    drop(exit_tx);
-
-    let mut ready = 0usize;
-    let mut started_at: Option<Instant> = None;
-    let mut wall_s = 0.0;
-    let mut flight_s: Option<f64> = None;
-    let mut faults = Vec::new();
-    let mut interrupted = false;
-    let mut start_error = None;
-    let mut any_killed = false;
-    // Deadlines of the shutdown sequence: SIGINT the stragglers, then SIGKILL them.
-    let mut ready_deadline = Some(Instant::now() + opts.ready_timeout);
-    let mut int_deadline: Option<Instant> = None;
-    let mut kill_deadline: Option<Instant> = None;
-    let far = Instant::now() + Duration::from_secs(365 * 86_400);
-    let running = |slots: &[Slot]| slots.iter().filter(|s| s.status.is_none()).count();
-
-    while running(&slots) > 0 {
-        let next = [ready_deadline, int_deadline, kill_deadline]
-            .into_iter()
-            .flatten()
-            .min()
-            .unwrap_or(far);
+    };
+    let mut sup = Supervisor {
+        opts,
+        procs,
+        cmd_tx: cmd_tx.clone(),
+        ready: 0,
+        started_at: None,
+        wall_s: 0.0,
+        flight_s: None,
+        faults: Vec::new(),
+        interrupted: false,
+        start_error: None,
+        any_killed: false,
+        ready_deadline: Some(Instant::now() + opts.ready_timeout),
+        int_deadline: None,
+        kill_deadline: None,
+    };
+    // Exits and the stop flag are polled: 20 ms is fast for a supervisor and keeps the
+    // reaping in this one task.
+    let mut poll = tokio::time::interval(Duration::from_millis(20));
+    while sup.running() > 0 {
+        let next = sup.next_deadline();
         tokio::select! {
-            ev = ev_rx.recv() => match ev {
-                Some(BusEvent::Ready(r)) => {
-                    if roles.iter().any(|(_, x)| *x == r) {
-                        ready += 1;
-                        say(&format!("{} connected", bus_schema::role::name(r)));
-                    }
-                    if ready == roles.len() && started_at.is_none() {
-                        let _ = cmd_tx.send(BusCmd::Start);
-                        started_at = Some(Instant::now());
-                        ready_deadline = None;
-                        say(&format!("all {} nodes connected; clock started ({mode}, prefix {})", roles.len(), opts.prefix));
-                    }
+            Some(ev) = ev_rx.recv() => sup.on_bus(ev),
+            _ = poll.tick() => {
+                if ghv_sys::stop_requested() {
+                    sup.on_stop_request();
                 }
-                Some(BusEvent::Fault(f)) => {
-                    let who = bus_schema::role::name(f.role).to_string();
-                    say(&format!("fault from {who} (pid {}) at tick {}: {}", f.pid, f.seq, f.text()));
-                    faults.push((who, f.text()));
-                }
-                Some(BusEvent::Stopping(r)) if r == role::PLANT && flight_s.is_none() => {
-                    flight_s = started_at.map(|t| t.elapsed().as_secs_f64());
-                }
-                Some(BusEvent::Stopping(_)) => {}
-                Some(BusEvent::Cleaned(r)) => report_cleanup(&r, "after the run"),
-                Some(BusEvent::Failed(e)) => say(&format!("supervisor bus failed: {e}")),
-                None => {}
-            },
-            Some((i, st)) = exit_rx.recv() => {
-                slots[i].status = Some(st);
-                let o = ChildOutcome { role: slots[i].role, pid: slots[i].pid, status: st };
-                say(&o.describe());
-                any_killed |= st.signal().is_some();
-                if slots[i].role == "plant" {
-                    if let Some(t) = started_at {
-                        wall_s = t.elapsed().as_secs_f64();
-                    }
-                }
-                // Once plant, controller and guidance are gone, nothing more will be
-                // published: let the recorder drain its queues and finalize the log.
-                let flying = slots.iter().filter(|s| s.role != "recorder" && s.status.is_none()).count();
-                if flying == 0 {
-                    for s in slots.iter().filter(|s| s.role == "recorder" && s.status.is_none()) {
-                        send_signal(s.pid, libc::SIGTERM);
-                    }
-                }
-                if started_at.is_none() && int_deadline.is_none() && kill_deadline.is_none() {
-                    // A node died before the start: the others would wait for it in vain.
-                    start_error = Some(format!("{} before every node connected", o.describe()));
-                    stop_all(&slots, &mut kill_deadline);
-                } else if slots[i].role == "plant" && int_deadline.is_none() && kill_deadline.is_none() {
-                    // The plant owns the clock; its peers finish within a period of it.
-                    int_deadline = Some(Instant::now() + Duration::from_secs(3));
-                }
-            },
-            _ = sigint.recv() => {
-                say("interrupted: stopping the process set");
-                interrupted = true;
-                stop_all(&slots, &mut kill_deadline);
-            },
-            _ = sigterm.recv() => {
-                say("terminated: stopping the process set");
-                interrupted = true;
-                stop_all(&slots, &mut kill_deadline);
-            },
-            _ = tokio::time::sleep_until(next) => {
-                let now = Instant::now();
-                if ready_deadline.is_some_and(|d| now >= d) {
-                    ready_deadline = None;
-                    start_error = Some(format!(
-                        "not every node connected within {:.0} s ({ready} of {})",
-                        opts.ready_timeout.as_secs_f64(), roles.len()
-                    ));
-                    say(start_error.as_deref().unwrap_or_default());
-                    stop_all(&slots, &mut kill_deadline);
-                }
-                if int_deadline.is_some_and(|d| now >= d) {
-                    int_deadline = None;
-                    say("the plant has ended; stopping the remaining processes");
-                    stop_all(&slots, &mut kill_deadline);
-                }
-                if kill_deadline.is_some_and(|d| now >= d) {
-                    kill_deadline = None;
-                    for s in slots.iter().filter(|s| s.status.is_none()) {
-                        say(&format!("{} (pid {}) did not stop; killing it", s.role, s.pid));
-                        send_signal(s.pid, libc::SIGKILL);
-                    }
-                }
-            },
+                sup.reap();
+            }
+            _ = tokio::time::sleep_until(next) => sup.on_deadline(),
         }
     }
     for s in streams {
         let _ = s.await;
     }
-    if any_killed {
+    if sup.any_killed {
         // A killed process leaves its ports behind; remove them the iceoryx2 way now so the
         // next run starts without manual steps.
         let _ = cmd_tx.send(BusCmd::Cleanup);
@@ -521,29 +666,18 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
     }
     let _ = cmd_tx.send(BusCmd::Stop);
     let _ = tokio::task::spawn_blocking(move || bus.join()).await;
-
-    let realtime = if scn.mode == Mode::Realtime {
-        collect_realtime(&opts.out, &roles.map(|r| r.0))
+    let realtime = if opts.scenario.mode == Mode::Realtime {
+        collect_realtime(&opts.out, &ROLES.map(|r| r.0))
     } else {
         BTreeMap::new()
     };
-    let children = slots
-        .iter()
-        .filter_map(|s| {
-            s.status.map(|status| ChildOutcome {
-                role: s.role,
-                pid: s.pid,
-                status,
-            })
-        })
-        .collect();
     Ok(LaunchReport {
-        children,
-        faults,
-        interrupted,
-        start_error,
+        children: sup.procs.iter().filter_map(Proc::outcome).collect(),
+        faults: sup.faults,
+        interrupted: sup.interrupted,
+        start_error: sup.start_error,
         realtime,
-        wall_s: flight_s.unwrap_or(wall_s),
+        wall_s: sup.flight_s.unwrap_or(sup.wall_s),
     })
 }
 
@@ -554,15 +688,6 @@ async fn recv_cleaned(rx: &mut mpsc::UnboundedReceiver<BusEvent>) -> Option<BusE
         }
     }
     None
-}
-
-fn stop_all(slots: &[Slot], kill_deadline: &mut Option<Instant>) {
-    for s in slots.iter().filter(|s| s.status.is_none()) {
-        send_signal(s.pid, libc::SIGINT);
-    }
-    if kill_deadline.is_none() {
-        *kill_deadline = Some(Instant::now() + Duration::from_secs(5));
-    }
 }
 
 fn report_cleanup(r: &CleanupReport, when: &str) {
@@ -599,4 +724,141 @@ fn collect_realtime(out: &Path, roles: &[&str]) -> BTreeMap<String, Vec<LoopSumm
         }
     }
     all
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::os::unix::fs::PermissionsExt;
+
+    fn tmp(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("ghv-launcher-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    fn opts(dir: &Path, exe: PathBuf, ready_s: f64) -> LaunchOptions {
+        LaunchOptions {
+            scenario_file: None,
+            scenario: Scenario::resolve(None, None, Some("lqr-point")).unwrap(),
+            prefix: format!(
+                "ghvlt{}{}",
+                std::process::id(),
+                dir.file_name().unwrap().to_string_lossy()
+            ),
+            out: dir.to_path_buf(),
+            node_exe: exe,
+            ready_timeout: Duration::from_secs_f64(ready_s),
+        }
+    }
+
+    fn script(dir: &Path, body: &str) -> PathBuf {
+        let p = dir.join("node.sh");
+        std::fs::write(&p, format!("#!/bin/sh\n{body}\n")).unwrap();
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+        p
+    }
+
+    #[test]
+    fn outcomes_describe_how_a_process_ended() {
+        let o = |raw: i32| ChildOutcome {
+            role: "controller",
+            pid: 12,
+            status: ExitStatus::from_raw(raw),
+        };
+        assert_eq!(o(0).describe(), "controller (pid 12) exited cleanly");
+        assert_eq!(
+            o(1 << 8).describe(),
+            "controller (pid 12) failed with exit code 1"
+        );
+        assert_eq!(
+            o(130 << 8).describe(),
+            "controller (pid 12) stopped on request (exit code 130)"
+        );
+        assert_eq!(
+            o(9).describe(),
+            "controller (pid 12) was killed by signal 9 (SIGKILL)"
+        );
+        assert!(o(0).ok() && !o(9).ok());
+    }
+
+    #[test]
+    fn log_levels_follow_the_tracing_format() {
+        assert_eq!(level_of("2026-12-18T01:11:03.5Z  INFO history: x"), 2);
+        assert_eq!(level_of("2026-12-18T01:11:03.5Z  WARN fault at tick 3"), 3);
+        assert_eq!(level_of("error: scenario.toml: duration_s: bad"), 4);
+        assert_eq!(level_of("2026-12-18T01:11:03.5Z DEBUG pinned"), 1);
+        assert_eq!(level_of("plain text"), 2);
+    }
+
+    #[test]
+    fn realtime_summaries_are_collected_into_one_file() {
+        let d = tmp("rt");
+        let s = LoopSummary {
+            name: "controller".into(),
+            rate_hz: 100.0,
+            iterations: 10,
+            overruns: 1,
+            work_overruns: 0,
+            late_wakeups: 1,
+            work_max_us: 5.0,
+            jitter_p50_us: 1.0,
+            jitter_p99_us: 2.0,
+            jitter_max_us: 3.0,
+        };
+        std::fs::write(
+            d.join("realtime_controller.json"),
+            serde_json::to_string(&vec![s]).unwrap(),
+        )
+        .unwrap();
+        std::fs::write(d.join("realtime_plant.json"), "not json").unwrap();
+        let all = collect_realtime(&d, &["plant", "controller", "guidance"]);
+        assert_eq!(all.keys().collect::<Vec<_>>(), ["controller"]);
+        assert_eq!(all["controller"][0].overruns, 1);
+        assert!(d.join("realtime.json").exists());
+    }
+
+    #[test]
+    fn a_missing_node_executable_is_a_spawn_error() {
+        let d = tmp("missing");
+        let e = launch(&opts(&d, d.join("no-such-ghv-node"), 5.0)).unwrap_err();
+        assert!(
+            e.to_string().starts_with("cannot start ")
+                && e.to_string().contains("no-such-ghv-node"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_node_that_dies_before_connecting_ends_the_start() {
+        let d = tmp("dies");
+        let r = launch(&opts(&d, script(&d, "exit 3"), 20.0)).unwrap();
+        let e = r.start_error.as_deref().unwrap();
+        assert!(
+            e.contains("failed with exit code 3 before every node connected"),
+            "{e}"
+        );
+        assert_eq!(r.children.len(), 4, "every child is reaped");
+        assert!(!r.success());
+    }
+
+    #[test]
+    fn nodes_that_never_connect_are_stopped_at_the_ready_timeout() {
+        let d = tmp("silent");
+        let t0 = std::time::Instant::now();
+        // `exec` so the signal reaches sleep itself.
+        let r = launch(&opts(&d, script(&d, "exec sleep 30"), 1.0)).unwrap();
+        assert!(t0.elapsed() < Duration::from_secs(10), "{:?}", t0.elapsed());
+        let e = r.start_error.as_deref().unwrap();
+        assert!(
+            e.contains("not every node connected within 1 s (0 of 4)"),
+            "{e}"
+        );
+        assert!(
+            r.children.iter().all(|c| c.status.signal() == Some(2)),
+            "{:?}",
+            r.children
+        );
+    }
 }

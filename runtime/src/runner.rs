@@ -3,12 +3,12 @@
 
 use crate::scenario::Scenario;
 use bus_schema::{ControllerStatus, GuidanceCommand, InnerLoopRef, PlantState, SurfaceCommand};
-use controller::control::{build_controller, Controller};
 use guidance::{Guidance, HoldGuidance, InitialTrim, OuterLoops};
 use plant::sensors::Sensors;
 use plant::sim::PlantStepper;
 use plant::{build_plant, AeroKind};
 use std::fmt::Write as _;
+use {controller::law::Controller, controller::registry::build_controller};
 
 /// Everything a run needs, built from a scenario.
 pub struct RunSetup {

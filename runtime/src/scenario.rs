@@ -299,10 +299,10 @@ impl Scenario {
             s.mode = m;
         }
         if let Some(c) = controller {
-            if !controller::control::CONTROLLERS.contains(&c) {
+            if !controller::registry::CONTROLLERS.contains(&c) {
                 return Err(format!(
                     "--controller: unknown controller `{c}` (available: {})",
-                    controller::control::CONTROLLERS.join(", ")
+                    controller::registry::CONTROLLERS.join(", ")
                 ));
             }
             s.controller = c.to_string();
@@ -356,13 +356,13 @@ impl Scenario {
                 ),
             );
         }
-        if !controller::control::CONTROLLERS.contains(&self.controller.as_str()) {
+        if !controller::registry::CONTROLLERS.contains(&self.controller.as_str()) {
             return bad(
                 "controller",
                 format!(
                     "unknown controller `{}` (available: {})",
                     self.controller,
-                    controller::control::CONTROLLERS.join(", ")
+                    controller::registry::CONTROLLERS.join(", ")
                 ),
             );
         }

@@ -1,8 +1,8 @@
 //! The in-process runner with the LQR baseline: it holds straight-and-level flight at its
 //! design point for 60 s, and it is deterministic.
 
-use ghv::runner::{history_csv, run_in_process, setup};
-use ghv::scenario::{Scenario, HOLD_SCENARIO};
+use ghv_runtime::runner::{history_csv, run_in_process, setup};
+use ghv_runtime::scenario::{Scenario, HOLD_SCENARIO};
 
 #[test]
 fn lqr_point_holds_straight_and_level_for_60_s() {

@@ -2,30 +2,16 @@
 //! criteria of `summary.json`, the report's files, the disturbed run and the real-time
 //! statistics. The gain schedule is built once into the target folder if it is missing.
 
+use ghv_e2e::{ghv_cmd, shipped_scenario as scenario, text, tmp};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-const GHV: &str = env!("CARGO_BIN_EXE_ghv");
-
-fn scenario(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../configs/scenarios")
-        .join(name)
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ghv-climb-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use std::process::Output;
 
 fn schedule() -> PathBuf {
     Path::new(env!("CARGO_TARGET_TMPDIR")).join("climb_e2e_schedule.bin")
 }
 
 fn run(scn: &Path, out: &Path, tag: &str, extra: &[&str]) -> (Output, String) {
-    let o = Command::new(GHV)
+    let o = ghv_cmd()
         .arg("run")
         .arg(scn)
         .args(["--prefix", &format!("ghvclimb{}{tag}", std::process::id())])
@@ -35,12 +21,8 @@ fn run(scn: &Path, out: &Path, tag: &str, extra: &[&str]) -> (Output, String) {
         .env(controller::schedule::SCHEDULE_ENV, schedule())
         .output()
         .unwrap();
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    (o, text)
+    let t = text(&o);
+    (o, t)
 }
 
 fn summary(out: &Path) -> serde_json::Value {
@@ -119,7 +101,7 @@ fn the_climb_passes_its_criteria_in_lockstep_and_the_report_is_complete() {
     assert!(md.starts_with("# climb_m5_m7 — PASS"), "{md}");
     // `ghv report` rebuilds the same verdict from the log alone.
     let again = out.join("again");
-    let o = Command::new(GHV)
+    let o = ghv_cmd()
         .arg("report")
         .arg(&out)
         .arg("--scenario")

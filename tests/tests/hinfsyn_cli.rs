@@ -1,14 +1,9 @@
 //! `ghv hinfsyn`: JSON output on the shared reference cases, and clean failures.
 
-use std::process::Command;
-
 const CASES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/hinf-cases");
 
 fn ghv(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_ghv"))
-        .args(args)
-        .output()
-        .expect("run ghv")
+    ghv_e2e::ghv_cmd().args(args).output().expect("run ghv")
 }
 
 #[test]

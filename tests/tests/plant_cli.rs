@@ -1,18 +1,11 @@
 //! The plant commands' stable interface: JSON shapes, round trips, and bad input.
 
-use std::process::Command;
-
 fn ghv(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_ghv"))
-        .args(args)
-        .output()
-        .expect("run ghv")
+    ghv_e2e::ghv_cmd().args(args).output().expect("run ghv")
 }
 
 fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("ghv-plant-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+    ghv_e2e::scratch("plant-cli", name)
 }
 
 #[test]

@@ -3,19 +3,19 @@
 //! recovered with at most one second lost; the log tools refuse bad files cleanly.
 
 use bus_schema::{
-    Bus, ControllerStatus, Fault, Heartbeat, InnerLoopRef, Measurement, PlantState, SurfaceCommand,
+    ControllerStatus, Fault, Heartbeat, InnerLoopRef, Measurement, PlantState, SurfaceCommand,
 };
-use ghv::runner::setup;
-use ghv::scenario::{Scenario, HOLD_SCENARIO};
+use bus_transport::Bus;
+use ghv_e2e::{ghv_cmd, ghv_node, signal, Sig};
+use ghv_runtime::runner::setup;
+use ghv_runtime::scenario::{Scenario, HOLD_SCENARIO};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ghv-recorder-e2e-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+    ghv_e2e::scratch("recorder", name)
 }
 
 /// Kills the recorder if a test panics before stopping it.
@@ -29,11 +29,17 @@ impl Drop for Recorder {
 }
 
 fn start_recorder(prefix: &str, out: &Path) -> Recorder {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ghv-recorder"))
-        .args(["--prefix", prefix, "--out", out.to_str().unwrap()])
+    let mut child = Command::new(ghv_node())
+        .args([
+            "recorder",
+            "--prefix",
+            prefix,
+            "--out",
+            out.to_str().unwrap(),
+        ])
         .stderr(Stdio::piped())
         .spawn()
-        .expect("start ghv-recorder");
+        .expect("start ghv-node recorder");
     let mut lines = BufReader::new(child.stderr.take().unwrap()).lines();
     let mut seen = Vec::new();
     loop {
@@ -76,7 +82,7 @@ fn publish_flight(prefix: &str, secs: f64) -> Vec<(&'static str, u64)> {
     })
     .unwrap();
     // Lockstep publishers respect the recorder's progress, as the plant process does.
-    let mut gate = bus_schema::transport::RecorderGate::new(&bus).unwrap();
+    let mut gate = bus_transport::RecorderGate::new(&bus).unwrap();
     for _ in 0..ticks {
         assert!(
             gate.wait_room(s.plant.seq(), Duration::from_secs(10))
@@ -166,7 +172,7 @@ fn a_700_s_flight_is_recorded_completely_and_decodes_independently() {
     let mut rec = start_recorder(&prefix, &log);
     let expected = publish_flight(&prefix, 700.0);
     wait_until_file_settles(&log);
-    unsafe { libc::kill(rec.0.id() as i32, libc::SIGTERM) };
+    signal(rec.0.id(), Sig::Terminate);
     let status = rec.0.wait().unwrap();
     assert!(
         status.success(),
@@ -203,7 +209,7 @@ fn a_killed_recorder_loses_at_most_one_second() {
     let mut rec = start_recorder(&prefix, &log);
     publish_flight(&prefix, 20.0);
     wait_until_file_settles(&log);
-    unsafe { libc::kill(rec.0.id() as i32, libc::SIGKILL) };
+    signal(rec.0.id(), Sig::Kill);
     rec.0.wait().unwrap();
     // The file has no summary: info refuses it with a hint, recover rewrites it.
     let e = recorder::tools::info(&log).unwrap_err().to_string();
@@ -212,7 +218,7 @@ fn a_killed_recorder_loses_at_most_one_second() {
         "{e}"
     );
     let fixed = tmp("recovered.mcap");
-    let out = Command::new(env!("CARGO_BIN_EXE_ghv"))
+    let out = ghv_cmd()
         .args([
             "log",
             "recover",
@@ -263,10 +269,7 @@ fn log_tools_refuse_malformed_input_with_one_line() {
             tmp("y.mcap").to_str().unwrap(),
         ],
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_ghv"))
-            .args(&args)
-            .output()
-            .unwrap();
+        let out = ghv_cmd().args(&args).output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{args:?} succeeded");
         assert!(
@@ -284,7 +287,7 @@ fn ghv_run_records_every_sample_of_a_700_s_lockstep_flight() {
         "/../configs/scenarios/bench_700s.toml"
     );
     let prefix = format!("ghvrecC{}", std::process::id());
-    let o = Command::new(env!("CARGO_BIN_EXE_ghv"))
+    let o = ghv_cmd()
         .args([
             "run",
             scn,
@@ -339,7 +342,7 @@ fn replay_republishes_the_recorded_measurements_on_the_recorded_clock() {
         HOLD_SCENARIO.replace("duration_s = 60.0", "duration_s = 5.0"),
     )
     .unwrap();
-    let o = Command::new(env!("CARGO_BIN_EXE_ghv"))
+    let o = ghv_cmd()
         .args([
             "run",
             scn.to_str().unwrap(),
@@ -360,7 +363,7 @@ fn replay_republishes_the_recorded_measurements_on_the_recorded_clock() {
         .subscriber_with_buffer::<Measurement>(bus_schema::services::RECORDER_BUFFER)
         .unwrap();
     let t0 = Instant::now();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_ghv"))
+    let mut child = ghv_cmd()
         .args([
             "replay",
             log.to_str().unwrap(),
@@ -397,7 +400,7 @@ fn replay_republishes_the_recorded_measurements_on_the_recorded_clock() {
     assert_eq!(got, recorded, "republished bit for bit (wall stamps aside)");
     // 4.99 s of flight at 10x takes about half a second.
     assert!(wall >= 0.45, "replayed too fast: {wall} s");
-    let bad = Command::new(env!("CARGO_BIN_EXE_ghv"))
+    let bad = ghv_cmd()
         .args(["replay", log.to_str().unwrap(), "--speed", "0"])
         .output()
         .unwrap();

@@ -1,42 +1,19 @@
-//! End-to-end tests of the process set: they start the real `ghv` launcher and node binaries
-//! on unique iceoryx2 prefixes.
+//! End-to-end tests of the process set: they start the real `ghv` launcher and `ghv-node`
+//! binaries on unique iceoryx2 prefixes.
 
-use bus_schema::{Bus, SurfaceCommand};
-use ghv::scenario::HOLD_SCENARIO;
+use bus_schema::SurfaceCommand;
+use bus_transport::Bus;
+use ghv_e2e::{
+    ghv_cmd, ghv_node, hold_scenario as scenario, prefix, signal, text, tmp, Flight, Sig,
+};
+use ghv_runtime::scenario::HOLD_SCENARIO;
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
-use std::sync::mpsc;
 use std::time::Duration;
 
-const GHV: &str = env!("CARGO_BIN_EXE_ghv");
-const CONTROLLER: &str = env!("CARGO_BIN_EXE_ghv-controller");
-
-/// A fresh folder for one test.
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("ghv-rt-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// Unique iceoryx2 service prefix for one test.
-fn prefix(name: &str) -> String {
-    format!("ghvt{}{name}", std::process::id())
-}
-
-/// Writes the default scenario with another duration and mode.
-fn scenario(dir: &Path, duration_s: f64, mode: &str) -> PathBuf {
-    let text = HOLD_SCENARIO
-        .replace("duration_s = 60.0", &format!("duration_s = {duration_s:?}"))
-        .replace("mode = \"lockstep\"", &format!("mode = \"{mode}\""));
-    let p = dir.join("scenario.toml");
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
 fn ghv_run(scn: &Path, pfx: &str, out: &Path, extra: &[&str]) -> Output {
-    Command::new(GHV)
+    ghv_cmd()
         .arg("run")
         .arg(scn)
         .args(["--prefix", pfx, "--out"])
@@ -44,14 +21,6 @@ fn ghv_run(scn: &Path, pfx: &str, out: &Path, extra: &[&str]) -> Output {
         .args(extra)
         .output()
         .unwrap()
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
 }
 
 #[test]
@@ -74,72 +43,18 @@ fn lockstep_is_deterministic_and_equals_the_in_process_runner() {
     assert!(hist[0] == hist[2], "multi-process differs from in-process");
 }
 
-/// Reads the launcher's stderr on a thread so the test can react to lines as they come.
-fn spawn_run(scn: &Path, pfx: &str, out: &Path) -> (std::process::Child, mpsc::Receiver<String>) {
-    let mut child = Command::new(GHV)
-        .arg("run")
-        .arg(scn)
-        .args(["--prefix", pfx, "--out"])
-        .arg(out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let (tx, rx) = mpsc::channel();
-    let err = child.stderr.take().unwrap();
-    std::thread::spawn(move || {
-        for l in BufReader::new(err).lines().map_while(Result::ok) {
-            if tx.send(l).is_err() {
-                return;
-            }
-        }
-    });
-    (child, rx)
-}
-
-/// Collects lines until one contains `needle`; panics after `timeout`.
-fn wait_line(rx: &mpsc::Receiver<String>, seen: &mut Vec<String>, needle: &str, timeout: Duration) {
-    let end = std::time::Instant::now() + timeout;
-    loop {
-        let left = end.saturating_duration_since(std::time::Instant::now());
-        match rx.recv_timeout(left) {
-            Ok(l) => {
-                let hit = l.contains(needle);
-                seen.push(l);
-                if hit {
-                    return;
-                }
-            }
-            Err(_) => panic!("no line with `{needle}`; got:\n{}", seen.join("\n")),
-        }
-    }
-}
-
-fn pid_of(seen: &[String], role: &str) -> i32 {
-    let key = format!("[ghv] started {role} (pid ");
-    let l = seen.iter().find(|l| l.contains(&key)).unwrap();
-    l[l.find(&key).unwrap() + key.len()..]
-        .trim_end_matches(')')
-        .parse()
-        .unwrap()
-}
-
 #[test]
 fn killing_the_controller_engages_the_failsafe_and_is_reported() {
     let d = tmp("kill");
     let scn = scenario(&d, 4.0, "realtime");
     let out = d.join("out");
-    let (mut child, rx) = spawn_run(&scn, &prefix("kill"), &out);
-    let mut seen = Vec::new();
-    wait_line(&rx, &mut seen, "clock started", Duration::from_secs(20));
-    let pid = pid_of(&seen, "controller");
+    let mut f = Flight::start(&scn, &prefix("kill"), &out, &[]);
+    f.wait_line("clock started", Duration::from_secs(20));
+    let pid = f.pid_of("controller");
     // Mid-run in wall time: the flight lasts 4 s of real time.
     std::thread::sleep(Duration::from_secs(1));
-    // SAFETY: kill(2) on the controller this run started.
-    assert_eq!(unsafe { libc::kill(pid, libc::SIGKILL) }, 0);
-    let st = child.wait().unwrap();
-    seen.extend(rx.iter());
-    let all = seen.join("\n");
+    signal(pid, Sig::Kill);
+    let (st, all) = f.finish();
     assert!(
         !st.success(),
         "a killed controller must fail the run:\n{all}"
@@ -187,18 +102,15 @@ fn a_stalled_controller_is_declared_lost_then_taken_back_when_it_resumes() {
     let d = tmp("stall");
     let scn = scenario(&d, 4.0, "realtime");
     let out = d.join("out");
-    let (mut child, rx) = spawn_run(&scn, &prefix("stall"), &out);
-    let mut seen = Vec::new();
-    wait_line(&rx, &mut seen, "clock started", Duration::from_secs(20));
-    let pid = pid_of(&seen, "controller");
+    let mut f = Flight::start(&scn, &prefix("stall"), &out, &[]);
+    f.wait_line("clock started", Duration::from_secs(20));
+    let pid = f.pid_of("controller");
     std::thread::sleep(Duration::from_millis(800));
-    // SAFETY: kill(2) on the controller this run started: a 300 ms stall, then resume.
-    assert_eq!(unsafe { libc::kill(pid, libc::SIGSTOP) }, 0);
+    // A 300 ms stall, then resume.
+    signal(pid, Sig::Stop);
     std::thread::sleep(Duration::from_millis(300));
-    assert_eq!(unsafe { libc::kill(pid, libc::SIGCONT) }, 0);
-    let st = child.wait().unwrap();
-    seen.extend(rx.iter());
-    let all = seen.join("\n");
+    signal(pid, Sig::Continue);
+    let (st, all) = f.finish();
     assert!(
         st.success(),
         "a resumed controller finishes the flight:\n{all}"
@@ -273,7 +185,8 @@ fn a_stale_resource_of_a_killed_run_does_not_block_the_next_run() {
     let scn = scenario(&d, 2.0, "lockstep");
     let pfx = prefix("stale");
     // A controller that owns the single surface_cmd publisher slot, then dies by SIGKILL.
-    let mut c = Command::new(CONTROLLER)
+    let mut c = Command::new(ghv_node())
+        .arg("controller")
         .arg("--config")
         .arg(&scn)
         .args(["--prefix", &pfx])
@@ -362,14 +275,10 @@ fn bad_scenario_files_fail_with_one_line_errors() {
 fn ctrl_c_stops_the_process_set_cleanly() {
     let d = tmp("intr");
     let scn = scenario(&d, 30.0, "realtime");
-    let (mut child, rx) = spawn_run(&scn, &prefix("intr"), &d.join("out"));
-    let mut seen = Vec::new();
-    wait_line(&rx, &mut seen, "clock started", Duration::from_secs(20));
-    // SAFETY: kill(2) on the launcher this test started.
-    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
-    let st = child.wait().unwrap();
-    seen.extend(rx.iter());
-    let all = seen.join("\n");
+    let mut f = Flight::start(&scn, &prefix("intr"), &d.join("out"), &[]);
+    f.wait_line("clock started", Duration::from_secs(20));
+    signal(f.child.id(), Sig::Interrupt);
+    let (st, all) = f.finish();
     assert!(!st.success(), "{all}");
     for role in ["plant", "controller", "guidance"] {
         assert!(

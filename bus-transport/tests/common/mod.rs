@@ -2,9 +2,9 @@
 
 use std::sync::atomic::{AtomicU32, Ordering};
 
-use bus_schema::iceoryx2::config::Config;
-use bus_schema::transport::isolated_config;
-use bus_schema::Bus;
+use bus_transport::iceoryx2::config::Config;
+use bus_transport::isolated_config;
+use bus_transport::Bus;
 
 static COUNTER: AtomicU32 = AtomicU32::new(0);
 

@@ -8,7 +8,6 @@ use controller::schedule::grid::Grid;
 use controller::schedule::search::{search_weights, SearchOptions};
 use controller::schedule::verify::{self, Summary, VerifyOptions};
 use controller::schedule::weights::{default_weights, Weights};
-use controller::schedule::DEFAULT_SCHEDULE_PATH;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -40,9 +39,10 @@ pub enum DesignCommand {
         /// Weights file (default: the embedded configs/weights/default.toml).
         #[arg(long)]
         weights: Option<PathBuf>,
-        /// Output artifact.
-        #[arg(long, default_value = DEFAULT_SCHEDULE_PATH)]
-        out: PathBuf,
+        /// Output artifact (default: `$GHV_SCHEDULE`, else ghv/ghv_schedule.bin in the
+        /// user's cache directory, the artifact `ghv run` flies).
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Grid.
         #[command(flatten)]
         grid: GridArgs,
@@ -50,9 +50,8 @@ pub enum DesignCommand {
     /// Verify a schedule: interpolated controller on the fresh linear plant at every node and
     /// at seeded random off-node points; exits non-zero if any point fails.
     Verify {
-        /// Artifact.
-        #[arg(default_value = DEFAULT_SCHEDULE_PATH)]
-        schedule: PathBuf,
+        /// Artifact (default: the one `ghv run` flies, see `ghv design schedule --help`).
+        schedule: Option<PathBuf>,
         /// Random off-node points.
         #[arg(long, default_value_t = 2000)]
         off_node: usize,
@@ -65,9 +64,8 @@ pub enum DesignCommand {
     },
     /// Experiment: one node's controller, frozen, on the plant as Mach or altitude moves away.
     Frozen {
-        /// Artifact.
-        #[arg(default_value = DEFAULT_SCHEDULE_PATH)]
-        schedule: PathBuf,
+        /// Artifact (default: the one `ghv run` flies, see `ghv design schedule --help`).
+        schedule: Option<PathBuf>,
         /// Node Mach.
         #[arg(long, default_value_t = 6.0)]
         mach: f64,
@@ -125,6 +123,14 @@ fn load_weights(p: &Option<PathBuf>) -> anyhow::Result<Weights> {
     })
 }
 
+/// The artifact named on the command line, else the default one.
+fn artifact_path(p: &Option<PathBuf>) -> anyhow::Result<PathBuf> {
+    match p {
+        Some(p) => Ok(p.clone()),
+        None => Ok(controller::schedule::store::default_path()?),
+    }
+}
+
 fn plant() -> anyhow::Result<plant::Plant> {
     plant::build_plant(plant::AeroKind::Ghv, None).context("building the plant")
 }
@@ -134,6 +140,7 @@ pub fn run(c: &DesignCommand) -> anyhow::Result<()> {
     match c {
         DesignCommand::Schedule { weights, out, grid } => {
             let (w, g, p) = (load_weights(weights)?, grid.grid()?, plant()?);
+            let out = &artifact_path(out)?;
             let t0 = Instant::now();
             let s = build_schedule(
                 &p,
@@ -172,6 +179,7 @@ pub fn run(c: &DesignCommand) -> anyhow::Result<()> {
             seed,
             csv,
         } => {
+            let schedule = &artifact_path(schedule)?;
             let s = artifact::load(schedule, None)?;
             let p = plant()?;
             let t0 = Instant::now();
@@ -232,7 +240,7 @@ pub fn run(c: &DesignCommand) -> anyhow::Result<()> {
             weight,
             alt,
         } => {
-            let s = artifact::load(schedule, None)?;
+            let s = artifact::load(&artifact_path(schedule)?, None)?;
             let p = plant()?;
             let node = s.grid.nearest([*mach, *weight, *alt]);
             let (m0, w0, h0) = s.grid.point(node);

@@ -1,10 +1,11 @@
 //! `ghv replay LOG.mcap [--speed X] [--prefix P]`: republishes a recorded flight's
 //! measurements, inner-loop references and guidance commands on the bus, on the recorded
 //! clock, so any controller can be re-run open-loop against it (and its new commands
-//! recorded by a `ghv-recorder` on the same prefix, for comparison).
+//! recorded by a `ghv-node recorder` on the same prefix, for comparison).
 
 use anyhow::{anyhow, bail, Result};
-use bus_schema::{Bus, BusPayload, GuidanceCommand, InnerLoopRef, Measurement};
+use bus_schema::{BusPayload, GuidanceCommand, InnerLoopRef, Measurement};
+use bus_transport::Bus;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 

@@ -3,8 +3,8 @@
 //! for a log recorded alongside a replay.
 
 use anyhow::{anyhow, bail, Result};
-use ghv::report::FlightData;
-use ghv::scenario::{Mode, Scenario};
+use ghv_report::FlightData;
+use ghv_runtime::scenario::{Mode, Scenario};
 use std::path::PathBuf;
 
 /// Arguments of `ghv report`.

@@ -3,10 +3,11 @@
 //! Without `--in-process` the launcher starts the plant, controller and guidance processes.
 
 use anyhow::{anyhow, bail, Context, Result};
-use ghv::launcher::{default_exe, launch, LaunchOptions};
-use ghv::report::{summarize, write_report, FlightData, Summary};
-use ghv::runner::{history_csv, run_in_process, setup};
-use ghv::scenario::{Mode, Scenario};
+use controller::schedule::Grid;
+use ghv_report::{summarize, write_report, FlightData, Summary};
+use ghv_runtime::launcher::{launch, node_exe, LaunchOptions};
+use ghv_runtime::runner::{history_csv, run_in_process, setup};
+use ghv_runtime::scenario::{Mode, Scenario};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -56,6 +57,20 @@ fn nominal_twin(scn: &Scenario) -> Result<Option<FlightData>> {
     ))))
 }
 
+/// The grid of the gain schedule the scenario's controller flies, if it flies one (the
+/// report's envelope and scheduling-path figure).
+fn schedule_grid(scn: &Scenario) -> Result<Option<Grid>> {
+    if scn.controller != "hinf-schedule" {
+        return Ok(None);
+    }
+    let path = controller::schedule::store::default_path()?;
+    Ok(Some(
+        controller::schedule::artifact::load(&path, None)
+            .map_err(|e| anyhow!("{e}"))?
+            .grid,
+    ))
+}
+
 /// Writes the report of a flight to `dir` and prints the verdict; `wall_s` is the flight's
 /// wall time when it was just flown.
 pub fn report_to(
@@ -66,11 +81,13 @@ pub fn report_to(
     realtime: Option<serde_json::Value>,
 ) -> Result<Summary> {
     let nominal = nominal_twin(scn)?;
-    let mut sum = summarize(scn, data);
+    let grid = schedule_grid(scn)?;
+    let mut sum = summarize(scn, data, grid.as_ref());
     sum.wall_s = wall_s;
     sum.speedup = wall_s.map(|w| sum.simulated_s / w.max(1e-9));
     sum.realtime = realtime;
-    let sum = write_report(dir, scn, data, nominal.as_ref(), sum).map_err(|e| anyhow!(e))?;
+    let sum =
+        write_report(dir, data, nominal.as_ref(), grid.as_ref(), sum).map_err(|e| anyhow!(e))?;
     print_verdict(&sum, dir);
     Ok(sum)
 }
@@ -183,10 +200,8 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
         // Build (with a progress bar) or validate the schedule once here, so the controller
         // process only loads it and the start barrier is not spent synthesizing.
         let plant = plant::build_plant(plant::AeroKind::Ghv, None).map_err(|e| anyhow!("{e}"))?;
-        let path = std::env::var_os(controller::schedule::SCHEDULE_ENV)
-            .map(std::path::PathBuf::from)
-            .unwrap_or_else(|| controller::schedule::DEFAULT_SCHEDULE_PATH.into());
-        controller::schedule::artifact::load_or_build(&plant, &path, true)
+        let path = controller::schedule::store::default_path()?;
+        controller::schedule::store::load_or_build(&plant, &path, true)
             .map_err(|e| anyhow!("{e}"))?;
     }
     let prefix = a
@@ -198,7 +213,7 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
         scenario: scn.clone(),
         prefix,
         out: a.out.clone(),
-        exe: default_exe(),
+        node_exe: node_exe()?,
         ready_timeout: Duration::from_secs_f64(a.ready_timeout_s.clamp(0.1, 3600.0)),
     };
     let r = launch(&opts)?;

@@ -9,7 +9,6 @@
 //! (2.x receives no more releases and 3.0.0 is a tombstone that does not compile). It is used
 //! only here, behind [`encode`] / [`decode`], so replacing it touches this file alone.
 
-use super::design::DesignModel;
 use super::grid::Grid;
 use super::weights::Weights;
 use super::{ScheduleError, NIO, NK};
@@ -50,36 +49,6 @@ pub struct ScheduleNode {
 }
 
 impl ScheduleNode {
-    /// Packs a node.
-    pub fn new(
-        p: (f64, f64, f64),
-        dm: &DesignModel,
-        k: &StateSpace,
-        gamma: f64,
-        gamma_opt: f64,
-    ) -> Self {
-        let rm = |m: &nalgebra::DMatrix<f64>| {
-            let mut v = Vec::with_capacity(m.len());
-            for i in 0..m.nrows() {
-                for j in 0..m.ncols() {
-                    v.push(m[(i, j)]);
-                }
-            }
-            v
-        };
-        Self {
-            point: p,
-            trim_u: dm.trim.input,
-            trim_y: dm.trim_y,
-            trim_alpha_deg: dm.trim.alpha_deg,
-            ak: rm(&k.a),
-            bk: rm(&k.b),
-            ck: rm(&k.c),
-            gamma,
-            gamma_opt,
-        }
-    }
-
     /// The controller as a state-space system (scaled units, `D = 0`).
     pub fn controller(&self) -> StateSpace {
         StateSpace {
@@ -309,34 +278,4 @@ pub fn load(path: &Path, expect: Option<&[u8; 32]>) -> Result<Schedule, Schedule
 /// vehicle data and code have not changed since it was built.
 pub fn is_current(s: &Schedule) -> bool {
     input_hash(&s.grid, &s.weights) == s.input_hash
-}
-
-/// Loads the artifact at `path`, building it first when it is missing (Table 6, default
-/// weights) or stale (rebuilt from its own grid and weights); refuses corrupt files.
-pub fn load_or_build(
-    plant: &plant::Plant,
-    path: &Path,
-    progress: bool,
-) -> Result<Schedule, ScheduleError> {
-    let (grid, weights) = if path.exists() {
-        let s = load(path, None)?;
-        if is_current(&s) {
-            return Ok(s);
-        }
-        eprintln!(
-            "{}: stale (vehicle data or code changed since it was built); rebuilding",
-            path.display()
-        );
-        (s.grid, s.weights)
-    } else {
-        eprintln!("{}: missing; building the gain schedule", path.display());
-        (Grid::table6(), super::weights::default_weights())
-    };
-    let opts = super::design::BuildOptions {
-        progress,
-        ..Default::default()
-    };
-    let s = super::design::build_schedule(plant, &grid, &weights, &opts)?;
-    save(&s, path)?;
-    Ok(s)
 }

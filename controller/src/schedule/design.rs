@@ -26,7 +26,7 @@ use super::artifact::{input_hash, Schedule, ScheduleNode, FORMAT_VERSION};
 use super::grid::Grid;
 use super::weights::{Formulation, Weights};
 use super::{ScheduleError, NG, NIO, NK};
-use crate::control::DESIGN_STATES;
+use crate::law::DESIGN_STATES;
 use crate::synthesis::statespace::block_diag;
 use crate::synthesis::{hinfsyn, hinfsyn_gamma, mixsyn, GeneralizedPlant, HinfOptions, StateSpace};
 use nalgebra::DMatrix;
@@ -325,7 +325,7 @@ pub fn build_schedule(
                 ));
             }
             pb.inc(1);
-            Ok(ScheduleNode::new(p, dm, &k, gamma, *gopt))
+            Ok(pack_node(p, dm, &k, gamma, *gopt))
         })
         .collect::<Result<_, ScheduleError>>()?;
     pb.finish_and_clear();
@@ -341,4 +341,34 @@ pub fn build_schedule(
         gamma_opt_argmax: worst_idx as u64,
         nodes,
     })
+}
+
+/// Packs a node of the artifact from its design model and controller.
+pub fn pack_node(
+    p: (f64, f64, f64),
+    dm: &DesignModel,
+    k: &StateSpace,
+    gamma: f64,
+    gamma_opt: f64,
+) -> ScheduleNode {
+    let rm = |m: &nalgebra::DMatrix<f64>| {
+        let mut v = Vec::with_capacity(m.len());
+        for i in 0..m.nrows() {
+            for j in 0..m.ncols() {
+                v.push(m[(i, j)]);
+            }
+        }
+        v
+    };
+    ScheduleNode {
+        point: p,
+        trim_u: dm.trim.input,
+        trim_y: dm.trim_y,
+        trim_alpha_deg: dm.trim.alpha_deg,
+        ak: rm(&k.a),
+        bk: rm(&k.b),
+        ck: rm(&k.c),
+        gamma,
+        gamma_opt,
+    }
 }

@@ -3,9 +3,10 @@
 //! Pipeline: [`weights`] (section 5.2 weights from `configs/weights/*.toml`) ->
 //! [`design`] (trim, linearize, reduce to the 9-state design model, augment per eq. 5-5 or
 //! the input-channel four-block variant, synthesize with one gamma for the whole grid) ->
-//! [`artifact`] (versioned bincode file with the hash of its inputs) -> [`interp`]
+//! [`artifact`] (versioned bincode file with the hash of its inputs; [`store`] says where
+//! it lives and builds it on first use) -> [`interp`]
 //! (3-D not-a-knot tensor splines for the 425 controller entries and the trim values) ->
-//! [`runtime`] (the `hinf-schedule` [`Controller`](crate::control::Controller): Tustin
+//! [`scheduled`] (the `hinf-schedule` [`Controller`](crate::law::Controller): Tustin
 //! discretization every tick, no allocation) and [`verify`] (closed loop, input/output
 //! margins and single-channel gain changes on and between the nodes). [`search`] is the
 //! Monte Carlo weight search of section 5.3.
@@ -19,8 +20,9 @@ pub mod artifact;
 pub mod design;
 pub mod grid;
 pub mod interp;
-pub mod runtime;
+pub mod scheduled;
 pub mod search;
+pub mod store;
 pub mod verify;
 pub mod weights;
 
@@ -28,7 +30,7 @@ pub use artifact::{Schedule, ScheduleNode};
 pub use design::{build_schedule, BuildOptions};
 pub use grid::Grid;
 pub use interp::{Interpolator, NodeMatrices};
-pub use runtime::HinfSchedule;
+pub use scheduled::HinfSchedule;
 pub use weights::{Formulation, Weights};
 
 /// Controller states: 9 design-model states + 4 W1 + 4 W3.
@@ -38,10 +40,7 @@ pub const NG: usize = 9;
 /// Controls and measurements.
 pub const NIO: usize = 4;
 
-/// Default artifact path, relative to the working directory.
-pub const DEFAULT_SCHEDULE_PATH: &str = "runs/schedule/ghv_schedule.bin";
-/// Environment variable overriding [`DEFAULT_SCHEDULE_PATH`].
-pub const SCHEDULE_ENV: &str = "GHV_SCHEDULE";
+pub use store::SCHEDULE_ENV;
 
 /// Errors of the schedule pipeline; every message is one line naming the file or field.
 #[derive(Debug, thiserror::Error)]

@@ -11,7 +11,7 @@
 //!
 //! The error is `e = (r - y) / output_scale` with `y = [phi, theta, beta, mach]` measured and
 //! `r` the inner-loop references; the command is `u_trim(point) + input_scale * u`, then
-//! optional rate limits and the position limits ([`crate::control::limit_command`]).
+//! optional rate limits and the position limits ([`crate::law::limit_command`]).
 //! Outside the envelope the scheduling point is clamped and the status health is
 //! `DEGRADED`; a non-finite result holds the trim command with health `FAILED` and resets
 //! the controller state.
@@ -19,7 +19,7 @@
 use super::artifact::{self, Schedule};
 use super::interp::{Interpolator, NodeMatrices, SchedulePoint};
 use super::{ScheduleError, NIO, NK};
-use crate::control::{limit_command, Controller};
+use crate::law::{limit_command, Controller};
 use bus_schema::{health, ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
 use nalgebra::{SMatrix, SVector};
 use plant::eom::{Input, State};

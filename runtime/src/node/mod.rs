@@ -1,6 +1,11 @@
-//! Bus glue of the process binaries (`ghv-plant`, `ghv-controller`, `ghv-guidance`): one thin
-//! module per process that opens its iceoryx2 ports, takes part in the start barrier and
-//! calls the very same step functions as the in-process runner ([`crate::runner`]).
+//! The node runtime: what every process of the set does the same way, written once.
+//!
+//! A node is its step plus its wiring: it opens a [`Node`] (scenario, CPU placement, bus
+//! endpoint, heartbeat and fault publishers), opens its ports, announces itself RUNNING
+//! and hands a [`Step`] to [`Node::run`], which drives it tick by tick in lockstep or on
+//! absolute wall-clock deadlines in real time, with the stop flag, loop statistics and the
+//! final STOPPING heartbeat. [`Watch`] is the real-time supervision of one peer's input
+//! (lost after `failsafe.deadline_periods`, taken back after `failsafe.recover_periods`).
 //!
 //! Start barrier: every node opens all its ports, then publishes `Heartbeat{state: RUNNING}`
 //! every 100 ms. The plant starts the clock once it has seen the controller and the guidance
@@ -8,62 +13,24 @@
 //! it after it has seen every node). Because every subscriber exists before its owner's first
 //! RUNNING heartbeat, no sample of tick 0 can be missed.
 
-pub mod controller;
-pub mod guidance;
-pub mod plant;
-pub mod recorder;
 pub mod rt;
 
-use crate::scenario::{Mode, Scenario};
-use bus_schema::clock::monotonic_ns;
+use crate::scenario::{CpuAffinity, Mode, Scenario};
 use bus_schema::services::{DEFAULT_PREFIX, HEARTBEAT_RATE_HZ};
-use bus_schema::{hb_state, severity, Bus, BusError, BusPayload, BusPublisher, BusSubscriber};
-use bus_schema::{Fault, Heartbeat, SCHEMA_VERSION};
+use bus_schema::{hb_state, role, severity, BusPayload, Fault, Heartbeat, SCHEMA_VERSION};
+use bus_transport::{Bus, BusError, BusPublisher, BusSubscriber};
+use ghv_sys::monotonic_ns;
+use rt::{LoopStats, LoopSummary};
+use std::ops::Range;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
-
-/// Fault code: the controller stopped publishing surface commands (raised by the plant).
-pub const FAULT_CONTROLLER_LOST: u64 = 1;
-/// Fault code: the guidance stopped publishing inner-loop references (raised by the controller).
-pub const FAULT_GUIDANCE_LOST: u64 = 2;
-
-/// Fault code: the recorder stopped acknowledging its progress (raised by the plant).
-pub const FAULT_RECORDER_LOST: u64 = 3;
-/// Fault code: a lost controller publishes on time again and is back in the loop (plant).
-pub const FAULT_CONTROLLER_RECOVERED: u64 = 4;
-/// Fault code: a lost guidance publishes on time again and is back in the loop (controller).
-pub const FAULT_GUIDANCE_RECOVERED: u64 = 5;
-
-/// Real time: a lost peer is taken back after `needed` consecutive periods in which it
-/// published on time (0: never, the loss latches). A whole-machine stall makes every loop
-/// late at once; without this, one 100 ms hiccup of a shared VM would end a flight.
-#[derive(Debug, Clone, Copy)]
-pub struct Recovery {
-    needed: u32,
-    streak: u32,
-}
-
-impl Recovery {
-    /// Takes a peer back after `needed` on-time periods.
-    pub fn new(needed: u32) -> Self {
-        Self { needed, streak: 0 }
-    }
-
-    /// One period's evidence; true once the peer has been on time for `needed` periods.
-    pub fn on_time(&mut self, fresh: bool) -> bool {
-        self.streak = if fresh { self.streak + 1 } else { 0 };
-        self.needed > 0 && self.streak >= self.needed
-    }
-}
+use std::time::{Duration, Instant};
 
 /// Exit code of a node stopped by SIGINT/SIGTERM (128 + SIGINT, the shell convention).
 pub const EXIT_INTERRUPTED: u8 = 130;
 
-/// Command-line arguments shared by every node binary.
-#[derive(Debug, Clone, clap::Parser)]
-#[command(version)]
+/// Command-line arguments shared by the plant, controller and guidance nodes.
+#[derive(Debug, Clone, clap::Args)]
 pub struct NodeArgs {
     /// Scenario file (default: the embedded configs/scenarios/climb_m5_m7.toml).
     #[arg(long)]
@@ -103,7 +70,8 @@ impl NodeArgs {
         .map_err(NodeError::Config)
     }
 
-    fn start_timeout(&self) -> Duration {
+    /// How long the start barrier may take.
+    pub fn start_timeout(&self) -> Duration {
         Duration::from_secs_f64(self.start_timeout_s.clamp(0.1, 86_400.0))
     }
 }
@@ -144,48 +112,6 @@ pub enum NodeError {
     Interrupted,
 }
 
-static STOP: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_signal(_sig: libc::c_int) {
-    // Only an atomic store: the one thing that is async-signal-safe and all the loops need.
-    STOP.store(true, Ordering::SeqCst);
-}
-
-/// Installs SIGINT/SIGTERM handlers that ask the loops to stop at their next check.
-pub fn install_signal_handlers() {
-    let handler: extern "C" fn(libc::c_int) = on_signal;
-    for sig in [libc::SIGINT, libc::SIGTERM] {
-        // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
-        unsafe {
-            libc::signal(sig, handler as libc::sighandler_t);
-        }
-    }
-}
-
-/// True once SIGINT/SIGTERM arrived.
-pub fn stop_requested() -> bool {
-    STOP.load(Ordering::Relaxed)
-}
-
-/// Prepares this thread for its real-time loop: 1 ns timer slack (default 50 us) so
-/// absolute-deadline sleeps wake on time, and SCHED_FIFO at `[cpu] realtime_priority` so
-/// other processes (builds, a lockstep run next door) cannot delay a wake-up. The loops
-/// sleep most of each period, so a fixed priority starves nobody; the kernel's real-time
-/// throttling is the backstop.
-pub fn enter_realtime(scn: &Scenario) {
-    rt::set_min_timer_slack();
-    let prio = scn.cpu.realtime_priority;
-    if prio == 0 {
-        return;
-    }
-    match rt::set_fifo_priority(i32::from(prio)) {
-        Ok(()) => tracing::info!("real-time scheduling: SCHED_FIFO priority {prio}"),
-        Err(e) => tracing::warn!(
-            "real-time scheduling: SCHED_FIFO priority {prio} refused ({e}); running at normal priority, expect more jitter (set [cpu] realtime_priority = 0 to silence)"
-        ),
-    }
-}
-
 /// Logs to stderr (the launcher prefixes each line with the process name).
 pub fn init_tracing() {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
@@ -198,21 +124,14 @@ pub fn init_tracing() {
         .try_init();
 }
 
-/// Common `main` of the node binaries: parse, log, run, one-line error and exit code.
-pub fn node_main(run: fn(&NodeArgs) -> Result<(), NodeError>) -> ExitCode {
-    node_main_from(run, std::env::args_os())
-}
-
-/// [`node_main`] on the given command line (the first item is the program name).
-pub fn node_main_from(
-    run: fn(&NodeArgs) -> Result<(), NodeError>,
-    argv: impl IntoIterator<Item = std::ffi::OsString>,
-) -> ExitCode {
-    use clap::Parser as _;
-    let args = NodeArgs::try_parse_from(argv).unwrap_or_else(|e| e.exit());
+/// Common `main` of a node: log, stop flag, run, one-line error and exit code.
+pub fn node_main(run: impl FnOnce() -> Result<(), NodeError>) -> ExitCode {
     init_tracing();
-    install_signal_handlers();
-    match run(&args) {
+    if let Err(e) = ghv_sys::install_stop_signals() {
+        eprintln!("error: installing signal handlers: {e}");
+        return ExitCode::FAILURE;
+    }
+    match run() {
         Ok(()) => ExitCode::SUCCESS,
         Err(NodeError::Interrupted) => {
             tracing::info!("stopped by signal");
@@ -225,23 +144,354 @@ pub fn node_main_from(
     }
 }
 
-/// Roles `ghv node ROLE` runs: the launcher starts every process from the `ghv` binary
-/// itself, so `cargo run -p ghv` (which builds only that binary) flies the whole set.
-pub const ROLES: [&str; 4] = ["plant", "controller", "guidance", "recorder"];
+/// Real time: a lost peer is taken back after `needed` consecutive periods in which it
+/// published on time (0: never, the loss latches). A whole-machine stall makes every loop
+/// late at once; without this, one 100 ms hiccup of a shared VM would end a flight.
+#[derive(Debug, Clone, Copy)]
+pub struct Recovery {
+    needed: u32,
+    streak: u32,
+}
 
-/// Runs the node `role` with the arguments after it; `None` for an unknown role.
-pub fn run_role(
-    role: &str,
-    args: impl IntoIterator<Item = std::ffi::OsString>,
-) -> Option<ExitCode> {
-    let argv = std::iter::once(std::ffi::OsString::from(format!("ghv-{role}"))).chain(args);
-    Some(match role {
-        "plant" => node_main_from(plant::run, argv),
-        "controller" => node_main_from(controller::run, argv),
-        "guidance" => node_main_from(guidance::run, argv),
-        "recorder" => recorder::main_from(argv),
-        _ => return None,
-    })
+impl Recovery {
+    /// Takes a peer back after `needed` on-time periods.
+    pub fn new(needed: u32) -> Self {
+        Self { needed, streak: 0 }
+    }
+
+    /// One period's evidence; true once the peer has been on time for `needed` periods.
+    pub fn on_time(&mut self, fresh: bool) -> bool {
+        self.streak = if fresh { self.streak + 1 } else { 0 };
+        self.needed > 0 && self.streak >= self.needed
+    }
+}
+
+/// A change of a supervised peer's state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Transition {
+    /// Nothing changed.
+    None,
+    /// The peer was silent for longer than allowed.
+    Lost,
+    /// The lost peer was on time long enough to be taken back.
+    Recovered,
+}
+
+/// Real-time supervision of one peer's input.
+#[derive(Debug, Clone, Copy)]
+pub struct Watch {
+    allowed_ns: u64,
+    period_ns: u64,
+    recover_periods: u32,
+    last_ns: u64,
+    lost: bool,
+    recovery: Recovery,
+}
+
+impl Watch {
+    /// A peer expected every `period_ns`, lost after `deadline_periods` periods without a
+    /// sample, taken back after `recover_periods` on-time periods; counted from `now_ns`.
+    pub fn new(period_ns: u64, deadline_periods: u32, recover_periods: u32, now_ns: u64) -> Self {
+        Self {
+            allowed_ns: u64::from(deadline_periods) * period_ns,
+            period_ns,
+            recover_periods,
+            last_ns: now_ns,
+            lost: false,
+            recovery: Recovery::new(recover_periods),
+        }
+    }
+
+    /// A sample from the peer arrived at `now_ns`.
+    pub fn fresh(&mut self, now_ns: u64) {
+        self.last_ns = now_ns;
+    }
+
+    /// True while the peer is lost.
+    pub fn is_lost(&self) -> bool {
+        self.lost
+    }
+
+    /// Wall time since the last sample, ns.
+    pub fn silent_ns(&self, now_ns: u64) -> u64 {
+        now_ns.saturating_sub(self.last_ns)
+    }
+
+    /// Declares the peer lost once it has been silent for longer than allowed.
+    pub fn check_loss(&mut self, now_ns: u64) -> Transition {
+        if !self.lost && self.silent_ns(now_ns) > self.allowed_ns {
+            self.lost = true;
+            self.recovery = Recovery::new(self.recover_periods);
+            return Transition::Lost;
+        }
+        Transition::None
+    }
+
+    /// One period's recovery evidence (call once per period while lost): the peer is on
+    /// time when its last sample is at most one period old.
+    pub fn check_recovery(&mut self, now_ns: u64) -> Transition {
+        if self.lost
+            && self
+                .recovery
+                .on_time(self.silent_ns(now_ns) <= self.period_ns)
+        {
+            self.lost = false;
+            return Transition::Recovered;
+        }
+        Transition::None
+    }
+}
+
+/// What a step asks of its loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// Go on with the next tick.
+    Continue,
+    /// The node is done (its last tick, or its peer left for good).
+    Stop,
+}
+
+/// The timing of a real-time loop: iteration `j` runs at `epoch_ns + j / rate_hz +
+/// phase_ns` of CLOCK_MONOTONIC.
+#[derive(Debug, Clone, Copy)]
+pub struct Cadence {
+    /// Loop name in the statistics (e.g. `plant integration`).
+    pub name: &'static str,
+    /// Iterations per second.
+    pub rate_hz: u32,
+    /// First iteration.
+    pub first: u64,
+    /// One past the last iteration.
+    pub end: u64,
+    /// CLOCK_MONOTONIC of iteration 0, ns.
+    pub epoch_ns: u64,
+    /// Offset of every wake-up after its slot, ns (peers run after the plant's tick).
+    pub phase_ns: u64,
+}
+
+impl Cadence {
+    /// Period of one iteration, ns.
+    pub fn period_ns(&self) -> u64 {
+        1_000_000_000 / u64::from(self.rate_hz.max(1))
+    }
+}
+
+/// One real-time wake-up.
+#[derive(Debug, Clone, Copy)]
+pub struct Tick {
+    /// Iteration number.
+    pub j: u64,
+    /// The deadline this iteration woke for, ns.
+    pub deadline_ns: u64,
+    /// When it woke, ns.
+    pub now_ns: u64,
+}
+
+/// A node's loop body: the step function and its wiring, one tick at a time.
+pub trait Step {
+    /// Ticks of the lockstep loop.
+    fn lockstep_ticks(&self) -> Range<u64>;
+    /// One lockstep tick `k`: wait for this tick's inputs, step, publish.
+    fn lockstep(&mut self, node: &mut Node, k: u64) -> Result<Flow, NodeError>;
+    /// Timing of the real-time loop.
+    fn cadence(&self) -> Cadence;
+    /// One real-time wake-up: take the newest inputs, supervise, step, publish.
+    fn realtime(&mut self, node: &mut Node, t: Tick) -> Result<Flow, NodeError>;
+}
+
+/// How a node's loop ended.
+#[derive(Debug, Default)]
+pub struct Outcome {
+    /// SIGINT/SIGTERM stopped the loop.
+    pub interrupted: bool,
+    /// Real-time loop statistics (empty in lockstep).
+    pub loops: Vec<LoopSummary>,
+}
+
+/// A running node: its scenario, bus endpoint and heart.
+pub struct Node {
+    /// Role code (`bus_schema::role::*`).
+    pub role: u64,
+    /// The scenario flown, overrides applied.
+    pub scn: Scenario,
+    /// The arguments it was started with.
+    pub args: NodeArgs,
+    /// Its bus endpoint.
+    pub bus: Bus,
+    /// Its heartbeat and fault publishers.
+    pub heart: Heart,
+}
+
+impl Node {
+    /// Resolves the scenario, places the process, opens the bus endpoint (after removing
+    /// what dead predecessors left) and the heartbeat and fault publishers.
+    pub fn open(role: u64, args: &NodeArgs) -> Result<Self, NodeError> {
+        let scn = args.scenario()?;
+        apply_affinity(role, &scn, &args.prefix);
+        let bus = Bus::new(&format!("ghv-{}", role::name(role)), &args.prefix)?;
+        cleanup(&bus);
+        let heart = Heart::new(&bus, role)?;
+        Ok(Self {
+            role,
+            scn,
+            args: args.clone(),
+            bus,
+            heart,
+        })
+    }
+
+    /// Announces RUNNING: every port of this node exists now.
+    pub fn ready(&mut self) -> Result<(), NodeError> {
+        self.heart.set_state(hb_state::RUNNING, 0)?;
+        Ok(())
+    }
+
+    /// Waits for a sample accepted by `pred` for at most `timeout`, in slices so heartbeats
+    /// go on and a signal is noticed; `Ok(None)` on timeout.
+    pub fn wait<T: BusPayload>(
+        &mut self,
+        sub: &BusSubscriber<T>,
+        sim_time_ns: u64,
+        timeout: Duration,
+        pred: impl FnMut(&T) -> bool,
+    ) -> Result<Option<T>, NodeError> {
+        wait_sample(sub, &mut self.heart, sim_time_ns, timeout, pred)
+    }
+
+    /// The start barrier of a peer of the plant: its first measurement (the plant is the
+    /// clock), waited for as long as the start may take.
+    pub fn wait_first<T: BusPayload>(&mut self, sub: &BusSubscriber<T>) -> Result<T, NodeError> {
+        let timeout = self.args.start_timeout();
+        self.wait(sub, 0, timeout, |_| true)?
+            .ok_or_else(|| NodeError::StartTimeout {
+                secs: timeout.as_secs_f64(),
+                what: "the plant's first measurement".to_string(),
+            })
+    }
+
+    /// The plant's start barrier: waits until every role in `need` advertises RUNNING.
+    pub fn wait_roles(
+        &mut self,
+        hb: &BusSubscriber<Heartbeat>,
+        mut need: Vec<u64>,
+    ) -> Result<(), NodeError> {
+        let timeout = self.args.start_timeout();
+        let end = Instant::now() + timeout;
+        while !need.is_empty() {
+            let left = end.saturating_duration_since(Instant::now());
+            match self.wait(hb, 0, left, |h| {
+                h.state == hb_state::RUNNING && need.contains(&h.role)
+            })? {
+                Some(h) => need.retain(|&r| r != h.role),
+                None => {
+                    let missing: Vec<_> = need.iter().map(|&r| role::name(r)).collect();
+                    return Err(NodeError::StartTimeout {
+                        secs: timeout.as_secs_f64(),
+                        what: missing.join(", "),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Publishes a fault and logs it.
+    pub fn fault(&self, tick: u64, sim_time_ns: u64, code: u64, text: &str) {
+        self.heart.fault(tick, sim_time_ns, code, text);
+    }
+
+    /// Drives `step` to its end in the scenario's mode. SIGINT/SIGTERM end the loop
+    /// between ticks (or inside a wait) with `interrupted` set; every other error ends the
+    /// node.
+    pub fn run<S: Step>(&mut self, step: &mut S) -> Result<Outcome, NodeError> {
+        let mut out = Outcome::default();
+        match self.scn.mode {
+            Mode::Lockstep => {
+                for k in step.lockstep_ticks() {
+                    if ghv_sys::stop_requested() {
+                        out.interrupted = true;
+                        break;
+                    }
+                    match step.lockstep(self, k) {
+                        Ok(Flow::Continue) => {}
+                        Ok(Flow::Stop) => break,
+                        Err(NodeError::Interrupted) => {
+                            out.interrupted = true;
+                            break;
+                        }
+                        Err(e) => return Err(e),
+                    }
+                }
+            }
+            Mode::Realtime => {
+                enter_realtime(&self.scn);
+                let c = step.cadence();
+                let period = c.period_ns();
+                let n = c.end.saturating_sub(c.first) as usize;
+                let mut stats = LoopStats::new(c.name, f64::from(c.rate_hz), n);
+                for j in c.first..c.end {
+                    if ghv_sys::stop_requested() {
+                        out.interrupted = true;
+                        break;
+                    }
+                    let deadline_ns = c.epoch_ns + j * period + c.phase_ns;
+                    ghv_sys::sleep_until_ns(deadline_ns);
+                    let now_ns = monotonic_ns();
+                    stats.woke(deadline_ns, now_ns);
+                    let flow = match step.realtime(
+                        self,
+                        Tick {
+                            j,
+                            deadline_ns,
+                            now_ns,
+                        },
+                    ) {
+                        Ok(f) => f,
+                        Err(NodeError::Interrupted) => {
+                            out.interrupted = true;
+                            break;
+                        }
+                        Err(e) => return Err(e),
+                    };
+                    stats.finished(deadline_ns + period, monotonic_ns());
+                    if flow == Flow::Stop {
+                        break;
+                    }
+                }
+                out.loops.push(stats.summary());
+            }
+        }
+        Ok(out)
+    }
+
+    /// Ends the node: STOPPING heartbeat (the launcher times the flight by the plant's),
+    /// and in real time the loop statistics to the log and `realtime_<role>.json`.
+    pub fn finish(&mut self, sim_time_ns: u64, out: &Outcome) -> Result<(), NodeError> {
+        let _ = self.heart.set_state(hb_state::STOPPING, sim_time_ns);
+        if self.scn.mode == Mode::Realtime {
+            rt::report(self.args.out.as_deref(), role::name(self.role), &out.loops)?;
+        }
+        Ok(())
+    }
+}
+
+/// Prepares this thread for its real-time loop: 1 ns timer slack (default 50 us) so
+/// absolute-deadline sleeps wake on time, and SCHED_FIFO at `[cpu] realtime_priority` so
+/// other processes (builds, a lockstep run next door) cannot delay a wake-up. The loops
+/// sleep most of each period, so a fixed priority starves nobody; the kernel's real-time
+/// throttling is the backstop.
+pub fn enter_realtime(scn: &Scenario) {
+    ghv_sys::set_min_timer_slack();
+    let prio = scn.cpu.realtime_priority;
+    if prio == 0 {
+        return;
+    }
+    match ghv_sys::set_fifo_priority(i32::from(prio)) {
+        Ok(()) => tracing::info!("real-time scheduling: SCHED_FIFO priority {prio}"),
+        Err(e) => tracing::warn!(
+            "real-time scheduling: SCHED_FIFO priority {prio} refused ({e}); running at normal priority, expect more jitter (set [cpu] realtime_priority = 0 to silence)"
+        ),
+    }
 }
 
 /// Applies the scenario's `[cpu] affinity` to this process (`role` from
@@ -254,10 +504,10 @@ pub fn run_role(
 /// left to the scheduler. A refusal by the OS is a warning, not an error: the run is
 /// only slower.
 pub fn apply_affinity(role: u64, scn: &Scenario, prefix: &str) {
-    if scn.cpu.affinity == crate::scenario::CpuAffinity::None || scn.mode != Mode::Lockstep {
+    if scn.cpu.affinity == CpuAffinity::None || scn.mode != Mode::Lockstep {
         return;
     }
-    let cpus = match rt::allowed_cpus() {
+    let cpus = match ghv_sys::allowed_cpus() {
         Ok(c) if !c.is_empty() => c,
         Ok(_) => return,
         Err(e) => {
@@ -275,7 +525,7 @@ pub fn apply_affinity(role: u64, scn: &Scenario, prefix: &str) {
     } else {
         cpus[chain]
     };
-    match rt::pin_to_cpu(cpu) {
+    match ghv_sys::pin_to_cpu(cpu) {
         Ok(()) => tracing::debug!("pinned to CPU {cpu}"),
         Err(e) => tracing::warn!("cpu affinity: cannot pin to CPU {cpu}: {e}"),
     }
@@ -383,13 +633,13 @@ pub fn wait_sample<T: BusPayload>(
     mut pred: impl FnMut(&T) -> bool,
 ) -> Result<Option<T>, NodeError> {
     const SLICE: Duration = Duration::from_millis(100);
-    let end = std::time::Instant::now() + timeout;
+    let end = Instant::now() + timeout;
     loop {
-        let left = end.saturating_duration_since(std::time::Instant::now());
+        let left = end.saturating_duration_since(Instant::now());
         if let Some(s) = sub.wait_for(left.min(SLICE), &mut pred)? {
             return Ok(Some(s));
         }
-        if stop_requested() {
+        if ghv_sys::stop_requested() {
             return Err(NodeError::Interrupted);
         }
         if left <= SLICE {
@@ -399,16 +649,26 @@ pub fn wait_sample<T: BusPayload>(
     }
 }
 
-/// Writes `text` to `dir/name`, creating `dir`.
-pub fn write_output(dir: &std::path::Path, name: &str, text: &str) -> Result<PathBuf, NodeError> {
-    let io = |p: &std::path::Path, err| NodeError::Io {
-        path: p.display().to_string(),
-        err,
-    };
-    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
-    let p = dir.join(name);
-    std::fs::write(&p, text).map_err(|e| io(&p, e))?;
-    Ok(p)
+/// Lockstep peers' wait for the plant's measurement of tick `k` (or later); a plant gone
+/// or silent for `timeout` is an error the peer cannot work around.
+pub fn next_measurement(
+    node: &mut Node,
+    sub: &BusSubscriber<bus_schema::Measurement>,
+    sim_time_ns: u64,
+    k: u64,
+    timeout: Duration,
+) -> Result<bus_schema::Measurement, NodeError> {
+    match node.wait(sub, sim_time_ns, timeout, |x| x.seq >= k) {
+        Ok(Some(x)) => Ok(x),
+        Ok(None) => Err(NodeError::PeerLost(format!(
+            "plant lost: no measurement of tick {k} for {} ms",
+            timeout.as_millis()
+        ))),
+        Err(NodeError::Bus(BusError::PublisherGone { how, .. })) => {
+            Err(NodeError::PeerLost(format!("plant {how} before tick {k}")))
+        }
+        Err(e) => Err(e),
+    }
 }
 
 /// Real-time peers' view of the plant: a late plant (a stall on a loaded machine) is waited
@@ -434,4 +694,58 @@ pub fn check_plant(
         tracing::warn!("plant late: no measurement for {deadline_periods} periods at tick {tick}");
     }
     Ok(())
+}
+
+/// Writes `text` to `dir/name`, creating `dir`.
+pub fn write_output(dir: &std::path::Path, name: &str, text: &str) -> Result<PathBuf, NodeError> {
+    let io = |p: &std::path::Path, err| NodeError::Io {
+        path: p.display().to_string(),
+        err,
+    };
+    std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
+    let p = dir.join(name);
+    std::fs::write(&p, text).map_err(|e| io(&p, e))?;
+    Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_watch_loses_a_silent_peer_and_takes_it_back_after_on_time_periods() {
+        let p = 10_000_000;
+        let mut w = Watch::new(p, 3, 2, 0);
+        assert_eq!(w.check_loss(3 * p), Transition::None, "exactly allowed");
+        assert_eq!(w.check_loss(3 * p + 1), Transition::Lost);
+        assert!(w.is_lost());
+        assert_eq!(w.check_loss(10 * p), Transition::None, "lost once");
+        w.fresh(10 * p);
+        assert_eq!(
+            w.check_recovery(10 * p),
+            Transition::None,
+            "one on-time period"
+        );
+        assert_eq!(w.check_recovery(11 * p), Transition::Recovered);
+        assert!(!w.is_lost());
+        // A late period resets the streak.
+        let mut w = Watch::new(p, 1, 2, 0);
+        assert_eq!(w.check_loss(2 * p), Transition::Lost);
+        w.fresh(2 * p);
+        assert_eq!(w.check_recovery(2 * p), Transition::None);
+        assert_eq!(
+            w.check_recovery(4 * p),
+            Transition::None,
+            "late: streak reset"
+        );
+        w.fresh(4 * p);
+        assert_eq!(w.check_recovery(4 * p), Transition::None);
+        assert_eq!(w.check_recovery(5 * p), Transition::Recovered);
+        // recover_periods = 0 latches the loss.
+        let mut w = Watch::new(p, 1, 0, 0);
+        assert_eq!(w.check_loss(2 * p), Transition::Lost);
+        w.fresh(2 * p);
+        assert_eq!(w.check_recovery(2 * p), Transition::None);
+        assert_eq!(w.check_recovery(3 * p), Transition::None);
+    }
 }

@@ -1,84 +1,7 @@
-//! Real-time loop support: absolute-deadline sleeps on CLOCK_MONOTONIC and loop statistics
-//! (wake-up jitter, overruns) with storage reserved before the loop starts.
+//! Real-time loop statistics (wake-up jitter, overruns), with storage reserved before the
+//! loop starts so the loop itself never allocates.
 
 use serde::{Deserialize, Serialize};
-
-/// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (absolute, so errors never accumulate).
-pub fn sleep_until_ns(deadline_ns: u64) {
-    let ts = libc::timespec {
-        tv_sec: (deadline_ns / 1_000_000_000) as libc::time_t,
-        tv_nsec: (deadline_ns % 1_000_000_000) as libc::c_long,
-    };
-    loop {
-        // SAFETY: `ts` is a valid timespec; the remaining-time pointer may be null with
-        // TIMER_ABSTIME.
-        let rc = unsafe {
-            libc::clock_nanosleep(
-                libc::CLOCK_MONOTONIC,
-                libc::TIMER_ABSTIME,
-                &ts,
-                std::ptr::null_mut(),
-            )
-        };
-        // EINTR (a signal): sleep on to the same absolute deadline; the loop checks the stop
-        // flag after waking.
-        if rc != libc::EINTR {
-            return;
-        }
-    }
-}
-
-/// Sets this thread's timer slack to 1 ns (default 50 us), so absolute-deadline sleeps
-/// wake on time rather than being batched with other timers.
-pub fn set_min_timer_slack() {
-    // SAFETY: PR_SET_TIMERSLACK takes a plain integer and only affects this thread.
-    unsafe {
-        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong);
-    }
-}
-
-/// CPUs this process may run on (its affinity mask), in increasing order.
-pub fn allowed_cpus() -> std::io::Result<Vec<usize>> {
-    // SAFETY: cpu_set_t is plain data; sched_getaffinity writes at most `size_of` bytes.
-    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
-    let rc =
-        unsafe { libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) };
-    if rc != 0 {
-        return Err(std::io::Error::last_os_error());
-    }
-    Ok((0..libc::CPU_SETSIZE as usize)
-        // SAFETY: `cpu` is below CPU_SETSIZE, and `set` is initialized.
-        .filter(|&cpu| unsafe { libc::CPU_ISSET(cpu, &set) })
-        .collect())
-}
-
-/// Restricts this process to `cpu`.
-pub fn pin_to_cpu(cpu: usize) -> std::io::Result<()> {
-    // SAFETY: as above; CPU_SET only writes inside `set` for cpu < CPU_SETSIZE.
-    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
-    if cpu >= libc::CPU_SETSIZE as usize {
-        return Err(std::io::Error::from(std::io::ErrorKind::InvalidInput));
-    }
-    unsafe { libc::CPU_SET(cpu, &mut set) };
-    let rc = unsafe { libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) };
-    if rc != 0 {
-        return Err(std::io::Error::last_os_error());
-    }
-    Ok(())
-}
-
-/// Switches this thread to SCHED_FIFO at `priority` (1..=99).
-pub fn set_fifo_priority(priority: i32) -> std::io::Result<()> {
-    let param = libc::sched_param {
-        sched_priority: priority,
-    };
-    // SAFETY: `param` is a valid sched_param for the duration of the call.
-    let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
-    if rc != 0 {
-        return Err(std::io::Error::last_os_error());
-    }
-    Ok(())
-}
 
 /// Wake-up lateness and overruns of one periodic loop.
 #[derive(Debug)]
@@ -260,12 +183,5 @@ mod tests {
         );
         assert_eq!(r.jitter_max_us, 100.0);
         assert_eq!(r.jitter_p50_us, 2.0);
-    }
-
-    #[test]
-    fn sleep_until_waits_for_an_absolute_deadline() {
-        let t0 = bus_schema::clock::monotonic_ns();
-        sleep_until_ns(t0 + 2_000_000);
-        assert!(bus_schema::clock::monotonic_ns() >= t0 + 2_000_000);
     }
 }

@@ -1,4 +1,4 @@
-//! `ghv-controller`: hosts the inner-loop controller. Every tick it takes the plant's
+//! The controller node: hosts the inner-loop controller. Every tick it takes the plant's
 //! `Measurement` and the guidance's `InnerLoopRef`, calls `Controller::step` (the same call
 //! as the in-process runner) and publishes the `SurfaceCommand` and `ControllerStatus`.
 //!
@@ -6,245 +6,274 @@
 //! `deadline_periods` bus periods); the controller then holds the last references and
 //! raises a fault.
 
-use super::rt::{self, LoopStats};
-use super::{check_plant, wait_sample, Heart, NodeArgs, NodeError, FAULT_GUIDANCE_LOST};
+use crate::node::{
+    check_plant, next_measurement, Cadence, Flow, Node, NodeArgs, NodeError, Step, Tick,
+    Transition, Watch,
+};
 use crate::runner::setup_plant;
-use crate::scenario::Mode;
-use bus_schema::clock::monotonic_ns;
-use bus_schema::{hb_state, role, Bus, BusError, BusSubscriber};
-use bus_schema::{ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
+use bus_schema::{fault_code, role, ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
+use bus_transport::{BusError, BusPublisher, BusSubscriber};
+use controller::law::Controller;
+use ghv_sys::monotonic_ns;
+use std::ops::Range;
 use std::time::Duration;
 
-/// Runs the controller process.
+struct ControllerNode {
+    ctrl: Box<dyn Controller>,
+    cmd_pub: BusPublisher<SurfaceCommand>,
+    status_pub: BusPublisher<ControllerStatus>,
+    meas: BusSubscriber<Measurement>,
+    refs_sub: BusSubscriber<InnerLoopRef>,
+    dt_s: f64,
+    bus_ns: u64,
+    bus_hz: u32,
+    ticks: u64,
+    m: Measurement,
+    refs: InnerLoopRef,
+    /// Lockstep: the tick this controller answers next.
+    next: u64,
+    lockstep_timeout: Duration,
+    plant_timeout: Duration,
+    /// Real time: the guidance's references and the plant's measurements.
+    guidance: Watch,
+    plant: Watch,
+    plant_late: bool,
+    /// Real time: the newest reference while the guidance is lost (applied on recovery).
+    pending_ref: Option<InnerLoopRef>,
+    have_ref: bool,
+    guidance_lost: bool,
+    epoch_ns: u64,
+    steps: u64,
+    misses: u64,
+}
+
+impl ControllerNode {
+    /// The reference computed from tick `k` (or later); `None` if the guidance stayed
+    /// silent for `timeout` or left.
+    fn wait_ref(&mut self, node: &mut Node, k: u64) -> Result<Option<InnerLoopRef>, NodeError> {
+        match node.wait(&self.refs_sub, 0, self.lockstep_timeout, |r| {
+            r.source_seq >= k
+        }) {
+            Err(NodeError::Bus(BusError::PublisherGone { .. })) => Ok(None),
+            r => r,
+        }
+    }
+
+    fn measurement(&mut self, node: &mut Node, k: u64) -> Result<(), NodeError> {
+        if self.m.seq < k {
+            self.m = next_measurement(node, &self.meas, 0, k, self.plant_timeout)?;
+        }
+        Ok(())
+    }
+
+    /// Steps the controller and publishes; `deadline_ns` counts real-time misses.
+    fn step_and_publish(
+        &mut self,
+        node: &mut Node,
+        deadline_ns: Option<u64>,
+    ) -> Result<(), BusError> {
+        let t = monotonic_ns();
+        let c = self.ctrl.step(&self.m, &self.refs, self.dt_s);
+        let mut st = self.ctrl.status();
+        let end = monotonic_ns();
+        st.loop_time_ns = end - t;
+        if let Some(d) = deadline_ns {
+            if end > d {
+                self.misses += 1;
+            }
+            st.deadline_misses = self.misses;
+        }
+        self.cmd_pub.publish(&c)?;
+        self.status_pub.publish(&st)?;
+        self.steps += 1;
+        node.heart.beat(self.m.sim_time_ns)
+    }
+
+    fn lose_guidance(&mut self, node: &Node, k: u64) {
+        self.guidance_lost = true;
+        node.fault(
+            k,
+            self.m.sim_time_ns,
+            fault_code::GUIDANCE_LOST,
+            "guidance lost; holding the last references",
+        );
+    }
+}
+
+impl Step for ControllerNode {
+    fn lockstep_ticks(&self) -> Range<u64> {
+        self.next..self.ticks
+    }
+
+    fn lockstep(&mut self, node: &mut Node, i: u64) -> Result<Flow, NodeError> {
+        // A reference or measurement newer than `i` already answered this tick.
+        if i < self.next {
+            return Ok(Flow::Continue);
+        }
+        let mut k = self.next;
+        if !self.guidance_lost {
+            // The reference of tick k exists only after measurement k, so waking on the
+            // reference alone gives one wake-up per tick; the measurement is queued.
+            let mut r = self.wait_ref(node, k)?;
+            if r.is_none() {
+                // Late guidance or late plant? Only a guidance that stays silent once
+                // measurement k is in is lost.
+                self.measurement(node, k)?;
+                r = self.wait_ref(node, k)?;
+            }
+            match r {
+                Some(r) => {
+                    self.refs = r;
+                    k = r.source_seq;
+                }
+                None => self.lose_guidance(node, k),
+            }
+        }
+        // The measurements' wake-ups are left pending on purpose: the reference is what
+        // this loop blocks on, and a listener already notified costs the plant's notifier
+        // no system call. A later wait on measurements just wakes once early.
+        self.measurement(node, k)?;
+        self.step_and_publish(node, None)?;
+        self.next = self.m.seq + 1;
+        Ok(Flow::Continue)
+    }
+
+    fn cadence(&self) -> Cadence {
+        // The plant's tick k is published at epoch + k * period; run half a period later so
+        // the measurement and the guidance's reference (a quarter period after the tick)
+        // are both in.
+        Cadence {
+            name: "controller",
+            rate_hz: self.bus_hz,
+            first: self.m.seq,
+            end: self.ticks,
+            epoch_ns: self.epoch_ns,
+            phase_ns: self.bus_ns / 2,
+        }
+    }
+
+    fn realtime(&mut self, node: &mut Node, t: Tick) -> Result<Flow, NodeError> {
+        let now = t.now_ns;
+        if let Some(x) = self.meas.latest()? {
+            self.meas.drain_events()?;
+            self.m = x;
+            self.plant.fresh(now);
+        }
+        if let Some(r) = self.refs_sub.latest()? {
+            self.refs_sub.drain_events()?;
+            self.guidance.fresh(now);
+            if self.guidance_lost {
+                self.pending_ref = Some(r);
+            } else {
+                self.refs = r;
+                self.have_ref = true;
+            }
+        }
+        if self.guidance.check_recovery(now) == Transition::Recovered {
+            self.guidance_lost = false;
+            if let Some(r) = self.pending_ref.take() {
+                self.refs = r;
+            }
+            node.fault(
+                t.j,
+                self.m.sim_time_ns,
+                fault_code::GUIDANCE_RECOVERED,
+                &format!(
+                    "guidance recovered: on time for {} periods; its references apply again",
+                    node.scn.failsafe.recover_periods
+                ),
+            );
+        }
+        let allowed = u64::from(node.scn.failsafe.deadline_periods) * self.bus_ns;
+        check_plant(
+            &self.meas,
+            self.plant.silent_ns(now) > allowed,
+            &mut self.plant_late,
+            t.j,
+            node.scn.failsafe.deadline_periods,
+        )?;
+        if self.guidance.check_loss(now) == Transition::Lost {
+            self.lose_guidance(node, t.j);
+        }
+        if !self.have_ref && !self.guidance_lost {
+            // Nothing to track yet (first period); the plant holds trim meanwhile.
+            return Ok(Flow::Continue);
+        }
+        self.step_and_publish(node, Some(t.deadline_ns + self.bus_ns))?;
+        Ok(Flow::Continue)
+    }
+}
+
+/// Runs the controller node.
 pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
-    let scn = args.scenario()?;
-    super::apply_affinity(role::CONTROLLER, &scn, &args.prefix);
+    let mut node = Node::open(role::CONTROLLER, args)?;
+    let scn = node.scn.clone();
     let s = setup_plant(&scn).map_err(NodeError::Setup)?;
-    let mut ctrl = controller::control::build_controller(&scn.controller, s.plant.plant())
+    let ctrl = controller::registry::build_controller(&scn.controller, s.plant.plant())
         .map_err(|e| NodeError::Setup(e.to_string()))?;
-    let dt_s = s.plant.bus_period_ns() as f64 * 1e-9;
-    let bus_ns = s.plant.bus_period_ns();
-    let bus = Bus::new("ghv-controller", &args.prefix)?;
-    super::cleanup(&bus);
     // The command publisher first: a second controller must be refused before it does
     // anything else.
-    let cmd_pub = bus.publisher::<SurfaceCommand>()?;
-    let status_pub = bus.publisher::<ControllerStatus>()?;
-    let meas_sub = bus.subscriber::<Measurement>()?;
-    let ref_sub = bus.subscriber::<InnerLoopRef>()?;
-    let mut heart = Heart::new(&bus, role::CONTROLLER)?;
-    heart.set_state(hb_state::RUNNING, 0)?;
+    let cmd_pub = node.bus.publisher::<SurfaceCommand>()?;
+    let status_pub = node.bus.publisher::<ControllerStatus>()?;
+    let meas = node.bus.subscriber::<Measurement>()?;
+    let refs_sub = node.bus.subscriber::<InnerLoopRef>()?;
+    node.ready()?;
     tracing::info!(
         "ready: controller {}, {:?}, prefix {}",
         ctrl.name(),
         scn.mode,
         args.prefix
     );
-    let ticks = scn.ticks();
-    let lockstep_timeout = Duration::from_millis(scn.failsafe.lockstep_timeout_ms);
     // The plant is the clock: wait for its first tick for as long as the start may take.
-    let first = wait_sample(&meas_sub, &mut heart, 0, args.start_timeout(), |_| true)?.ok_or_else(
-        || NodeError::StartTimeout {
-            secs: args.start_timeout_s,
-            what: "the plant's first measurement".to_string(),
-        },
-    )?;
-    let mut refs = InnerLoopRef::default();
-    let mut guidance_ok = true;
-    let mut steps = 0u64;
-    let mut misses = 0u64;
-    let publish = |c: &SurfaceCommand, st: &ControllerStatus| -> Result<(), BusError> {
-        cmd_pub.publish(c)?;
-        status_pub.publish(st)?;
-        Ok(())
+    let first = node.wait_first(&meas)?;
+    let lockstep_timeout = Duration::from_millis(scn.failsafe.lockstep_timeout_ms);
+    let bus_ns = s.plant.bus_period_ns();
+    let watch = || {
+        Watch::new(
+            bus_ns,
+            scn.failsafe.deadline_periods,
+            scn.failsafe.recover_periods,
+            monotonic_ns(),
+        )
     };
-    match scn.mode {
-        Mode::Lockstep => {
-            let plant_timeout = lockstep_timeout * 10;
-            let mut m = first;
-            let mut k = first.seq;
-            loop {
-                if guidance_ok {
-                    // The reference of tick k exists only after measurement k, so waking on the
-                    // reference alone gives one wake-up per tick; the measurement is queued.
-                    let mut r = wait_ref(&ref_sub, &mut heart, k, lockstep_timeout)?;
-                    if r.is_none() {
-                        // Late guidance or late plant? Only a guidance that stays silent once
-                        // measurement k is in is lost.
-                        if m.seq < k {
-                            m = next_measurement(&meas_sub, &mut heart, k, plant_timeout)?;
-                        }
-                        r = wait_ref(&ref_sub, &mut heart, k, lockstep_timeout)?;
-                    }
-                    match r {
-                        Some(r) => {
-                            refs = r;
-                            k = r.source_seq;
-                        }
-                        None => {
-                            guidance_ok = false;
-                            heart.fault(
-                                k,
-                                m.sim_time_ns,
-                                FAULT_GUIDANCE_LOST,
-                                "guidance lost; holding the last references",
-                            );
-                        }
-                    }
-                }
-                if m.seq < k {
-                    m = next_measurement(&meas_sub, &mut heart, k, plant_timeout)?;
-                }
-                // The measurements' wake-ups are left pending on purpose: the reference is
-                // what this loop blocks on, and a listener already notified costs the
-                // plant's notifier no system call. A later wait on measurements just wakes
-                // once early.
-                let t = monotonic_ns();
-                let c = ctrl.step(&m, &refs, dt_s);
-                let mut st = ctrl.status();
-                st.loop_time_ns = monotonic_ns() - t;
-                publish(&c, &st)?;
-                steps += 1;
-                heart.beat(m.sim_time_ns)?;
-                if m.seq + 1 >= ticks {
-                    break;
-                }
-                k = m.seq + 1;
-            }
-        }
-        Mode::Realtime => {
-            super::enter_realtime(&scn);
-            // The plant's tick k is published at epoch + k * period; run half a period
-            // later so the measurement and the guidance's reference (a quarter period after
-            // the tick) are both in.
-            let epoch = first.mono_ns.saturating_sub(first.sim_time_ns);
-            let allowed = u64::from(scn.failsafe.deadline_periods) * bus_ns;
-            let mut stats =
-                LoopStats::new("controller", f64::from(scn.rates.bus_hz), ticks as usize);
-            let mut m = first;
-            let mut last_meas_ns = monotonic_ns();
-            let mut plant_late = false;
-            let mut last_ref_ns = last_meas_ns;
-            let mut have_ref = false;
-            let mut recovery = super::Recovery::new(scn.failsafe.recover_periods);
-            let k0 = first.seq;
-            for k in k0..ticks {
-                if super::stop_requested() {
-                    return Err(NodeError::Interrupted);
-                }
-                let deadline = epoch + k * bus_ns + bus_ns / 2;
-                rt::sleep_until_ns(deadline);
-                let now = monotonic_ns();
-                stats.woke(deadline, now);
-                if let Some(x) = meas_sub.latest()? {
-                    meas_sub.drain_events()?;
-                    m = x;
-                    last_meas_ns = now;
-                }
-                if let Some(r) = ref_sub.latest()? {
-                    ref_sub.drain_events()?;
-                    last_ref_ns = now;
-                    if guidance_ok {
-                        refs = r;
-                        have_ref = true;
-                    } else if recovery.on_time(true) {
-                        guidance_ok = true;
-                        refs = r;
-                        heart.fault(
-                            k,
-                            m.sim_time_ns,
-                            super::FAULT_GUIDANCE_RECOVERED,
-                            &format!(
-                                "guidance recovered: on time for {} periods; its references apply again",
-                                scn.failsafe.recover_periods
-                            ),
-                        );
-                    }
-                } else if !guidance_ok {
-                    recovery.on_time(false);
-                }
-                check_plant(
-                    &meas_sub,
-                    now.saturating_sub(last_meas_ns) > allowed,
-                    &mut plant_late,
-                    k,
-                    scn.failsafe.deadline_periods,
-                )?;
-                if guidance_ok && now.saturating_sub(last_ref_ns) > allowed {
-                    guidance_ok = false;
-                    recovery = super::Recovery::new(scn.failsafe.recover_periods);
-                    heart.fault(
-                        k,
-                        m.sim_time_ns,
-                        FAULT_GUIDANCE_LOST,
-                        "guidance lost; holding the last references",
-                    );
-                }
-                if !have_ref && guidance_ok {
-                    // Nothing to track yet (first period); the plant holds trim meanwhile.
-                    stats.finished(deadline + bus_ns, monotonic_ns());
-                    continue;
-                }
-                let t = monotonic_ns();
-                let c = ctrl.step(&m, &refs, dt_s);
-                let mut st = ctrl.status();
-                let end = monotonic_ns();
-                st.loop_time_ns = end - t;
-                if end > deadline + bus_ns {
-                    misses += 1;
-                }
-                st.deadline_misses = misses;
-                publish(&c, &st)?;
-                steps += 1;
-                heart.beat(m.sim_time_ns)?;
-                stats.finished(deadline + bus_ns, monotonic_ns());
-            }
-            rt::report(args.out.as_deref(), "controller", &[stats.summary()])?;
-        }
-    }
-    let _ = heart.set_state(hb_state::STOPPING, ctrl.status().sim_time_ns);
+    let mut c = ControllerNode {
+        ctrl,
+        cmd_pub,
+        status_pub,
+        meas,
+        refs_sub,
+        dt_s: bus_ns as f64 * 1e-9,
+        bus_ns,
+        bus_hz: scn.rates.bus_hz,
+        ticks: scn.ticks(),
+        m: first,
+        refs: InnerLoopRef::default(),
+        next: first.seq,
+        lockstep_timeout,
+        plant_timeout: lockstep_timeout * 10,
+        guidance: watch(),
+        plant: watch(),
+        plant_late: false,
+        pending_ref: None,
+        have_ref: false,
+        guidance_lost: false,
+        epoch_ns: first.mono_ns.saturating_sub(first.sim_time_ns),
+        steps: 0,
+        misses: 0,
+    };
+    let out = node.run(&mut c)?;
+    node.finish(c.ctrl.status().sim_time_ns, &out)?;
     tracing::info!(
-        "done: {steps} control steps{}",
-        if guidance_ok {
-            ""
-        } else {
+        "done: {} control steps{}",
+        c.steps,
+        if c.guidance_lost {
             " (guidance was lost)"
+        } else {
+            ""
         }
     );
+    if out.interrupted {
+        return Err(NodeError::Interrupted);
+    }
     Ok(())
-}
-
-/// The reference computed from tick `k` (or later); `None` if the guidance stayed silent for
-/// `timeout` or left.
-fn wait_ref(
-    sub: &BusSubscriber<InnerLoopRef>,
-    heart: &mut Heart,
-    k: u64,
-    timeout: Duration,
-) -> Result<Option<InnerLoopRef>, NodeError> {
-    match wait_sample(sub, heart, 0, timeout, |r| r.source_seq >= k) {
-        Err(NodeError::Bus(BusError::PublisherGone { .. })) => Ok(None),
-        r => r,
-    }
-}
-
-/// Measurement `k` (or later); the plant being gone is an error the controller cannot
-/// work around.
-fn next_measurement(
-    sub: &BusSubscriber<Measurement>,
-    heart: &mut Heart,
-    k: u64,
-    timeout: Duration,
-) -> Result<Measurement, NodeError> {
-    match wait_sample(sub, heart, 0, timeout, |x| x.seq >= k) {
-        Ok(Some(x)) => Ok(x),
-        Ok(None) => Err(NodeError::PeerLost(format!(
-            "plant lost: no measurement of tick {k} for {} ms",
-            timeout.as_millis()
-        ))),
-        Err(NodeError::Bus(BusError::PublisherGone { how, .. })) => {
-            Err(NodeError::PeerLost(format!("plant {how} before tick {k}")))
-        }
-        Err(e) => Err(e),
-    }
 }

@@ -1,138 +1,55 @@
-//! `ghv-plant`: integrates the vehicle, publishes `PlantState` and `Measurement` every bus
-//! tick, applies the surface commands, supervises the controller and applies the failsafe.
+//! The plant node: integrates the vehicle, publishes `PlantState` and `Measurement` every
+//! bus tick, applies the surface commands, supervises the controller and applies the
+//! failsafe.
 //!
 //! Lockstep: publish tick k, wait (listener wake-ups) for the `SurfaceCommand` with
 //! `plant_seq == k`, advance to k+1: the same calls as [`crate::runner::run_in_process`].
 //! Realtime: a 1 kHz (configurable) integration loop on absolute deadlines that samples and
 //! holds the newest command and publishes every `integration_hz / bus_hz` steps.
 
-use super::rt::{self, LoopStats};
-use super::{
-    cleanup, wait_sample, write_output, Heart, NodeArgs, NodeError, FAULT_CONTROLLER_LOST,
-    FAULT_RECORDER_LOST,
+use crate::node::{
+    write_output, Cadence, Flow, Node, NodeArgs, NodeError, Step, Tick, Transition, Watch,
 };
 use crate::runner::{history_csv, setup_plant, PlantSetup};
-use crate::scenario::{FailsafePolicy, Mode, Scenario};
-use bus_schema::clock::monotonic_ns;
-use bus_schema::transport::RecorderGate;
-use bus_schema::{hb_state, role, Bus, BusError, BusPublisher, BusSubscriber};
+use crate::scenario::{FailsafePolicy, Mode};
+use bus_schema::{fault_code, role};
 use bus_schema::{Heartbeat, Measurement, PlantState, SurfaceCommand};
+use bus_transport::{BusError, BusPublisher, BusSubscriber, RecorderGate};
+use ghv_sys::monotonic_ns;
 use plant::eom::Input;
-use plant::sensors::Sensors;
 use plant::sim::PlantStepper;
+use std::ops::Range;
 use std::time::{Duration, Instant};
 
-struct Ports {
-    state: BusPublisher<PlantState>,
-    meas: BusPublisher<Measurement>,
+struct PlantNode {
+    s: PlantSetup,
+    state_pub: BusPublisher<PlantState>,
+    meas_pub: BusPublisher<Measurement>,
     cmd: BusSubscriber<SurfaceCommand>,
-}
-
-/// How the run ended.
-struct PlantRun {
+    gate: Option<RecorderGate>,
+    policy: FailsafePolicy,
+    timeout: Duration,
+    ticks: u64,
+    trim_u: Input,
     history: Vec<PlantState>,
+    /// Tick at which the controller was first lost.
     lost_at: Option<u64>,
-    interrupted: bool,
-    loops: Vec<rt::LoopSummary>,
+    failsafe_u: Input,
     /// Wall time spent integrating (lockstep), ns: the rest of the run is the bus.
     integrate_ns: u64,
+    /// Real time: one integration step per deadline.
+    rt: Option<Realtime>,
 }
 
-/// Runs the plant process.
-pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
-    let scn = args.scenario()?;
-    super::apply_affinity(role::PLANT, &scn, &args.prefix);
-    let mut s = setup_plant(&scn).map_err(NodeError::Setup)?;
-    let bus = Bus::new("ghv-plant", &args.prefix)?;
-    cleanup(&bus);
-    let ports = Ports {
-        state: bus.publisher::<PlantState>()?,
-        meas: bus.publisher::<Measurement>()?,
-        cmd: bus.subscriber::<SurfaceCommand>()?,
-    };
-    let mut heart = Heart::new(&bus, role::PLANT)?;
-    // Subscribed before the RUNNING heartbeat, like every other port.
-    let mut gate = if args.recorder {
-        Some(RecorderGate::new(&bus)?)
-    } else {
-        None
-    };
-    {
-        // Dropped once the run starts: nobody would drain its listener afterwards.
-        let hb_sub = bus.subscriber::<Heartbeat>()?;
-        heart.set_state(hb_state::RUNNING, 0)?;
-        tracing::info!(
-            "ready: scenario {}, {:?}, {} ticks at {} Hz (integration {} Hz), prefix {}",
-            scn.name,
-            scn.mode,
-            scn.ticks(),
-            scn.rates.bus_hz,
-            scn.rates.plant_integration_hz,
-            args.prefix
-        );
-        wait_start(&hb_sub, &mut heart, args)?;
-    }
-    tracing::info!("clock started");
-    let t0 = Instant::now();
-    let r = match scn.mode {
-        Mode::Lockstep => lockstep(&mut s, &scn, &ports, &mut heart, &mut gate)?,
-        Mode::Realtime => realtime(&mut s, &scn, &ports, &mut heart)?,
-    };
-    let wall = t0.elapsed().as_secs_f64();
-    let _ = heart.set_state(hb_state::STOPPING, s.plant.sim_time_ns());
-    if r.lost_at.is_some() {
-        // Release what a killed controller left behind so the next run starts clean.
-        cleanup(&bus);
-    }
-    let sim_s = r
-        .history
-        .last()
-        .map_or(0.0, |h| h.sim_time_ns as f64 * 1e-9);
-    tracing::info!(
-        "done: {} ticks, {:.2} s simulated in {:.3} s wall ({:.1}x real time){}",
-        r.history.len().saturating_sub(1),
-        sim_s,
-        wall,
-        sim_s / wall.max(1e-9),
-        match r.lost_at {
-            Some(k) => format!(
-                "; controller lost at tick {k}, failsafe {} engaged",
-                policy_name(scn.failsafe.policy)
-            ),
-            None => String::new(),
-        }
-    );
-    if scn.mode == Mode::Lockstep {
-        let i = r.integrate_ns as f64 * 1e-9;
-        // Where a lockstep tick goes: the plant's own integration, the rest is the bus and
-        // the peers.
-        tracing::info!(
-            "lockstep: integration {i:.3} s ({:.0} % of the wall time), bus and peers {:.3} s",
-            100.0 * i / wall.max(1e-9),
-            (wall - i).max(0.0)
-        );
-    }
-    if let Some(dir) = &args.out {
-        let p = write_output(dir, "history.csv", &history_csv(&r.history))?;
-        tracing::info!("history: {}", p.display());
-        if scn.mode == Mode::Realtime {
-            rt::report(Some(dir), "plant", &r.loops)?;
-        }
-    } else if scn.mode == Mode::Realtime {
-        rt::report(None, "plant", &r.loops)?;
-    }
-    if r.history
-        .iter()
-        .any(|h| h.state_vector().iter().any(|v| !v.is_finite()))
-    {
-        return Err(NodeError::PeerLost(
-            "the plant state became non-finite".to_string(),
-        ));
-    }
-    if r.interrupted {
-        return Err(NodeError::Interrupted);
-    }
-    Ok(())
+/// The real-time loop's state: a stepper at the integration rate, the held command and
+/// the controller's supervision.
+struct Realtime {
+    st: PlantStepper,
+    rate_hz: u32,
+    substeps: u64,
+    held: Input,
+    controller: Watch,
+    in_failsafe: bool,
 }
 
 fn policy_name(p: FailsafePolicy) -> &'static str {
@@ -140,37 +57,6 @@ fn policy_name(p: FailsafePolicy) -> &'static str {
         FailsafePolicy::HoldTrim => "hold-trim",
         FailsafePolicy::HoldLast => "hold-last",
     }
-}
-
-/// Waits until the controller and the guidance (and with `--wait-start` the supervisor)
-/// advertise RUNNING.
-fn wait_start(
-    hb: &BusSubscriber<Heartbeat>,
-    heart: &mut Heart,
-    args: &NodeArgs,
-) -> Result<(), NodeError> {
-    let mut need = vec![role::CONTROLLER, role::GUIDANCE];
-    if args.wait_start {
-        need.push(role::SUPERVISOR);
-    }
-    let timeout = args.start_timeout();
-    let end = Instant::now() + timeout;
-    while !need.is_empty() {
-        let left = end.saturating_duration_since(Instant::now());
-        match wait_sample(hb, heart, 0, left, |h| {
-            h.state == hb_state::RUNNING && need.contains(&h.role)
-        })? {
-            Some(h) => need.retain(|&r| r != h.role),
-            None => {
-                let missing: Vec<_> = need.iter().map(|&r| bus_schema::role::name(r)).collect();
-                return Err(NodeError::StartTimeout {
-                    secs: timeout.as_secs_f64(),
-                    what: missing.join(", "),
-                });
-            }
-        }
-    }
-    Ok(())
 }
 
 fn input_of(c: &SurfaceCommand) -> Input {
@@ -182,195 +68,300 @@ fn input_of(c: &SurfaceCommand) -> Input {
     ]
 }
 
-fn publish_tick(ports: &Ports, sensors: &mut Sensors, truth: &PlantState) -> Result<(), BusError> {
-    // Measurement first: it is what the peers wait for.
-    ports.meas.publish(&sensors.measure(truth))?;
-    ports.state.publish(truth)?;
-    Ok(())
-}
+impl PlantNode {
+    fn publish_tick(&mut self, truth: &PlantState) -> Result<(), BusError> {
+        // Measurement first: it is what the peers wait for.
+        self.meas_pub.publish(&self.s.sensors.measure(truth))?;
+        self.state_pub.publish(truth)?;
+        Ok(())
+    }
 
-fn lockstep(
-    s: &mut PlantSetup,
-    scn: &Scenario,
-    ports: &Ports,
-    heart: &mut Heart,
-    gate: &mut Option<RecorderGate>,
-) -> Result<PlantRun, NodeError> {
-    let ticks = scn.ticks();
-    let trim_u = *s.plant.applied();
-    let timeout = Duration::from_millis(scn.failsafe.lockstep_timeout_ms);
-    let mut history = Vec::with_capacity(ticks as usize + 1);
-    let mut lost_at = None;
-    let mut failsafe_u = trim_u;
-    let mut interrupted = false;
-    let mut integrate_ns = 0u64;
-    for _ in 0..ticks {
-        if super::stop_requested() {
-            interrupted = true;
-            break;
+    fn failsafe_input(&self, held: &Input) -> Input {
+        match self.policy {
+            FailsafePolicy::HoldTrim => self.trim_u,
+            FailsafePolicy::HoldLast => *held,
         }
-        let truth = s.plant.truth();
-        let k = truth.seq;
-        if let Some(g) = gate.as_mut() {
-            if !g.wait_room(k, timeout)? {
-                heart.fault(
-                    k,
+    }
+
+    /// Lockstep: the recorder must keep up, or it is declared lost and the run goes on
+    /// unrecorded.
+    fn wait_for_recorder(&mut self, node: &Node, truth: &PlantState) -> Result<(), BusError> {
+        if let Some(g) = self.gate.as_mut() {
+            if !g.wait_room(truth.seq, self.timeout)? {
+                node.fault(
+                    truth.seq,
                     truth.sim_time_ns,
-                    FAULT_RECORDER_LOST,
+                    fault_code::RECORDER_LOST,
                     "recorder stopped acknowledging; running on unrecorded",
                 );
-                *gate = None;
+                self.gate = None;
             }
         }
-        publish_tick(ports, &mut s.sensors, &truth)?;
-        history.push(truth);
-        heart.beat(truth.sim_time_ns)?;
-        if lost_at.is_none() {
-            let why = match wait_sample(&ports.cmd, heart, truth.sim_time_ns, timeout, |c| {
+        Ok(())
+    }
+
+    /// The final state has no command to answer; telemetry only (for the recorder).
+    fn publish_last(&mut self) -> Result<(), BusError> {
+        let last = match &self.rt {
+            Some(r) => {
+                let mut l = r.st.truth();
+                l.seq = r.st.seq() / r.substeps;
+                l
+            }
+            None => self.s.plant.truth(),
+        };
+        self.state_pub.publish(&last)?;
+        self.history.push(last);
+        Ok(())
+    }
+}
+
+impl Step for PlantNode {
+    fn lockstep_ticks(&self) -> Range<u64> {
+        0..self.ticks
+    }
+
+    fn lockstep(&mut self, node: &mut Node, _k: u64) -> Result<Flow, NodeError> {
+        let truth = self.s.plant.truth();
+        let k = truth.seq;
+        self.wait_for_recorder(node, &truth)?;
+        self.publish_tick(&truth)?;
+        self.history.push(truth);
+        node.heart.beat(truth.sim_time_ns)?;
+        if self.lost_at.is_none() {
+            let why = match node.wait(&self.cmd, truth.sim_time_ns, self.timeout, |c| {
                 c.plant_seq == k
             }) {
                 Ok(Some(c)) => {
                     let t = monotonic_ns();
-                    s.plant.advance(&c);
-                    integrate_ns += monotonic_ns() - t;
-                    continue;
+                    self.s.plant.advance(&c);
+                    self.integrate_ns += monotonic_ns() - t;
+                    return Ok(Flow::Continue);
                 }
-                Ok(None) => format!("no cmd in {} ms", timeout.as_millis()),
+                Ok(None) => format!("no cmd in {} ms", self.timeout.as_millis()),
                 Err(NodeError::Bus(BusError::PublisherGone { how, .. })) => how.to_string(),
-                Err(NodeError::Interrupted) => {
-                    interrupted = true;
-                    break;
-                }
                 Err(e) => return Err(e),
             };
-            failsafe_u = match scn.failsafe.policy {
-                FailsafePolicy::HoldTrim => trim_u,
-                FailsafePolicy::HoldLast => *s.plant.applied(),
-            };
-            lost_at = Some(k);
-            heart.fault(
+            self.failsafe_u = self.failsafe_input(self.s.plant.applied());
+            self.lost_at = Some(k);
+            node.fault(
                 k,
                 truth.sim_time_ns,
-                FAULT_CONTROLLER_LOST,
-                &format!(
-                    "controller lost: {why}; {}",
-                    policy_name(scn.failsafe.policy)
-                ),
+                fault_code::CONTROLLER_LOST,
+                &format!("controller lost: {why}; {}", policy_name(self.policy)),
             );
         }
-        s.plant.advance_input(&failsafe_u);
+        let u = self.failsafe_u;
+        self.s.plant.advance_input(&u);
+        Ok(Flow::Continue)
     }
-    let last = s.plant.truth();
-    // The final state has no command to answer; telemetry only (for the recorder).
-    ports.state.publish(&last)?;
-    history.push(last);
-    Ok(PlantRun {
-        history,
-        lost_at,
-        interrupted,
-        loops: Vec::new(),
-        integrate_ns,
-    })
-}
 
-fn realtime(
-    s: &mut PlantSetup,
-    scn: &Scenario,
-    ports: &Ports,
-    heart: &mut Heart,
-) -> Result<PlantRun, NodeError> {
-    super::enter_realtime(scn);
-    let ticks = scn.ticks();
-    let ihz = scn.rates.plant_integration_hz;
-    let substeps = u64::from(ihz / scn.rates.bus_hz);
-    let trim_u = *s.plant.applied();
-    // One integration step per wall deadline: a stepper whose "bus" is the integration rate
-    // runs exactly the same RK4 steps as the lockstep one, one at a time.
-    let mut st = PlantStepper::new(s.plant.plant().clone(), *s.plant.state(), trim_u, ihz, ihz)
-        .map_err(|e| NodeError::Setup(e.to_string()))?;
-    let step_ns = 1_000_000_000 / u64::from(ihz);
-    let bus_ns = 1_000_000_000 / u64::from(scn.rates.bus_hz);
-    let allowed_ns = u64::from(scn.failsafe.deadline_periods) * bus_ns;
-    let steps = ticks * substeps;
-    let mut stats = LoopStats::new("plant integration", f64::from(ihz), steps as usize);
-    let mut history = Vec::with_capacity(ticks as usize + 1);
-    let mut held = trim_u;
-    let mut failsafe_u = trim_u;
-    let mut lost_at = None;
-    let mut in_failsafe = false;
-    let mut recovery = super::Recovery::new(scn.failsafe.recover_periods);
-    let mut interrupted = false;
-    // A little in the future so tick 0 is on time too.
-    let epoch = monotonic_ns() + 2_000_000;
-    let mut last_cmd_ns = epoch;
-    for j in 0..steps {
-        if super::stop_requested() {
-            interrupted = true;
-            break;
+    fn cadence(&self) -> Cadence {
+        let r = self.rt.as_ref().expect("real-time state");
+        Cadence {
+            name: "plant integration",
+            rate_hz: r.rate_hz,
+            first: 0,
+            end: self.ticks * r.substeps,
+            // A little in the future so tick 0 is on time too.
+            epoch_ns: monotonic_ns() + 2_000_000,
+            phase_ns: 0,
         }
-        let deadline = epoch + j * step_ns;
-        rt::sleep_until_ns(deadline);
-        let now = monotonic_ns();
-        stats.woke(deadline, now);
-        let k = j / substeps;
-        if j % substeps == 0 {
-            let mut truth = st.truth();
+    }
+
+    fn realtime(&mut self, node: &mut Node, t: Tick) -> Result<Flow, NodeError> {
+        let now = t.now_ns;
+        let (substeps, tick_start) = {
+            let r = self.rt.as_ref().expect("real-time state");
+            (r.substeps, t.j.is_multiple_of(r.substeps))
+        };
+        let k = t.j / substeps;
+        if tick_start {
+            let mut truth = self.rt.as_ref().expect("real-time state").st.truth();
             truth.seq = k;
-            publish_tick(ports, &mut s.sensors, &truth)?;
-            history.push(truth);
-            heart.beat(truth.sim_time_ns)?;
+            self.publish_tick(&truth)?;
+            self.history.push(truth);
+            node.heart.beat(truth.sim_time_ns)?;
         }
-        if let Some(c) = ports.cmd.latest()? {
-            ports.cmd.drain_events()?;
-            held = input_of(&c);
-            last_cmd_ns = now;
+        let r = self.rt.as_mut().expect("real-time state");
+        if let Some(c) = self.cmd.latest()? {
+            self.cmd.drain_events()?;
+            r.held = input_of(&c);
+            r.controller.fresh(now);
         }
-        if in_failsafe
-            && j % substeps == 0
-            && recovery.on_time(now.saturating_sub(last_cmd_ns) <= bus_ns)
-        {
-            in_failsafe = false;
-            heart.fault(
+        let sim_ns = r.st.sim_time_ns();
+        if tick_start && r.controller.check_recovery(now) == Transition::Recovered {
+            r.in_failsafe = false;
+            node.fault(
                 k,
-                st.sim_time_ns(),
-                super::FAULT_CONTROLLER_RECOVERED,
+                sim_ns,
+                fault_code::CONTROLLER_RECOVERED,
                 &format!(
                     "controller recovered: on time for {} periods; its commands apply again",
-                    scn.failsafe.recover_periods
+                    node.scn.failsafe.recover_periods
                 ),
             );
         }
-        if !in_failsafe && now.saturating_sub(last_cmd_ns) > allowed_ns {
-            in_failsafe = true;
-            recovery = super::Recovery::new(scn.failsafe.recover_periods);
-            failsafe_u = match scn.failsafe.policy {
-                FailsafePolicy::HoldTrim => trim_u,
+        if r.controller.check_loss(now) == Transition::Lost {
+            r.in_failsafe = true;
+            let held = r.held;
+            self.failsafe_u = match self.policy {
+                FailsafePolicy::HoldTrim => self.trim_u,
                 FailsafePolicy::HoldLast => held,
             };
-            lost_at.get_or_insert(k);
-            heart.fault(
+            self.lost_at.get_or_insert(k);
+            node.fault(
                 k,
-                st.sim_time_ns(),
-                FAULT_CONTROLLER_LOST,
+                sim_ns,
+                fault_code::CONTROLLER_LOST,
                 &format!(
                     "controller lost ({} periods): {}",
-                    scn.failsafe.deadline_periods,
-                    policy_name(scn.failsafe.policy)
+                    node.scn.failsafe.deadline_periods,
+                    policy_name(self.policy)
                 ),
             );
         }
-        st.advance_input(if in_failsafe { &failsafe_u } else { &held });
-        stats.finished(deadline + step_ns, monotonic_ns());
+        let r = self.rt.as_mut().expect("real-time state");
+        let u = if r.in_failsafe {
+            self.failsafe_u
+        } else {
+            r.held
+        };
+        r.st.advance_input(&u);
+        Ok(Flow::Continue)
     }
-    let mut last = st.truth();
-    last.seq = st.seq() / substeps;
-    ports.state.publish(&last)?;
-    history.push(last);
-    Ok(PlantRun {
-        history,
-        lost_at,
-        interrupted,
-        loops: vec![stats.summary()],
+}
+
+/// Runs the plant node.
+pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
+    let mut node = Node::open(role::PLANT, args)?;
+    let scn = node.scn.clone();
+    let s = setup_plant(&scn).map_err(NodeError::Setup)?;
+    let state_pub = node.bus.publisher::<PlantState>()?;
+    let meas_pub = node.bus.publisher::<Measurement>()?;
+    let cmd = node.bus.subscriber::<SurfaceCommand>()?;
+    // Subscribed before the RUNNING heartbeat, like every other port.
+    let gate = if args.recorder {
+        Some(RecorderGate::new(&node.bus)?)
+    } else {
+        None
+    };
+    {
+        // Dropped once the run starts: nobody would drain its listener afterwards.
+        let hb_sub = node.bus.subscriber::<Heartbeat>()?;
+        node.ready()?;
+        tracing::info!(
+            "ready: scenario {}, {:?}, {} ticks at {} Hz (integration {} Hz), prefix {}",
+            scn.name,
+            scn.mode,
+            scn.ticks(),
+            scn.rates.bus_hz,
+            scn.rates.plant_integration_hz,
+            args.prefix
+        );
+        let mut need = vec![role::CONTROLLER, role::GUIDANCE];
+        if args.wait_start {
+            need.push(role::SUPERVISOR);
+        }
+        node.wait_roles(&hb_sub, need)?;
+    }
+    tracing::info!("clock started");
+    let trim_u = *s.plant.applied();
+    let ihz = scn.rates.plant_integration_hz;
+    let rt = match scn.mode {
+        Mode::Lockstep => None,
+        // One integration step per wall deadline: a stepper whose "bus" is the integration
+        // rate runs exactly the same RK4 steps as the lockstep one, one at a time.
+        Mode::Realtime => Some(Realtime {
+            st: PlantStepper::new(s.plant.plant().clone(), *s.plant.state(), trim_u, ihz, ihz)
+                .map_err(|e| NodeError::Setup(e.to_string()))?,
+            rate_hz: ihz,
+            substeps: u64::from(ihz / scn.rates.bus_hz),
+            held: trim_u,
+            controller: Watch::new(
+                s.plant.bus_period_ns(),
+                scn.failsafe.deadline_periods,
+                scn.failsafe.recover_periods,
+                // Counted from the first deadline, 2 ms after the epoch is taken.
+                monotonic_ns() + 2_000_000,
+            ),
+            in_failsafe: false,
+        }),
+    };
+    let mut p = PlantNode {
+        history: Vec::with_capacity(scn.ticks() as usize + 1),
+        s,
+        state_pub,
+        meas_pub,
+        cmd,
+        gate,
+        policy: scn.failsafe.policy,
+        timeout: Duration::from_millis(scn.failsafe.lockstep_timeout_ms),
+        ticks: scn.ticks(),
+        trim_u,
+        lost_at: None,
+        failsafe_u: trim_u,
         integrate_ns: 0,
-    })
+        rt,
+    };
+    let t0 = Instant::now();
+    let out = node.run(&mut p)?;
+    p.publish_last()?;
+    let wall = t0.elapsed().as_secs_f64();
+    let sim_ns = p.history.last().map_or(0, |h| h.sim_time_ns);
+    // STOPPING right after the last tick: the launcher times the flight by it.
+    node.finish(sim_ns, &out)?;
+    if p.lost_at.is_some() {
+        // Release what a killed controller left behind so the next run starts clean.
+        crate::node::cleanup(&node.bus);
+    }
+    summarize(&p, &node, wall);
+    if let Some(dir) = &args.out {
+        let path = write_output(dir, "history.csv", &history_csv(&p.history))?;
+        tracing::info!("history: {}", path.display());
+    }
+    if p.history
+        .iter()
+        .any(|h| h.state_vector().iter().any(|v| !v.is_finite()))
+    {
+        return Err(NodeError::PeerLost(
+            "the plant state became non-finite".to_string(),
+        ));
+    }
+    if out.interrupted {
+        return Err(NodeError::Interrupted);
+    }
+    Ok(())
+}
+
+/// The end-of-run lines: ticks, speed, the failsafe and where a lockstep tick went.
+fn summarize(p: &PlantNode, node: &Node, wall: f64) {
+    let sim_s = p
+        .history
+        .last()
+        .map_or(0.0, |h| h.sim_time_ns as f64 * 1e-9);
+    tracing::info!(
+        "done: {} ticks, {:.2} s simulated in {:.3} s wall ({:.1}x real time){}",
+        p.history.len().saturating_sub(1),
+        sim_s,
+        wall,
+        sim_s / wall.max(1e-9),
+        match p.lost_at {
+            Some(k) => format!(
+                "; controller lost at tick {k}, failsafe {} engaged",
+                policy_name(p.policy)
+            ),
+            None => String::new(),
+        }
+    );
+    if node.scn.mode == Mode::Lockstep {
+        let i = p.integrate_ns as f64 * 1e-9;
+        // Where a lockstep tick goes: the plant's own integration, the rest is the bus and
+        // the peers.
+        tracing::info!(
+            "lockstep: integration {i:.3} s ({:.0} % of the wall time), bus and peers {:.3} s",
+            100.0 * i / wall.max(1e-9),
+            (wall - i).max(0.0)
+        );
+    }
 }

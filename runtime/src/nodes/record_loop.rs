@@ -2,15 +2,15 @@
 //! wake on any of them (iceoryx2 WaitSet), drain everything into the MCAP file, count any
 //! sample lost to a full queue (sequence gaps), and finalize on request.
 
-use crate::foxglove::Level;
-use crate::writer::{McapRecorder, RecordError, RecorderConfig};
-use bus_schema::iceoryx2::prelude::*;
 use bus_schema::services::RECORDER_POLL;
-use bus_schema::transport::{Bus, BusError, BusSubscriber, PolledSubscriber, RECORDER_BUFFER};
 use bus_schema::{
     severity, BusPayload, ControllerStatus, Fault, GuidanceCommand, Heartbeat, InnerLoopRef,
     LogLine, Measurement, PlantState, RecorderProgress, SurfaceCommand,
 };
+use bus_transport::iceoryx2::prelude::*;
+use bus_transport::{Bus, BusError, BusSubscriber, PolledSubscriber, RECORDER_BUFFER};
+use recorder::foxglove::Level;
+use recorder::writer::{McapRecorder, RecordError, RecorderConfig};
 use std::cell::Cell;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -81,7 +81,7 @@ impl<T: BusPayload> Tap<T> {
         }
     }
 
-    fn listener(&self) -> Option<&bus_schema::iceoryx2::port::listener::Listener<ipc::Service>> {
+    fn listener(&self) -> Option<&bus_transport::iceoryx2::port::listener::Listener<ipc::Service>> {
         match &self.port {
             Port::Woken(s) => Some(s.listener()),
             Port::Polled(_) => None,
@@ -295,12 +295,4 @@ pub fn record(
     let _ = beat(bus_schema::hb_state::STOPPING);
     let counts = rec.finish()?;
     Ok(RecordSummary { counts, missed })
-}
-
-/// A flag set by SIGINT or SIGTERM, so the loop can finalize the file before exiting.
-pub fn stop_on_signals() -> std::io::Result<std::sync::Arc<AtomicBool>> {
-    let flag = std::sync::Arc::new(AtomicBool::new(false));
-    signal_hook::flag::register(signal_hook::consts::SIGINT, flag.clone())?;
-    signal_hook::flag::register(signal_hook::consts::SIGTERM, flag.clone())?;
-    Ok(flag)
 }

@@ -1,47 +1,45 @@
-//! The recorder process (`ghv-recorder`, or `ghv node recorder` as the launcher starts it):
-//! every bus topic under `--prefix` to an MCAP file that Foxglove opens, finalized on
-//! SIGINT/SIGTERM (see the `recorder` crate).
+//! The recorder node (`ghv-node recorder`): every bus topic under `--prefix` to an MCAP
+//! file that Foxglove opens, finalized on SIGINT/SIGTERM. The bus loop is
+//! [`record_loop`](super::record_loop); the MCAP writing is the `recorder` crate's.
 
-use clap::Parser;
-use recorder::{node, RecorderConfig};
-use std::ffi::OsString;
+use super::record_loop;
+use recorder::RecorderConfig;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// Records every bus topic to MCAP until SIGINT or SIGTERM.
-#[derive(Parser)]
-#[command(version)]
-struct Args {
+#[derive(Debug, Clone, clap::Args)]
+pub struct RecorderArgs {
     /// Scenario file (checked; its mode and `[cpu]` section place the process).
     #[arg(long)]
-    config: Option<PathBuf>,
+    pub config: Option<PathBuf>,
     /// Override the scenario's mode (lockstep | realtime).
     #[arg(long)]
-    mode: Option<crate::scenario::Mode>,
+    pub mode: Option<crate::scenario::Mode>,
     /// iceoryx2 service-name prefix of the run to record.
     #[arg(long, default_value = bus_schema::services::DEFAULT_PREFIX)]
-    prefix: String,
+    pub prefix: String,
     /// Output MCAP file.
     #[arg(long, default_value = "runs/latest/run.mcap")]
-    out: PathBuf,
+    pub out: PathBuf,
     /// Latitude of the north/east origin for the Map panel, deg.
     #[arg(long, default_value_t = RecorderConfig::default().origin_deg.0, allow_negative_numbers = true)]
-    origin_lat_deg: f64,
+    pub origin_lat_deg: f64,
     /// Longitude of the north/east origin for the Map panel, deg.
     #[arg(long, default_value_t = RecorderConfig::default().origin_deg.1, allow_negative_numbers = true)]
-    origin_lon_deg: f64,
+    pub origin_lon_deg: f64,
 }
 
-/// The recorder's `main`, on the given command line (the first item is the program name).
-pub fn main_from(argv: impl IntoIterator<Item = OsString>) -> ExitCode {
-    let a = Args::try_parse_from(argv).unwrap_or_else(|e| e.exit());
+/// The recorder's `main`.
+pub fn main(a: &RecorderArgs) -> ExitCode {
+    crate::node::init_tracing();
     let fail = |m: String| {
         eprintln!("error: {m}");
         ExitCode::FAILURE
     };
     // The scenario (checked, and for its CPU placement; the embedded one without --config).
     match crate::scenario::Scenario::resolve(a.config.as_deref(), a.mode, None) {
-        Ok(s) => super::apply_affinity(bus_schema::role::RECORDER, &s, &a.prefix),
+        Ok(s) => crate::node::apply_affinity(bus_schema::role::RECORDER, &s, &a.prefix),
         Err(e) => return fail(e),
     }
     if !(a.origin_lat_deg.abs() < 89.0 && a.origin_lon_deg.abs() <= 180.0) {
@@ -55,11 +53,10 @@ pub fn main_from(argv: impl IntoIterator<Item = OsString>) -> ExitCode {
             return fail(format!("{}: {e}", d.display()));
         }
     }
-    let stop = match node::stop_on_signals() {
-        Ok(s) => s,
-        Err(e) => return fail(format!("installing signal handlers: {e}")),
-    };
-    let bus = match bus_schema::Bus::new("ghv-recorder", &a.prefix) {
+    if let Err(e) = ghv_sys::install_stop_signals() {
+        return fail(format!("installing signal handlers: {e}"));
+    }
+    let bus = match bus_transport::Bus::new("ghv-recorder", &a.prefix) {
         Ok(b) => b,
         Err(e) => return fail(e.to_string()),
     };
@@ -74,12 +71,12 @@ pub fn main_from(argv: impl IntoIterator<Item = OsString>) -> ExitCode {
         a.out.display()
     );
     let t0 = std::time::Instant::now();
-    match node::record(&bus, &a.out, cfg, &stop) {
+    match record_loop::record(&bus, &a.out, cfg, ghv_sys::stop_flag()) {
         Ok(s) => {
             let total: u64 = s.counts.values().sum();
             let missed: u64 = s.missed.values().sum();
             let wall = t0.elapsed().as_secs_f64();
-            let cpu = cpu_seconds();
+            let cpu = ghv_sys::cpu_seconds();
             let bytes = std::fs::metadata(&a.out).map(|m| m.len()).unwrap_or(0);
             eprintln!(
                 "recorder: cpu {cpu:.3} s over {wall:.3} s wall ({:.1} % of one core), {bytes} bytes",
@@ -103,15 +100,4 @@ pub fn main_from(argv: impl IntoIterator<Item = OsString>) -> ExitCode {
         }
         Err(e) => fail(e.to_string()),
     }
-}
-
-/// User + system CPU time of this process, s.
-fn cpu_seconds() -> f64 {
-    // SAFETY: getrusage only writes into the struct we pass.
-    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
-    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
-        return f64::NAN;
-    }
-    let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
-    t(u.ru_utime) + t(u.ru_stime)
 }

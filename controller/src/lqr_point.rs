@@ -1,0 +1,182 @@
+//! The LQR point controller: full-state LQR about one trim point, the runtime's baseline.
+
+use crate::law::{limit_command, measured_state, Controller, DESIGN_STATES};
+use crate::registry::ControlError;
+use bus_schema::{ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
+use nalgebra::{DMatrix, SMatrix};
+use plant::eom::{Input, State};
+use plant::vehicle::Limits;
+use plant::Plant;
+
+/// Bryson weights of the LQR baseline: the largest acceptable deviation of each design
+/// state and input.
+#[derive(Debug, Clone, Copy)]
+pub struct LqrWeights {
+    /// Per design state, same order as [`DESIGN_STATES`].
+    pub state_max: [f64; 9],
+    /// Per input `[aileron_deg, elevator_deg, rudder_deg, equivalence_ratio]`.
+    pub input_max: [f64; 4],
+}
+
+impl Default for LqrWeights {
+    fn default() -> Self {
+        Self {
+            state_max: [50.0, 5.0, 5.0, 5.0, 0.02, 0.01, 0.05, 0.02, 0.05],
+            input_max: [2.0, 2.0, 2.0, 0.05],
+        }
+    }
+}
+
+/// The design point of `--controller lqr-point`.
+pub const LQR_POINT: (f64, f64, f64) = (6.0, 80_000.0, 200_000.0);
+
+/// Full-state LQR about one trim point, on deviations from trim (the baseline controller).
+#[derive(Debug, Clone)]
+pub struct LqrPoint {
+    x_trim: State,
+    u_trim: Input,
+    gain: SMatrix<f64, 4, 9>,
+    limits: Limits,
+    closed_loop_abscissa: f64,
+    status: ControllerStatus,
+    design: (f64, f64, f64),
+}
+
+impl LqrPoint {
+    /// Designs the LQR at `(mach, alt_ft, weight_lb)` on a fresh linearization of `plant`.
+    pub fn design(
+        plant: &Plant,
+        mach: f64,
+        alt_ft: f64,
+        weight_lb: f64,
+        w: &LqrWeights,
+    ) -> Result<Self, ControlError> {
+        let t = plant::trim::trim(plant, mach, alt_ft, weight_lb, &Default::default())?;
+        let lin = plant::linearize::linearize(plant, &t.state, &t.input);
+        let n = DESIGN_STATES.len();
+        let a = DMatrix::from_fn(n, n, |i, j| lin.a[(DESIGN_STATES[i], DESIGN_STATES[j])]);
+        let b = DMatrix::from_fn(n, 4, |i, j| lin.b[(DESIGN_STATES[i], j)]);
+        let q = DMatrix::from_fn(n, n, |i, j| {
+            if i == j {
+                1.0 / w.state_max[i].powi(2)
+            } else {
+                0.0
+            }
+        });
+        let r = DMatrix::from_fn(4, 4, |i, j| {
+            if i == j {
+                1.0 / w.input_max[i].powi(2)
+            } else {
+                0.0
+            }
+        });
+        let (k, _) = crate::synthesis::lqr(&a, &b, &q, &r, None)?;
+        let acl = &a - &b * &k;
+        let abscissa = acl
+            .complex_eigenvalues()
+            .iter()
+            .map(|z| z.re)
+            .fold(f64::NEG_INFINITY, f64::max);
+        if abscissa.is_nan() || abscissa >= 0.0 {
+            return Err(ControlError::Unstable(abscissa));
+        }
+        let gain = SMatrix::<f64, 4, 9>::from_fn(|i, j| k[(i, j)]);
+        Ok(Self {
+            x_trim: t.state,
+            u_trim: t.input,
+            gain,
+            limits: plant.vehicle.limits,
+            closed_loop_abscissa: abscissa,
+            status: ControllerStatus {
+                sched_mach: mach,
+                sched_weight_lb: weight_lb,
+                sched_alt_ft: alt_ft,
+                ..Default::default()
+            },
+            design: (mach, alt_ft, weight_lb),
+        })
+    }
+
+    /// Largest real part of the designed (linear, design-state) closed loop.
+    pub fn closed_loop_abscissa(&self) -> f64 {
+        self.closed_loop_abscissa
+    }
+
+    /// The state-feedback gain (4 x 9, on [`DESIGN_STATES`]).
+    pub fn gain(&self) -> &SMatrix<f64, 4, 9> {
+        &self.gain
+    }
+}
+
+impl Controller for LqrPoint {
+    fn name(&self) -> &'static str {
+        "lqr-point"
+    }
+
+    fn trim(&self) -> (&State, &Input) {
+        (&self.x_trim, &self.u_trim)
+    }
+
+    fn step(&mut self, m: &Measurement, _r: &InnerLoopRef, _dt_s: f64) -> SurfaceCommand {
+        // A regulator about its design trim: references are not tracked (that is the
+        // gain-scheduled H-infinity loop's job); it holds straight-and-level flight.
+        let x = measured_state(m);
+        let mut dx = SMatrix::<f64, 9, 1>::zeros();
+        for (i, &s) in DESIGN_STATES.iter().enumerate() {
+            dx[i] = x[s] - self.x_trim[s];
+        }
+        let du = self.gain * dx;
+        let raw = [
+            self.u_trim[0] - du[0],
+            self.u_trim[1] - du[1],
+            self.u_trim[2] - du[2],
+            self.u_trim[3] - du[3],
+        ];
+        let (u, flags) = limit_command(&raw, &self.limits);
+        self.status.seq = m.seq;
+        self.status.sim_time_ns = m.sim_time_ns;
+        self.status.plant_seq = m.source_seq;
+        self.status.saturation_flags = flags;
+        self.status.sched_mach = self.design.0;
+        self.status.sched_alt_ft = self.design.1;
+        self.status.sched_weight_lb = self.design.2;
+        self.status.health = if raw.iter().all(|v| v.is_finite()) {
+            bus_schema::health::OK
+        } else {
+            bus_schema::health::FAILED
+        };
+        let mut c = SurfaceCommand::mixed(m.source_seq, u[0], u[1], u[2], u[3]);
+        c.seq = m.seq;
+        c.sim_time_ns = m.sim_time_ns;
+        c
+    }
+
+    fn status(&self) -> ControllerStatus {
+        self.status
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lqr_point_design_is_stable_and_tracks_trim_at_trim() {
+        let p = plant::build_plant(plant::AeroKind::Ghv, None).unwrap();
+        let mut c = LqrPoint::design(&p, 6.0, 80_000.0, 200_000.0, &LqrWeights::default()).unwrap();
+        assert!(c.closed_loop_abscissa() < 0.0);
+        let (x, u) = (*c.trim().0, *c.trim().1);
+        let mut truth = bus_schema::PlantState::default();
+        truth.set_state_vector(&x);
+        let mut m = Measurement::from_truth(&truth);
+        let cmd = c.step(&m, &InnerLoopRef::default(), 0.01);
+        assert!(
+            (cmd.elevator_deg - u[1]).abs() < 1e-12 && (cmd.equivalence_ratio - u[3]).abs() < 1e-12
+        );
+        assert_eq!(cmd.mixing_error_deg(), 0.0);
+        // Above trim altitude the controller pitches down and/or throttles back.
+        m.alt_ft += 100.0;
+        let up = c.step(&m, &InnerLoopRef::default(), 0.01);
+        assert!(up.elevator_deg != u[1] || up.equivalence_ratio != u[3]);
+    }
+}

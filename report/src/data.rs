@@ -1,0 +1,123 @@
+//! What a run recorded, from its MCAP log or the in-process runner, and the series
+//! sampled-and-held onto the truth's ticks.
+
+use bus_schema::{
+    ControllerStatus, Fault, GuidanceCommand, InnerLoopRef, PlantState, SurfaceCommand,
+};
+use ghv_runtime::runner::RunOutput;
+use std::path::Path;
+
+/// Everything one run recorded, each series in time order.
+#[derive(Debug, Default, Clone)]
+pub struct FlightData {
+    /// Plant truth, one per bus tick.
+    pub truth: Vec<PlantState>,
+    /// Guidance commands (every tick in-process, at the guidance rate on the bus).
+    pub guidance: Vec<GuidanceCommand>,
+    /// Inner-loop references.
+    pub refs: Vec<InnerLoopRef>,
+    /// Surface commands.
+    pub commands: Vec<SurfaceCommand>,
+    /// Controller status.
+    pub status: Vec<ControllerStatus>,
+    /// Faults the processes raised (failsafe engaged, peer lost or recovered).
+    pub faults: Vec<Fault>,
+}
+
+impl FlightData {
+    /// The in-process runner's output.
+    pub fn from_run(out: RunOutput) -> Self {
+        Self {
+            truth: out.history,
+            guidance: out.guidance,
+            refs: out.refs,
+            commands: out.commands,
+            status: out.status,
+            faults: Vec::new(),
+        }
+    }
+
+    /// Reads a run's MCAP log.
+    pub fn from_mcap(path: &Path) -> Result<Self, String> {
+        let mut d = Self::default();
+        recorder::tools::read_payload_sets(
+            path,
+            &mut [
+                &mut d.truth,
+                &mut d.guidance,
+                &mut d.refs,
+                &mut d.commands,
+                &mut d.status,
+                &mut d.faults,
+            ],
+        )
+        .map_err(|e| e.to_string())?;
+        d.truth.sort_by_key(|x| x.sim_time_ns);
+        d.guidance.sort_by_key(|x| x.sim_time_ns);
+        d.refs.sort_by_key(|x| x.sim_time_ns);
+        d.commands.sort_by_key(|x| x.sim_time_ns);
+        d.status.sort_by_key(|x| x.sim_time_ns);
+        if d.truth.is_empty() {
+            return Err(format!("{}: no PlantState messages", path.display()));
+        }
+        Ok(d)
+    }
+}
+
+/// The other series sampled-and-held onto the truth's ticks.
+pub(crate) struct Aligned<'a> {
+    pub t_s: Vec<f64>,
+    pub truth: &'a [PlantState],
+    pub guidance: Vec<GuidanceCommand>,
+    pub refs: Vec<InnerLoopRef>,
+    pub commands: Vec<SurfaceCommand>,
+    pub status: Vec<ControllerStatus>,
+}
+
+/// The latest sample at or before each time in `at` (the first sample before it starts).
+pub(crate) fn hold<T: Copy + Default>(
+    series: &[T],
+    time: impl Fn(&T) -> u64,
+    at: &[u64],
+) -> Vec<T> {
+    let mut out = Vec::with_capacity(at.len());
+    let mut j = 0;
+    for &t in at {
+        while j + 1 < series.len() && time(&series[j + 1]) <= t {
+            j += 1;
+        }
+        out.push(series.get(j).copied().unwrap_or_default());
+    }
+    out
+}
+
+impl<'a> Aligned<'a> {
+    pub fn new(d: &'a FlightData) -> Self {
+        let at: Vec<u64> = d.truth.iter().map(|x| x.sim_time_ns).collect();
+        Self {
+            t_s: at.iter().map(|t| *t as f64 * 1e-9).collect(),
+            truth: &d.truth,
+            guidance: hold(&d.guidance, |x| x.sim_time_ns, &at),
+            refs: hold(&d.refs, |x| x.sim_time_ns, &at),
+            commands: hold(&d.commands, |x| x.sim_time_ns, &at),
+            status: hold(&d.status, |x| x.sim_time_ns, &at),
+        }
+    }
+
+    pub fn col(&self, f: impl Fn(&PlantState) -> f64) -> Vec<f64> {
+        self.truth.iter().map(f).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hold_samples_the_latest_value_at_each_time() {
+        let s = [(0u64, 1.0), (10, 2.0), (30, 3.0)];
+        let at = [0, 5, 10, 29, 30, 100];
+        let v: Vec<f64> = hold(&s, |x| x.0, &at).iter().map(|x| x.1).collect();
+        assert_eq!(v, [1.0, 1.0, 2.0, 2.0, 3.0, 3.0]);
+    }
+}

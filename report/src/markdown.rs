@@ -1,0 +1,116 @@
+//! `summary.md`: the summary for a person.
+
+use crate::summary::Summary;
+use std::fmt::Write as _;
+
+fn fmt_num(v: f64) -> String {
+    if !v.is_finite() {
+        "n/a".into()
+    } else if v == 0.0 || (v.abs() >= 0.01 && v.abs() < 1e6) {
+        format!("{v:.4}")
+    } else {
+        format!("{v:.3e}")
+    }
+}
+
+pub(crate) fn markdown(s: &Summary) -> String {
+    let mut o = String::new();
+    let _ = writeln!(
+        o,
+        "# {} — {}\n",
+        s.scenario,
+        if s.pass { "PASS" } else { "FAIL" }
+    );
+    let _ = writeln!(
+        o,
+        "{} run, controller `{}`, guidance `{}`{}; {:.1} s simulated, {} samples; command from {:.0} s to {:.0} s.",
+        s.mode,
+        s.controller,
+        s.guidance,
+        if s.disturbed { ", with sensor noise and disturbances" } else { "" },
+        s.simulated_s,
+        s.samples,
+        s.command_window_s[0],
+        s.command_window_s[1]
+    );
+    if let (Some(w), Some(x)) = (s.wall_s, s.speedup) {
+        let _ = writeln!(o, "\nWall time {w:.2} s ({x:.1}x real time).");
+    }
+    let _ = writeln!(o, "\n## Pass criteria\n\n| check | value | limit | result | detail |\n|---|---:|---:|---|---|");
+    for c in &s.checks {
+        let r = if !c.evaluated {
+            "not evaluated"
+        } else if c.pass {
+            "pass"
+        } else {
+            "**FAIL**"
+        };
+        let _ = writeln!(
+            o,
+            "| {} | {} | {} | {} | {} |",
+            c.name,
+            fmt_num(c.value),
+            fmt_num(c.limit),
+            r,
+            c.detail.replace('|', "\\|")
+        );
+    }
+    let m = &s.metrics;
+    let _ = writeln!(o, "\n## Figures\n\n| figure | value |\n|---|---:|");
+    for (k, v) in [
+        ("final Mach", m.final_mach),
+        ("final altitude (ft)", m.final_alt_ft),
+        ("final weight (lb)", m.final_weight_lb),
+        ("Mach settling after command end (s)", m.mach_settling_s),
+        ("altitude settling after command end (s)", m.alt_settling_s),
+        (
+            "max theta tracking error, ref - theta (deg)",
+            m.max_abs_theta_tracking_deg,
+        ),
+        ("fuel burnt (lb)", m.fuel_burnt_lb),
+        ("lateral drift, max cross-track (ft)", m.lateral_drift_ft),
+        ("final cross-track (ft)", m.final_cross_track_ft),
+        ("downrange (ft)", m.downrange_ft),
+        ("schedule clamped ticks", m.schedule_clamped_ticks as f64),
+    ] {
+        let _ = writeln!(o, "| {k} | {} |", fmt_num(v));
+    }
+    if !s.faults.is_empty() {
+        let _ = writeln!(o, "\n## Faults\n");
+        for f in &s.faults {
+            let _ = writeln!(o, "- {f}");
+        }
+    }
+    if let Some(rt) = &s.realtime {
+        let _ = writeln!(
+            o,
+            "\n## Real-time loops\n\n```json\n{}\n```",
+            serde_json::to_string_pretty(rt).unwrap_or_default()
+        );
+    }
+    if !s.spectra.is_empty() {
+        let _ = writeln!(o, "\n## Spectral band power (unit^2)\n\n| signal | < 0.2 Hz | 0.2-4 Hz | > 4 Hz | nominal < 0.2 Hz | nominal 0.2-4 Hz | nominal > 4 Hz |\n|---|---:|---:|---:|---:|---:|---:|");
+        for b in &s.spectra {
+            let n =
+                b.nominal
+                    .map(|n| n.map(fmt_num))
+                    .unwrap_or(["-".into(), "-".into(), "-".into()]);
+            let _ = writeln!(
+                o,
+                "| {} | {} | {} | {} | {} | {} | {} |",
+                b.signal,
+                fmt_num(b.run[0]),
+                fmt_num(b.run[1]),
+                fmt_num(b.run[2]),
+                n[0],
+                n[1],
+                n[2]
+            );
+        }
+    }
+    let _ = writeln!(o, "\n## Plots\n");
+    for p in &s.plots {
+        let _ = writeln!(o, "![{p}]({p})");
+    }
+    o
+}

@@ -1,0 +1,92 @@
+//! `summary.json`: the verdict, the criteria and the figures of one run.
+
+use crate::checks::{evaluate, Check};
+use crate::data::{Aligned, FlightData};
+use crate::metrics::{command_window, measure, Metrics};
+use crate::spectra::BandPowers;
+use controller::schedule::Grid;
+use ghv_runtime::scenario::{Mode, Scenario};
+use serde::Serialize;
+
+/// `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// `lockstep` or `realtime`.
+    pub mode: String,
+    /// Inner-loop controller.
+    pub controller: String,
+    /// Guidance law.
+    pub guidance: String,
+    /// Whether sensor noise or disturbances were on.
+    pub disturbed: bool,
+    /// Simulated time covered by the log, s.
+    pub simulated_s: f64,
+    /// Truth samples.
+    pub samples: usize,
+    /// When the command transition starts and ends, s.
+    pub command_window_s: [f64; 2],
+    /// Every evaluated check passed.
+    pub pass: bool,
+    /// The pass criteria.
+    pub checks: Vec<Check>,
+    /// Measured figures.
+    pub metrics: Metrics,
+    /// Spectral band powers of the outputs and surfaces.
+    pub spectra: Vec<BandPowers>,
+    /// Wall time of the flight, s, and simulated seconds per wall second.
+    pub wall_s: Option<f64>,
+    /// Simulated seconds per wall second.
+    pub speedup: Option<f64>,
+    /// Real-time loop statistics (`realtime.json`), in realtime mode.
+    pub realtime: Option<serde_json::Value>,
+    /// PNG files written, relative to the report folder.
+    pub plots: Vec<String>,
+    /// Faults raised during the run, as `t = ... s, tick ...: text`.
+    pub faults: Vec<String>,
+}
+
+/// Computes the summary of a run (plots and spectra are added by
+/// [`write_report`](crate::write_report)); `grid` is the gain schedule flown, if any.
+pub fn summarize(scn: &Scenario, d: &FlightData, grid: Option<&Grid>) -> Summary {
+    let a = Aligned::new(d);
+    let t = &a.t_s;
+    let m = measure(scn, &a);
+    let checks = evaluate(scn, &a, &m, grid);
+    let t_last = t.last().copied().unwrap_or(0.0);
+    let (t_start, t_end) = command_window(scn);
+    Summary {
+        scenario: scn.name.clone(),
+        mode: match scn.mode {
+            Mode::Lockstep => "lockstep".into(),
+            Mode::Realtime => "realtime".into(),
+        },
+        controller: scn.controller.clone(),
+        guidance: scn.guidance.law.clone(),
+        disturbed: scn.sensors.is_active(),
+        simulated_s: t_last - t.first().copied().unwrap_or(0.0),
+        samples: a.truth.len(),
+        command_window_s: [t_start, t_end],
+        pass: checks.iter().filter(|c| c.evaluated).all(|c| c.pass),
+        checks,
+        metrics: m,
+        spectra: Vec::new(),
+        wall_s: None,
+        speedup: None,
+        realtime: None,
+        plots: Vec::new(),
+        faults: d
+            .faults
+            .iter()
+            .map(|f| {
+                format!(
+                    "t = {:.2} s, tick {}: {}",
+                    f.sim_time_ns as f64 * 1e-9,
+                    f.seq,
+                    f.text()
+                )
+            })
+            .collect(),
+    }
+}

@@ -1,0 +1,253 @@
+//! The one place the GHV runtime talks to the operating system: the monotonic clock,
+//! absolute-deadline sleeps, `poll(2)`, CPU placement, real-time scheduling, signals and
+//! process resources. Everything else in the workspace is safe Rust on top of these calls.
+//!
+//! Built on `rustix` and `signal-hook`; `libc` remains only for `sched_setscheduler(2)`,
+//! `getrusage(2)` and the `SIGPIPE` disposition, which rustix does not wrap.
+
+use std::os::fd::BorrowedFd;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, OnceLock};
+use std::time::Duration;
+
+use rustix::thread::ClockId;
+
+/// CLOCK_MONOTONIC in nanoseconds.
+///
+/// CLOCK_MONOTONIC is one clock for every process on the machine, so a stamp written by a
+/// publisher can be subtracted from a reading in a subscriber to get a one-way latency
+/// without any clock synchronisation.
+pub fn monotonic_ns() -> u64 {
+    let ts = rustix::time::clock_gettime(ClockId::Monotonic);
+    (ts.tv_sec as u64)
+        .saturating_mul(1_000_000_000)
+        .saturating_add(ts.tv_nsec as u64)
+}
+
+/// Wall-clock time (CLOCK_REALTIME) in nanoseconds since the Unix epoch.
+pub fn realtime_ns() -> u64 {
+    let ts = rustix::time::clock_gettime(ClockId::Realtime);
+    (ts.tv_sec.max(0) as u64)
+        .saturating_mul(1_000_000_000)
+        .saturating_add(ts.tv_nsec as u64)
+}
+
+/// Sleeps until CLOCK_MONOTONIC reaches `deadline_ns` (absolute, so errors never
+/// accumulate); a signal does not cut the sleep short, the caller checks its stop flag.
+pub fn sleep_until_ns(deadline_ns: u64) {
+    let ts = rustix::time::Timespec {
+        tv_sec: (deadline_ns / 1_000_000_000) as _,
+        tv_nsec: (deadline_ns % 1_000_000_000) as _,
+    };
+    while let Err(rustix::io::Errno::INTR) =
+        rustix::thread::clock_nanosleep_absolute(ClockId::Monotonic, &ts)
+    {}
+}
+
+/// Waits until `fd` is readable or `timeout` has passed; true when readable. EINTR counts
+/// as a timeout-free early return (false): callers decide by their own clock.
+pub fn wait_readable(fd: BorrowedFd<'_>, timeout: Duration) -> std::io::Result<bool> {
+    use rustix::event::{PollFd, PollFlags};
+    let mut fds = [PollFd::new(&fd, PollFlags::IN)];
+    let ts = rustix::time::Timespec {
+        tv_sec: timeout.as_secs().min(i64::MAX as u64) as _,
+        tv_nsec: timeout.subsec_nanos() as _,
+    };
+    match rustix::event::poll(&mut fds, Some(&ts)) {
+        Ok(n) => Ok(n > 0),
+        Err(rustix::io::Errno::INTR) => Ok(false),
+        Err(e) => Err(e.into()),
+    }
+}
+
+/// Sets this thread's timer slack to 1 ns (default 50 us), so absolute-deadline sleeps wake
+/// on time rather than being batched with other timers.
+pub fn set_min_timer_slack() {
+    // A refusal only costs wake-up precision; nothing to report.
+    let _ = rustix::thread::set_current_timer_slack(std::num::NonZeroU64::new(1));
+}
+
+/// CPUs this process may run on (its affinity mask), in increasing order.
+pub fn allowed_cpus() -> std::io::Result<Vec<usize>> {
+    let set = rustix::thread::sched_getaffinity(None)?;
+    Ok((0..rustix::thread::CpuSet::MAX_CPU)
+        .filter(|&c| set.is_set(c))
+        .collect())
+}
+
+/// Restricts this process to `cpu`.
+pub fn pin_to_cpu(cpu: usize) -> std::io::Result<()> {
+    if cpu >= rustix::thread::CpuSet::MAX_CPU {
+        return Err(std::io::Error::from(std::io::ErrorKind::InvalidInput));
+    }
+    let mut set = rustix::thread::CpuSet::new();
+    set.set(cpu);
+    rustix::thread::sched_setaffinity(None, &set)?;
+    Ok(())
+}
+
+/// Switches this thread to SCHED_FIFO at `priority` (1..=99).
+pub fn set_fifo_priority(priority: i32) -> std::io::Result<()> {
+    let param = libc::sched_param {
+        sched_priority: priority,
+    };
+    // SAFETY: `param` is a valid sched_param for the duration of the call; pid 0 is this
+    // thread.
+    let rc = unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) };
+    if rc != 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    Ok(())
+}
+
+/// User + system CPU time of this process, s (NaN if the kernel refuses).
+pub fn cpu_seconds() -> f64 {
+    // SAFETY: rusage is plain data; getrusage only writes into the struct we pass.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) } != 0 {
+        return f64::NAN;
+    }
+    let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
+    t(u.ru_utime) + t(u.ru_stime)
+}
+
+/// Resident set size of process `pid` in bytes (from `/proc/PID/status`), `None` when the
+/// process is gone.
+pub fn rss_bytes(pid: u32) -> Option<u64> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let line = text.lines().find(|l| l.starts_with("VmRSS:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Signals the runtime sends to its children.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sig {
+    /// Asks a node to stop at its next check (the launcher's first request).
+    Interrupt,
+    /// Asks a process to stop (what a dead launcher's children receive).
+    Terminate,
+    /// Ends a process that did not stop.
+    Kill,
+    /// Freezes a process (a stall, for fault injection).
+    Stop,
+    /// Resumes a frozen process.
+    Continue,
+}
+
+impl Sig {
+    fn rustix(self) -> rustix::process::Signal {
+        match self {
+            Sig::Interrupt => rustix::process::Signal::INT,
+            Sig::Terminate => rustix::process::Signal::TERM,
+            Sig::Kill => rustix::process::Signal::KILL,
+            Sig::Stop => rustix::process::Signal::STOP,
+            Sig::Continue => rustix::process::Signal::CONT,
+        }
+    }
+}
+
+/// Sends `sig` to process `pid`. The caller must know `pid` is its own unreaped child (or
+/// otherwise cannot have been reused); an error means the process is already gone.
+pub fn send_signal(pid: u32, sig: Sig) -> std::io::Result<()> {
+    let pid = i32::try_from(pid)
+        .ok()
+        .and_then(rustix::process::Pid::from_raw)
+        .ok_or_else(|| std::io::Error::from(std::io::ErrorKind::InvalidInput))?;
+    rustix::process::kill_process(pid, sig.rustix())?;
+    Ok(())
+}
+
+/// Asks the kernel to send this process SIGTERM when its parent dies, so a node whose
+/// launcher was killed stops cleanly instead of running on unsupervised. Returns false
+/// when the parent is already gone (the caller should stop now).
+pub fn terminate_with_parent(expected_parent: u32) -> std::io::Result<bool> {
+    rustix::process::set_parent_process_death_signal(Some(rustix::process::Signal::TERM))?;
+    // The parent may have died before the call: then the signal will never come.
+    Ok(
+        rustix::process::getppid().map(|p| p.as_raw_nonzero().get() as u32)
+            == Some(expected_parent),
+    )
+}
+
+/// The parent process id (0 when there is none).
+pub fn parent_pid() -> u32 {
+    rustix::process::getppid().map_or(0, |p| p.as_raw_nonzero().get() as u32)
+}
+
+/// Restores the default SIGPIPE disposition (terminate quietly), for command-line tools
+/// whose output may go into `head`: Rust ignores SIGPIPE, which turns a closed pipe into
+/// a panic in `println!`.
+pub fn default_sigpipe() {
+    // SAFETY: setting a signal's disposition to SIG_DFL installs no handler code.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
+static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+
+/// The process-wide stop flag, set by SIGINT or SIGTERM once [`install_stop_signals`] ran.
+pub fn stop_flag() -> &'static Arc<AtomicBool> {
+    STOP.get_or_init(|| Arc::new(AtomicBool::new(false)))
+}
+
+/// Makes SIGINT and SIGTERM set [`stop_flag`] (and nothing else), so every loop can finish
+/// its iteration, write its outputs and exit.
+pub fn install_stop_signals() -> std::io::Result<()> {
+    let flag = stop_flag();
+    signal_hook::flag::register(signal_hook::consts::SIGINT, Arc::clone(flag))?;
+    signal_hook::flag::register(signal_hook::consts::SIGTERM, Arc::clone(flag))?;
+    Ok(())
+}
+
+/// True once SIGINT/SIGTERM arrived (or [`request_stop`] was called).
+pub fn stop_requested() -> bool {
+    stop_flag().load(Ordering::Relaxed)
+}
+
+/// Sets the stop flag from inside the process (e.g. the parent is gone).
+pub fn request_stop() {
+    stop_flag().store(true, Ordering::SeqCst);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn monotonic_clock_advances_and_sleeps_reach_their_deadline() {
+        let t0 = monotonic_ns();
+        assert!(t0 > 0);
+        sleep_until_ns(t0 + 2_000_000);
+        assert!(monotonic_ns() >= t0 + 2_000_000);
+        assert!(realtime_ns() > 1_600_000_000_000_000_000);
+    }
+
+    #[test]
+    fn affinity_lists_and_pins_an_allowed_cpu() {
+        let cpus = allowed_cpus().unwrap();
+        assert!(!cpus.is_empty());
+        pin_to_cpu(cpus[0]).unwrap();
+        assert_eq!(allowed_cpus().unwrap(), vec![cpus[0]]);
+        assert!(pin_to_cpu(usize::MAX).is_err());
+    }
+
+    #[test]
+    fn resources_of_this_process_are_readable() {
+        assert!(cpu_seconds() >= 0.0);
+        assert!(rss_bytes(std::process::id()).unwrap() > 1 << 20);
+        assert!(rss_bytes(u32::MAX).is_none());
+    }
+
+    #[test]
+    fn a_stop_signal_sets_the_flag() {
+        install_stop_signals().unwrap();
+        send_signal(std::process::id(), Sig::Terminate).unwrap();
+        let end = monotonic_ns() + 1_000_000_000;
+        while !stop_requested() && monotonic_ns() < end {
+            std::thread::yield_now();
+        }
+        assert!(stop_requested());
+    }
+}

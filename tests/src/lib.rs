@@ -1,0 +1,202 @@
+//! Helpers shared by the end-to-end tests of the real binaries: where `ghv` and `ghv-node`
+//! are, fresh scratch folders, unique bus prefixes, scenario variants, process output, and
+//! a launcher whose stderr lines can be waited for.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+pub use ghv_sys::Sig;
+
+/// The workspace root.
+pub fn workspace() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ is inside the workspace")
+        .to_path_buf()
+}
+
+/// A binary of this workspace, from the target folder the test itself runs from
+/// (`target/<profile>/deps/<test>` -> `target/<profile>/<name>`). `cargo test --workspace`
+/// builds every binary before any test runs.
+pub fn bin(name: &str) -> PathBuf {
+    let me = std::env::current_exe().expect("own path");
+    let dir = me
+        .parent()
+        .and_then(|d| d.parent())
+        .expect("the test runs from target/<profile>/deps");
+    let p = dir.join(name);
+    assert!(
+        p.is_file(),
+        "{} is missing: build the workspace first (`cargo build --release`, or run the suite with `cargo test --workspace --release`)",
+        p.display()
+    );
+    p
+}
+
+/// The `ghv` command line.
+pub fn ghv() -> PathBuf {
+    bin("ghv")
+}
+
+/// The node executable the launcher starts (`ghv-node ROLE`).
+pub fn ghv_node() -> PathBuf {
+    bin("ghv-node")
+}
+
+/// A `ghv` command whose nodes are this build's (`GHV_NODE_EXE`).
+pub fn ghv_cmd() -> Command {
+    let mut c = Command::new(ghv());
+    c.env("GHV_NODE_EXE", ghv_node());
+    c
+}
+
+/// Runs `ghv ARGS` to its end.
+pub fn run_ghv(args: &[&str]) -> Output {
+    ghv_cmd().args(args).output().expect("ghv starts")
+}
+
+/// A fresh, empty folder for one test.
+pub fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ghv-e2e-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("temp folder");
+    d
+}
+
+/// A path `name` in this test process's folder for `tag` (created, never wiped: tests in
+/// one binary share it, each with its own file names).
+pub fn scratch(tag: &str, name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("ghv-e2e-{}-{tag}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("temp folder");
+    d.join(name)
+}
+
+/// A bus prefix unique to this test process and `tag`, so parallel tests never meet.
+pub fn prefix(tag: &str) -> String {
+    format!("ghvt{}{tag}", std::process::id())
+}
+
+/// A shipped scenario file.
+pub fn shipped_scenario(name: &str) -> PathBuf {
+    workspace().join("configs/scenarios").join(name)
+}
+
+/// The LQR hold (`configs/scenarios/hold_m6.toml`) with another duration and mode,
+/// written to `dir/scenario.toml`.
+pub fn hold_scenario(dir: &Path, duration_s: f64, mode: &str) -> PathBuf {
+    let text = ghv_runtime::scenario::HOLD_SCENARIO
+        .replace("duration_s = 60.0", &format!("duration_s = {duration_s:?}"))
+        .replace("mode = \"lockstep\"", &format!("mode = \"{mode}\""));
+    let p = dir.join("scenario.toml");
+    std::fs::write(&p, text).expect("write the scenario");
+    p
+}
+
+/// Stdout and stderr of a finished process, for assertion messages.
+pub fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// Sends `sig` to `pid`.
+pub fn signal(pid: u32, sig: Sig) {
+    ghv_sys::send_signal(pid, sig).expect("the process exists");
+}
+
+/// A running `ghv run` whose stderr lines arrive on a channel, killed if the test panics.
+pub struct Flight {
+    /// The launcher process.
+    pub child: Child,
+    lines: mpsc::Receiver<String>,
+    /// Every line received so far.
+    pub seen: Vec<String>,
+}
+
+impl Flight {
+    /// Starts `ghv run SCENARIO --prefix P --out OUT EXTRA...`.
+    pub fn start(scn: &Path, pfx: &str, out: &Path, extra: &[&str]) -> Self {
+        let mut child = ghv_cmd()
+            .arg("run")
+            .arg(scn)
+            .args(["--prefix", pfx, "--out"])
+            .arg(out)
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("ghv starts");
+        let (tx, rx) = mpsc::channel();
+        let err = child.stderr.take().expect("stderr piped");
+        std::thread::spawn(move || {
+            for l in BufReader::new(err).lines().map_while(Result::ok) {
+                if tx.send(l).is_err() {
+                    return;
+                }
+            }
+        });
+        Self {
+            child,
+            lines: rx,
+            seen: Vec::new(),
+        }
+    }
+
+    /// Collects lines until one contains `needle`; panics after `timeout`.
+    pub fn wait_line(&mut self, needle: &str, timeout: Duration) {
+        let end = Instant::now() + timeout;
+        loop {
+            let left = end.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(l) => {
+                    let hit = l.contains(needle);
+                    self.seen.push(l);
+                    if hit {
+                        return;
+                    }
+                }
+                Err(_) => panic!("no line with `{needle}`; got:\n{}", self.seen.join("\n")),
+            }
+        }
+    }
+
+    /// The pid the launcher reported for `role`.
+    pub fn pid_of(&self, role: &str) -> u32 {
+        let key = format!("[ghv] started {role} (pid ");
+        let l = self
+            .seen
+            .iter()
+            .find(|l| l.contains(&key))
+            .unwrap_or_else(|| panic!("no start line for {role}"));
+        l[l.find(&key).expect("key") + key.len()..]
+            .trim_end_matches(')')
+            .parse()
+            .expect("a pid")
+    }
+
+    /// Waits for the launcher's end; returns its output (stdout, and every stderr line).
+    pub fn finish(mut self) -> (std::process::ExitStatus, String) {
+        let mut stdout = String::new();
+        if let Some(mut o) = self.child.stdout.take() {
+            use std::io::Read as _;
+            let _ = o.read_to_string(&mut stdout);
+        }
+        let status = self.child.wait().expect("wait");
+        while let Ok(l) = self.lines.recv_timeout(Duration::from_secs(2)) {
+            self.seen.push(l);
+        }
+        (status, format!("{stdout}{}", self.seen.join("\n")))
+    }
+}
+
+impl Drop for Flight {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
