@@ -33,7 +33,7 @@ const TILE_PNG = Buffer.from(
 );
 
 // Pixel thresholds (see README.md, "What it checks").
-const MIN_PLOT_PIXELS = 60; // saturated pixels drawn by the curves of one Plot panel
+const MIN_PLOT_PIXELS = 20; // saturated pixels drawn by the curves of one Plot panel (a flat line 10 px long)
 const MIN_MAP_PIXELS = 40; // saturated pixels of the track on the (grey) map
 const MIN_VEHICLE_PIXELS = 150; // vehicle-coloured pixels in the 3D panel
 const MIN_VEHICLE_DIFF_PIXELS = 150; // pixels that change when the vehicle topic is hidden
@@ -269,6 +269,13 @@ window.__ghvProbe = (() => {
       w.setState({ sidebarItem: undefined, leftSidebarOpen: false, rightSidebarOpen: false });
       return true;
     },
+    // What the panel settings sidebar does when a field is edited: the panel's own handler.
+    settingsUpdate(panelId, path, value, input) {
+      const tree = panelState().getState().settingsTrees[panelId];
+      if (!tree || typeof tree.actionHandler !== "function") return false;
+      tree.actionHandler({ action: "update", payload: { path, value, input } });
+      return true;
+    },
     panelConfig(id) {
       const s = layout().actions.getCurrentLayoutState();
       return s.selectedLayout && s.selectedLayout.data && s.selectedLayout.data.configById[id];
@@ -352,29 +359,25 @@ async function panelGeometry(page, panelId) {
     canvases.sort((a, b) => b.width * b.height - a.width * a.height);
     const leaflet = el.querySelector(".leaflet-container");
     const controls = [...el.querySelectorAll(".leaflet-control")].map(rect);
-    // Plot legend: one row per series (its checkbox swatch and its path label), and the legend's
-    // toggle button (the first button below the panel header).
+    // Plot legend: the toggle button (the first button below the panel header) and the grid of
+    // rows, one per series, each a "Toggle visibility" checkbox swatch and a label. A row may be a
+    // `display: contents` grid item without a box: then its children's boxes are taken.
     const legend = [];
     const toggle = [...el.querySelectorAll("button")].find((b) => !header || !header.contains(b));
     if (toggle) legend.push(rect(toggle));
-    const labels = [...el.querySelectorAll("*")].filter(
-      (e) => e.children.length === 0 && (!header || !header.contains(e)) && /^\/[\w/]+\.[\w.[\]]+/.test((e.textContent || "").trim()),
-    );
-    for (const e of labels) {
-      // The row (swatch + label) may be a `display: contents` grid item with no box of its own:
-      // take the label, the row's checkbox, and the grid that holds the rows.
-      legend.push(rect(e));
-      let row = e;
-      while (row.parentElement && row !== el && !row.querySelector('input[type="checkbox"]')) row = row.parentElement;
-      if (row !== el) {
-        const cb = row.querySelector('input[type="checkbox"]');
-        const box = cb && (cb.closest(".MuiCheckbox-root") ?? cb.parentElement);
-        if (box) legend.push(rect(box));
-        for (const r of [rect(row), row.parentElement ? rect(row.parentElement) : undefined]) {
-          if (r && r.width > 0 && r.height > 0 && r.width < el.getBoundingClientRect().width) legend.push(r);
-        }
+    const boxes = [...el.querySelectorAll('input[type="checkbox"]')].filter((c) => !header || !header.contains(c));
+    let grid = boxes[0]?.parentElement;
+    while (grid && grid !== el && !boxes.every((c) => grid.contains(c))) grid = grid.parentElement;
+    if (grid && grid !== el && boxes.length) {
+      const g = rect(grid);
+      if (g.width > 0 && g.height > 0) legend.push(g);
+      for (const row of grid.children) {
+        const r = rect(row);
+        if (r.width > 0 && r.height > 0) legend.push(r);
+        else for (const c of row.children) legend.push(rect(c));
       }
     }
+    const labels = boxes;
     return {
       panel: rect(el),
       header: header ? rect(header) : undefined,
@@ -643,16 +646,17 @@ async function main() {
       }
       let diff = { pixels: 0 };
       if (enabled.length > 0) {
-        const hidden = { ...cfg, topics: { ...cfg.topics } };
-        for (const t of enabled) hidden.topics[t] = { ...cfg.topics[t], visible: false };
-        await page.evaluate((pid, c) => window.__ghvProbe.savePanelConfig(pid, c), id, hidden);
+        // Untick the topics' visibility in the panel's settings (its config is its own state
+        // once mounted, so the layout is not edited behind its back), shoot, tick them again.
+        const setVisible = (v) => page.evaluate((pid, ts, vv) => ts.every((t) => window.__ghvProbe.settingsUpdate(pid, ["topics", t, "visible"], vv, "boolean")), id, enabled, v);
+        if (!(await setVisible(false))) throw new Error(`${id}: no settings handler to hide ${enabled.join(", ")}`);
         await sleep(2000);
         const without = await page.screenshot({ encoding: "base64" });
         await page.evaluate((b) => window.__ghvProbe.load("without", b), without);
         await crop(`foxglove_panel_${safeName(id)}_without_vehicle.png`, geo.panel, "without");
         diff = await page.evaluate((rr) => window.__ghvProbe.diff("full", "without", rr), clipOf(view));
-        await page.evaluate((pid, c) => window.__ghvProbe.savePanelConfig(pid, c), id, cfg);
-        await sleep(1000);
+        await setVisible(true);
+        await sleep(1500);
       }
       entry.vehicle_pixels = colour.pixels;
       entry.vehicle_diff_pixels = diff.pixels;
