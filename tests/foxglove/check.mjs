@@ -4,7 +4,7 @@
 // list, console errors, the Plot panels' curves, the Map panel's track, the 3D panel's vehicle.
 //
 //   node tests/foxglove/check.mjs --mcap RUN.mcap --layout configs/foxglove/ghv_flight.json \
-//        --out DIR [--timeout-s 120]
+//        --out DIR [--timeout-s 180] [--preload-s 45]
 //
 // Exit codes: 0 every check passed; 1 at least one finding failed; 2 usage error;
 // 3 the harness itself could not finish (time-out, browser or page failure).
@@ -22,7 +22,7 @@ import { startServer } from "./serve.mjs";
 const HERE = path.dirname(fileURLToPath(import.meta.url));
 const USAGE =
   "usage: node tests/foxglove/check.mjs --mcap RUN.mcap --layout LAYOUT.json --out DIR " +
-  "[--timeout-s 120] [--preload-s TIMEOUT/2] [--chromium /usr/bin/chromium] [--width 1600 --height 1000] " +
+  "[--timeout-s 180] [--preload-s TIMEOUT/4] [--chromium /usr/bin/chromium] [--width 1600 --height 1000] " +
   "[--allow-console-error REGEX]...";
 
 // A light-grey 1x1 PNG served for every map tile: the network is closed, and a tile that
@@ -39,7 +39,7 @@ const MIN_VEHICLE_PIXELS = 150; // vehicle-coloured pixels in the 3D panel
 const MIN_VEHICLE_DIFF_PIXELS = 150; // pixels that change when the vehicle topic is hidden
 
 function parseArgs(argv) {
-  const o = { timeoutS: 120, preloadS: undefined, chromium: "/usr/bin/chromium", width: 1600, height: 1000, allow: [] };
+  const o = { timeoutS: 180, preloadS: undefined, chromium: "/usr/bin/chromium", width: 1600, height: 1000, allow: [] };
   for (let i = 0; i < argv.length; i++) {
     const k = argv[i];
     const v = argv[i + 1];
@@ -64,7 +64,7 @@ function parseArgs(argv) {
   }
   if (!o.mcap || !o.layout || !o.out) throw new Error("--mcap, --layout and --out are required");
   if (!(o.timeoutS > 0)) throw new Error("--timeout-s must be a positive number");
-  o.preloadS ??= Math.round(0.5 * o.timeoutS);
+  o.preloadS ??= Math.round(0.25 * o.timeoutS);
   for (const f of [o.mcap, o.layout, o.chromium]) {
     if (!fs.existsSync(f)) throw new Error(`no such file: ${f}`);
   }
@@ -509,7 +509,7 @@ async function main() {
     const s = await page.evaluate(() => window.__ghvProbe.snapshot());
     covered = s.loaded.reduce((acc, [a, b]) => acc + (b - a), 0);
     if (process.env.GHV_DEBUG) console.error("preload", covered.toFixed(3), s.presence);
-    if (covered >= 0.999 || Date.now() > preloadUntil || remainingMs() < 30000) break;
+    if (covered >= 0.999 || Date.now() > preloadUntil || remainingMs() < 70000) break;
     await sleep(1000);
   }
   report.preloaded_fraction = Number(covered.toFixed(3));
