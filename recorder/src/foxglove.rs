@@ -170,20 +170,105 @@ pub fn log_schema() -> Value {
     })
 }
 
-/// JSON schema of `foxglove.SceneUpdate` (the parts the recorder uses).
+fn number() -> Value {
+    json!({"type": "number"})
+}
+
+fn color_schema() -> Value {
+    json!({"title": "foxglove.Color", "type": "object", "properties": {
+        "r": number(), "g": number(), "b": number(), "a": number()
+    }})
+}
+
+fn point3() -> Value {
+    json!({"title": "foxglove.Point3", "type": "object", "properties": {"x": number(), "y": number(), "z": number()}})
+}
+
+fn pose_schema() -> Value {
+    json!({"title": "foxglove.Pose", "type": "object", "properties": {"position": vec3(), "orientation": quat()}})
+}
+
+/// An array whose items follow `items` (Foxglove's JSON schema parser reads `items.type` of
+/// every array unguarded: an array without `items` drops the whole channel).
+fn array_of(items: Value) -> Value {
+    json!({"type": "array", "items": items})
+}
+
+/// A primitive of a scene entity: `title`, a pose, and `fields`.
+fn primitive(title: &str, fields: Value) -> Value {
+    let mut props = serde_json::Map::new();
+    props.insert("pose".into(), pose_schema());
+    if let Value::Object(f) = fields {
+        props.extend(f);
+    }
+    json!({"title": title, "type": "object", "properties": props})
+}
+
+/// JSON schema of `foxglove.SceneUpdate`: the whole message as `@foxglove/schemas` defines it
+/// (deletions and every primitive list of an entity), so each field the recorder writes,
+/// empty lists included, is declared with its item type.
 pub fn scene_update_schema() -> Value {
+    let deletion = json!({"title": "foxglove.SceneEntityDeletion", "type": "object", "properties": {
+        "timestamp": time_schema(),
+        "type": {"title": "foxglove.SceneEntityDeletionType", "oneOf": [
+            {"title": "MATCHING_ID", "const": 0}, {"title": "ALL", "const": 1}
+        ]},
+        "id": {"type": "string"}
+    }});
+    let arrow = primitive("foxglove.ArrowPrimitive", json!({
+        "shaft_length": number(), "shaft_diameter": number(), "head_length": number(),
+        "head_diameter": number(), "color": color_schema()
+    }));
+    let cube = primitive("foxglove.CubePrimitive", json!({"size": vec3(), "color": color_schema()}));
+    let sphere = primitive("foxglove.SpherePrimitive", json!({"size": vec3(), "color": color_schema()}));
+    let cylinder = primitive("foxglove.CylinderPrimitive", json!({
+        "size": vec3(), "bottom_scale": number(), "top_scale": number(), "color": color_schema()
+    }));
+    let line = primitive("foxglove.LinePrimitive", json!({
+        "type": {"title": "foxglove.LineType", "oneOf": [
+            {"title": "LINE_STRIP", "const": 0}, {"title": "LINE_LOOP", "const": 1}, {"title": "LINE_LIST", "const": 2}
+        ]},
+        "thickness": number(), "scale_invariant": {"type": "boolean"},
+        "points": array_of(point3()), "color": color_schema(), "colors": array_of(color_schema()),
+        "indices": array_of(json!({"type": "integer", "minimum": 0}))
+    }));
+    let triangles = primitive("foxglove.TriangleListPrimitive", json!({
+        "points": array_of(point3()), "color": color_schema(), "colors": array_of(color_schema()),
+        "indices": array_of(json!({"type": "integer", "minimum": 0}))
+    }));
+    let text = primitive("foxglove.TextPrimitive", json!({
+        "billboard": {"type": "boolean"}, "font_size": number(), "scale_invariant": {"type": "boolean"},
+        "color": color_schema(), "text": {"type": "string"}
+    }));
+    let model = primitive("foxglove.ModelPrimitive", json!({
+        "scale": vec3(), "color": color_schema(), "override_color": {"type": "boolean"},
+        "url": {"type": "string"}, "media_type": {"type": "string"},
+        "data": {"type": "string", "contentEncoding": "base64"}
+    }));
+    let entity = json!({"title": "foxglove.SceneEntity", "type": "object", "properties": {
+        "timestamp": time_schema(), "frame_id": {"type": "string"}, "id": {"type": "string"},
+        "lifetime": time_schema(), "frame_locked": {"type": "boolean"},
+        "metadata": array_of(json!({"title": "foxglove.KeyValuePair", "type": "object", "properties": {
+            "key": {"type": "string"}, "value": {"type": "string"}
+        }})),
+        "arrows": array_of(arrow), "cubes": array_of(cube), "spheres": array_of(sphere),
+        "cylinders": array_of(cylinder), "lines": array_of(line), "triangles": array_of(triangles),
+        "texts": array_of(text), "models": array_of(model)
+    }});
     json!({
         "title": "foxglove.SceneUpdate", "type": "object",
-        "properties": {"deletions": {"type": "array"}, "entities": {"type": "array", "items": {"type": "object", "properties": {
-            "timestamp": time_schema(), "frame_id": {"type": "string"}, "id": {"type": "string"},
-            "lifetime": time_schema(), "frame_locked": {"type": "boolean"},
-            "cubes": {"type": "array", "items": {"type": "object", "properties": {
-                "pose": {"type": "object", "properties": {"position": vec3(), "orientation": quat()}},
-                "size": vec3(),
-                "color": {"type": "object", "properties": {"r": {"type": "number"}, "g": {"type": "number"}, "b": {"type": "number"}, "a": {"type": "number"}}}
-            }}}
-        }}}}
+        "properties": {"deletions": array_of(deletion), "entities": array_of(entity)}
     })
+}
+
+/// Every embedded JSON schema, by schema name.
+pub fn json_schemas() -> Vec<(&'static str, Value)> {
+    vec![
+        ("foxglove.FrameTransforms", frame_transforms_schema()),
+        ("foxglove.LocationFix", location_fix_schema()),
+        ("foxglove.Log", log_schema()),
+        ("foxglove.SceneUpdate", scene_update_schema()),
+    ]
 }
 
 #[cfg(test)]
