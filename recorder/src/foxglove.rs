@@ -215,36 +215,60 @@ pub fn scene_update_schema() -> Value {
         ]},
         "id": {"type": "string"}
     }});
-    let arrow = primitive("foxglove.ArrowPrimitive", json!({
-        "shaft_length": number(), "shaft_diameter": number(), "head_length": number(),
-        "head_diameter": number(), "color": color_schema()
-    }));
-    let cube = primitive("foxglove.CubePrimitive", json!({"size": vec3(), "color": color_schema()}));
-    let sphere = primitive("foxglove.SpherePrimitive", json!({"size": vec3(), "color": color_schema()}));
-    let cylinder = primitive("foxglove.CylinderPrimitive", json!({
-        "size": vec3(), "bottom_scale": number(), "top_scale": number(), "color": color_schema()
-    }));
-    let line = primitive("foxglove.LinePrimitive", json!({
-        "type": {"title": "foxglove.LineType", "oneOf": [
-            {"title": "LINE_STRIP", "const": 0}, {"title": "LINE_LOOP", "const": 1}, {"title": "LINE_LIST", "const": 2}
-        ]},
-        "thickness": number(), "scale_invariant": {"type": "boolean"},
-        "points": array_of(point3()), "color": color_schema(), "colors": array_of(color_schema()),
-        "indices": array_of(json!({"type": "integer", "minimum": 0}))
-    }));
-    let triangles = primitive("foxglove.TriangleListPrimitive", json!({
-        "points": array_of(point3()), "color": color_schema(), "colors": array_of(color_schema()),
-        "indices": array_of(json!({"type": "integer", "minimum": 0}))
-    }));
-    let text = primitive("foxglove.TextPrimitive", json!({
-        "billboard": {"type": "boolean"}, "font_size": number(), "scale_invariant": {"type": "boolean"},
-        "color": color_schema(), "text": {"type": "string"}
-    }));
-    let model = primitive("foxglove.ModelPrimitive", json!({
-        "scale": vec3(), "color": color_schema(), "override_color": {"type": "boolean"},
-        "url": {"type": "string"}, "media_type": {"type": "string"},
-        "data": {"type": "string", "contentEncoding": "base64"}
-    }));
+    let arrow = primitive(
+        "foxglove.ArrowPrimitive",
+        json!({
+            "shaft_length": number(), "shaft_diameter": number(), "head_length": number(),
+            "head_diameter": number(), "color": color_schema()
+        }),
+    );
+    let cube = primitive(
+        "foxglove.CubePrimitive",
+        json!({"size": vec3(), "color": color_schema()}),
+    );
+    let sphere = primitive(
+        "foxglove.SpherePrimitive",
+        json!({"size": vec3(), "color": color_schema()}),
+    );
+    let cylinder = primitive(
+        "foxglove.CylinderPrimitive",
+        json!({
+            "size": vec3(), "bottom_scale": number(), "top_scale": number(), "color": color_schema()
+        }),
+    );
+    let line = primitive(
+        "foxglove.LinePrimitive",
+        json!({
+            "type": {"title": "foxglove.LineType", "oneOf": [
+                {"title": "LINE_STRIP", "const": 0}, {"title": "LINE_LOOP", "const": 1}, {"title": "LINE_LIST", "const": 2}
+            ]},
+            "thickness": number(), "scale_invariant": {"type": "boolean"},
+            "points": array_of(point3()), "color": color_schema(), "colors": array_of(color_schema()),
+            "indices": array_of(json!({"type": "integer", "minimum": 0}))
+        }),
+    );
+    let triangles = primitive(
+        "foxglove.TriangleListPrimitive",
+        json!({
+            "points": array_of(point3()), "color": color_schema(), "colors": array_of(color_schema()),
+            "indices": array_of(json!({"type": "integer", "minimum": 0}))
+        }),
+    );
+    let text = primitive(
+        "foxglove.TextPrimitive",
+        json!({
+            "billboard": {"type": "boolean"}, "font_size": number(), "scale_invariant": {"type": "boolean"},
+            "color": color_schema(), "text": {"type": "string"}
+        }),
+    );
+    let model = primitive(
+        "foxglove.ModelPrimitive",
+        json!({
+            "scale": vec3(), "color": color_schema(), "override_color": {"type": "boolean"},
+            "url": {"type": "string"}, "media_type": {"type": "string"},
+            "data": {"type": "string", "contentEncoding": "base64"}
+        }),
+    );
     let entity = json!({"title": "foxglove.SceneEntity", "type": "object", "properties": {
         "timestamp": time_schema(), "frame_id": {"type": "string"}, "id": {"type": "string"},
         "lifetime": time_schema(), "frame_locked": {"type": "boolean"},

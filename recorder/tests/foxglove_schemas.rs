@@ -27,10 +27,15 @@ fn parser_problems(schema: &Value, path: &str, out: &mut Vec<String>) {
         if let Some(alts) = field.get("oneOf") {
             let ok = alts.as_array().is_some_and(|a| {
                 !a.is_empty()
-                    && a.iter().all(|x| x.get("const").is_some_and(Value::is_number) && x.get("title").is_some_and(Value::is_string))
+                    && a.iter().all(|x| {
+                        x.get("const").is_some_and(Value::is_number)
+                            && x.get("title").is_some_and(Value::is_string)
+                    })
             });
             if !ok {
-                out.push(format!("{here}: oneOf alternatives must be titled numeric constants"));
+                out.push(format!(
+                    "{here}: oneOf alternatives must be titled numeric constants"
+                ));
             }
             continue;
         }
@@ -105,7 +110,9 @@ fn undeclared(msg: &Value, schema: &Value, path: &str, out: &mut Vec<String>) {
             }
         }
         (Value::Number(n), Some("integer")) if n.is_u64() || n.is_i64() => {}
-        (Value::Number(_), Some("number")) | (Value::String(_), Some("string")) | (Value::Bool(_), Some("boolean")) => {}
+        (Value::Number(_), Some("number"))
+        | (Value::String(_), Some("string"))
+        | (Value::Bool(_), Some("boolean")) => {}
         _ => out.push(format!("{path}: {msg} does not match type {ty:?}")),
     }
 }
@@ -120,7 +127,11 @@ fn every_embedded_schema_parses_the_way_foxglove_reads_it() {
         parser_problems(schema, name, &mut problems);
         let mut arrays = Vec::new();
         arrays_without_items(schema, name, &mut arrays);
-        problems.extend(arrays.into_iter().map(|p| format!("{p}: array without \"items\"")));
+        problems.extend(
+            arrays
+                .into_iter()
+                .map(|p| format!("{p}: array without \"items\"")),
+        );
     }
     assert!(problems.is_empty(), "schema gaps:\n{}", problems.join("\n"));
     if let Some(dir) = std::env::var_os("GHV_DUMP_SCHEMAS") {
@@ -139,22 +150,47 @@ fn the_old_scene_update_gap_is_caught() {
         "properties": {"deletions": {"type": "array"}, "entities": {"type": "array", "items": {"type": "object", "properties": {}}}}});
     let mut problems = Vec::new();
     parser_problems(&old, "foxglove.SceneUpdate", &mut problems);
-    assert_eq!(problems, ["foxglove.SceneUpdate.deletions: array without \"items\""]);
+    assert_eq!(
+        problems,
+        ["foxglove.SceneUpdate.deletions: array without \"items\""]
+    );
 }
 
 #[test]
 fn every_written_message_uses_only_declared_fields() {
-    let s = PlantState { sim_time_ns: 1_500_000_000, north_ft: 1000.0, east_ft: -20.0, alt_ft: 80_000.0, phi_rad: 0.1, theta_rad: 0.02, psi_rad: 1.0, ..Default::default() };
+    let s = PlantState {
+        sim_time_ns: 1_500_000_000,
+        north_ft: 1000.0,
+        east_ft: -20.0,
+        alt_ft: 80_000.0,
+        phi_rad: 0.1,
+        theta_rad: 0.02,
+        psi_rad: 1.0,
+        ..Default::default()
+    };
     let schemas: std::collections::HashMap<_, _> = foxglove::json_schemas().into_iter().collect();
     let msgs = [
         ("foxglove.FrameTransforms", foxglove::frame_transforms(&s)),
-        ("foxglove.LocationFix", foxglove::location_fix(&s, (34.0, -118.0))),
-        ("foxglove.Log", foxglove::log(s.sim_time_ns, Level::Warning, "plant", "hello")),
-        ("foxglove.SceneUpdate", foxglove::vehicle_scene(s.sim_time_ns)),
+        (
+            "foxglove.LocationFix",
+            foxglove::location_fix(&s, (34.0, -118.0)),
+        ),
+        (
+            "foxglove.Log",
+            foxglove::log(s.sim_time_ns, Level::Warning, "plant", "hello"),
+        ),
+        (
+            "foxglove.SceneUpdate",
+            foxglove::vehicle_scene(s.sim_time_ns),
+        ),
     ];
     let mut problems = Vec::new();
     for (name, msg) in &msgs {
         undeclared(msg, &schemas[name], name, &mut problems);
     }
-    assert!(problems.is_empty(), "messages vs schemas:\n{}", problems.join("\n"));
+    assert!(
+        problems.is_empty(),
+        "messages vs schemas:\n{}",
+        problems.join("\n")
+    );
 }
