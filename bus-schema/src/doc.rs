@@ -86,8 +86,9 @@ pub fn render_generated() -> String {
         services::GUIDANCE_RATE_HZ,
         services::DEFAULT_PREFIX
     ));
-    s.push_str("| Topic | Payload | Kind | Rate (Hz) | max_publishers | max_subscribers | subscriber_max_buffer_size | history_size |\n");
-    s.push_str("|---|---|---|---:|---:|---:|---:|---:|\n");
+    s.push_str("Create or open each service with exactly these settings. `subscriber_max_buffer_size` is the service's limit (every service allows a recorder-sized queue); `subscriber buffer` is what the Rust nodes ask for their own subscribers (`buffer_size` of a subscriber, at most the limit).\n\n");
+    s.push_str("| Topic | Payload | Kind | Rate (Hz) | max_publishers | max_subscribers | subscriber_max_buffer_size | subscriber buffer | history_size |\n");
+    s.push_str("|---|---|---|---:|---:|---:|---:|---:|---:|\n");
     for sp in services::ALL {
         let payload = payloads
             .iter()
@@ -100,13 +101,14 @@ pub fn render_generated() -> String {
             sp.rate_hz.to_string()
         };
         s.push_str(&format!(
-            "| `{}` | `{}` | {} | {} | {} | {} | {} | {} |\n",
+            "| `{}` | `{}` | {} | {} | {} | {} | {} | {} | {} |\n",
             sp.topic,
             payload,
             sp.kind.as_str(),
             rate,
             sp.max_publishers,
             sp.max_subscribers,
+            sp.max_queue(),
             sp.subscriber_buffer,
             sp.history
         ));

@@ -11,6 +11,7 @@
 //! The README (`bus-schema/README.md`) is the cross-language contract; `tests/layout_doc.rs`
 //! fails when it no longer matches the compiled layout.
 
+pub mod bindings;
 pub mod doc;
 pub mod layout;
 pub mod payloads;

@@ -8,7 +8,6 @@
 use core::time::Duration;
 
 use bus_schema::layout::ParsedTypeName;
-use bus_transport::iceoryx2::config::Config;
 use bus_transport::iceoryx2::prelude::*;
 use bus_transport::iceoryx2::service::static_config::messaging_pattern::MessagingPattern as Pattern;
 use bus_transport::{cleanup_dead_nodes, isolated_config, BusError};
@@ -30,7 +29,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let config = match &iox_prefix {
         Some(p) => isolated_config(p)?,
-        None => Config::global_config().clone(),
+        None => bus_transport::bus_config().clone(),
     };
 
     let (mut alive, mut dead, mut other) = (0, 0, 0);

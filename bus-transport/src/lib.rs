@@ -265,7 +265,7 @@ impl core::fmt::Debug for Bus {
 /// `ghvtest123_`), so tests and benchmarks are invisible to a production run and to each
 /// other, including for dead-node cleanup.
 pub fn isolated_config(iox_prefix: &str) -> Result<Config, BusError> {
-    let mut config = Config::global_config().clone();
+    let mut config = bus_config().clone();
     config.global.prefix =
         FileName::new(iox_prefix.as_bytes()).map_err(|e| BusError::InvalidName {
             name: iox_prefix.to_string(),
@@ -274,11 +274,20 @@ pub fn isolated_config(iox_prefix: &str) -> Result<Config, BusError> {
     Ok(config)
 }
 
+/// The iceoryx2 configuration of every GHV process: iceoryx2's defaults, set in code. No
+/// config file is looked up, so every process of a run agrees whatever folder it starts
+/// in, and no log carries iceoryx2's "no config file was loaded" warning. A foreign peer
+/// uses iceoryx2's defaults too (bus-schema/README.md).
+pub fn bus_config() -> &'static Config {
+    static CONFIG: std::sync::OnceLock<Config> = std::sync::OnceLock::new();
+    CONFIG.get_or_init(Config::default)
+}
+
 impl Bus {
-    /// Opens a bus endpoint with the global iceoryx2 config; `prefix` is usually
+    /// Opens a bus endpoint with [`bus_config`]; `prefix` is usually
     /// [`DEFAULT_PREFIX`](bus_schema::services::DEFAULT_PREFIX).
     pub fn new(node_name: &str, prefix: &str) -> Result<Self, BusError> {
-        Self::with_config(node_name, prefix, Config::global_config())
+        Self::with_config(node_name, prefix, bus_config())
     }
 
     /// Opens a bus endpoint with an explicit iceoryx2 config (see [`isolated_config`]).
@@ -366,10 +375,8 @@ impl Bus {
                 | Err(PublishSubscribeOpenError::DoesNotSupportRequestedMinHistorySize)
                 | Err(PublishSubscribeOpenError::IncompatibleOverflowBehavior) => {
                     return Err(BusError::Policy {
+                        what: self.limit_mismatch(&name, &spec),
                         service: full,
-                        what: format!(
-                            "existing service was created with other limits than {spec:?}"
-                        ),
                     });
                 }
                 Err(PublishSubscribeOpenError::IsMarkedForDestruction)
@@ -394,6 +401,66 @@ impl Bus {
             "open or create publish-subscribe service",
             "another process kept creating/destroying it",
         ))
+    }
+
+    /// Names the limits in which the existing service differs from the contract, with both
+    /// values (read from the service's static config).
+    fn limit_mismatch(&self, name: &ServiceName, spec: &ServiceSpec) -> String {
+        let details = <Ipc as iceoryx2::service::Service>::details(
+            name,
+            self.node.config(),
+            MessagingPattern::PublishSubscribe,
+        )
+        .ok()
+        .flatten();
+        let Some(StaticPattern::PublishSubscribe(ps)) = details
+            .as_ref()
+            .map(|d| d.static_details.messaging_pattern())
+        else {
+            return "the existing service has other limits (it vanished before they could be read)"
+                .into();
+        };
+        let mut diffs = Vec::new();
+        let mut check = |what: &str, theirs: usize, ours: usize, at_least: bool| {
+            let bad = if at_least {
+                theirs < ours
+            } else {
+                theirs != ours
+            };
+            if bad {
+                diffs.push(format!(
+                    "{what} is {theirs}, the contract requires {}{ours}",
+                    if at_least { "at least " } else { "" }
+                ));
+            }
+        };
+        check(
+            "max_publishers",
+            ps.max_publishers(),
+            spec.max_publishers,
+            true,
+        );
+        check(
+            "max_subscribers",
+            ps.max_subscribers(),
+            spec.max_subscribers,
+            true,
+        );
+        check(
+            "subscriber_max_buffer_size",
+            ps.subscriber_max_buffer_size(),
+            spec.max_queue(),
+            true,
+        );
+        check("history_size", ps.history_size(), spec.history, true);
+        if !ps.has_safe_overflow() {
+            diffs.push("safe overflow is off, the contract requires it on".into());
+        }
+        if diffs.is_empty() {
+            "the existing service has other limits than the contract".into()
+        } else {
+            diffs.join("; ")
+        }
     }
 
     /// Builds the mismatch error by reading what the existing service really carries.
@@ -827,6 +894,51 @@ fn absorb(wake: &mut Wake, id: usize, count: u64) {
         // EVENT_SAMPLE, and any id a foreign peer may use, counts as "data may be there".
         _ => wake.samples += count.max(1),
     }
+}
+
+/// Names of the services (any messaging pattern) that exist under `prefix` (`<prefix>/...`):
+/// after a run has ended, none should (nothing left behind in shared memory).
+pub fn services_under(config: &Config, prefix: &str) -> Result<Vec<String>, BusError> {
+    let head = format!("{prefix}/");
+    let mut names = Vec::new();
+    <Ipc as iceoryx2::service::Service>::list(config, |s| {
+        let n = s.static_details.name().to_string();
+        if n.starts_with(&head) {
+            names.push(n);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| BusError::iox(prefix, "list services", e))?;
+    names.sort();
+    names.dedup();
+    Ok(names)
+}
+
+/// The node name of a GHV process of the run on `prefix`: `<role>@<prefix>`, so the nodes
+/// of one run can be told from another's.
+pub fn node_name(role: &str, prefix: &str) -> String {
+    format!("{role}@{prefix}")
+}
+
+/// Live nodes of the run on `prefix` (named by [`node_name`]), with their process ids: a
+/// second run on a busy prefix is refused with them.
+pub fn live_nodes_of_run(config: &Config, prefix: &str) -> Result<Vec<(String, u32)>, BusError> {
+    let tail = format!("@{prefix}");
+    let mut found = Vec::new();
+    Node::<Ipc>::list(config, |state| {
+        if let NodeState::Alive(v) = &state {
+            if let Some(d) = v.details() {
+                let n = d.name().to_string();
+                if n.ends_with(&tail) {
+                    found.push((n, v.id().pid::<Ipc>().map_or(0, |p| p.value() as u32)));
+                }
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| BusError::iox(prefix, "list nodes", e))?;
+    found.sort();
+    Ok(found)
 }
 
 /// A node that was found dead (its process is gone but its resources remained).

@@ -295,6 +295,35 @@ fn command_service_created_with_several_publishers_is_refused() {
 }
 
 #[test]
+fn a_service_created_with_smaller_limits_is_refused_naming_the_limit_and_both_values() {
+    let (iox, prefix) = common::unique("lim");
+    let bus = common::bus("lim", &iox, &prefix);
+    let name = ServiceName::new(&format!("{prefix}/inner_ref")).expect("name");
+    // A peer that took a subscriber's own queue length for the service's limit.
+    let _small = bus
+        .node()
+        .service_builder(&name)
+        .publish_subscribe::<bus_transport::Wire<InnerLoopRef>>()
+        .max_publishers(1)
+        .max_subscribers(8)
+        .subscriber_max_buffer_size(4)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .create()
+        .expect("small service");
+    match bus.subscriber::<InnerLoopRef>() {
+        Err(BusError::Policy { what, .. }) => assert_eq!(
+            what,
+            format!(
+                "subscriber_max_buffer_size is 4, the contract requires at least {}",
+                services::INNER_REF.max_queue()
+            )
+        ),
+        other => panic!("expected policy refusal, got {other:?}"),
+    }
+}
+
+#[test]
 fn service_carries_informational_attributes() {
     let (iox, prefix) = common::unique("attr");
     let bus = common::bus("attr", &iox, &prefix);

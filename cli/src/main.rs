@@ -38,6 +38,8 @@ enum Command {
     Log(cmd::log::LogCommand),
     /// The report (summary, pass criteria, plots) of a recorded flight.
     Report(cmd::report::ReportArgs),
+    /// Flights side by side: criteria, figures and their differences, overlay plots.
+    Compare(cmd::compare::CompareArgs),
     /// Republish a recorded flight's measurements and guidance on the bus (open-loop re-run).
     Replay(cmd::replay::ReplayArgs),
     /// Synthesize an H-infinity mixed-sensitivity controller for a case file.
@@ -59,6 +61,7 @@ fn main() -> ExitCode {
         Command::Log(a) => cmd::log::run(a),
         Command::Replay(a) => cmd::replay::run(a),
         Command::Report(a) => cmd::report::run(a),
+        Command::Compare(a) => cmd::compare::run(a),
         Command::Hinfsyn(args) => cmd::hinfsyn::run(args),
     };
     match result {

@@ -2,9 +2,10 @@
 //! verification of the default weights on a reduced grid, Tustin stability, the controller.
 
 use bus_schema::{health, InnerLoopRef, Measurement};
-use controller::registry::build_controller_with;
+use controller::registry::{build_controller, Spec};
 use controller::schedule::artifact::{self, decode, encode};
 use controller::schedule::design::{build_schedule, BuildOptions};
+use controller::schedule::scheduled::ScheduleSpec;
 use controller::schedule::verify::{verify, Summary, VerifyOptions};
 use controller::schedule::weights::{default_weights, thesis_weights, Weights};
 use controller::schedule::{Grid, HinfSchedule, Interpolator, Schedule, NK};
@@ -292,7 +293,11 @@ fn controller_holds_trim_flags_clamping_and_survives_nan() {
     let s = schedule();
     let p = tmp("ctrl.bin");
     artifact::save(s, &p).unwrap();
-    let mut c = build_controller_with("hinf-schedule", plant(), Some(&p)).unwrap();
+    let spec = ScheduleSpec {
+        path: p.clone(),
+        weights: None,
+    };
+    let mut c = spec.build(plant()).unwrap();
     assert_eq!(c.name(), "hinf-schedule");
     let node = 13; // the centre node
     let (m, r) = trim_measurement(s, node);
@@ -335,10 +340,7 @@ fn controller_holds_trim_flags_clamping_and_survives_nan() {
     assert_eq!(c.status().health, health::FAILED);
     assert!(k.elevator_deg.is_finite() && k.equivalence_ratio.is_finite());
     // Unknown names still list both controllers.
-    let e = build_controller_with("nope", plant(), None)
-        .err()
-        .unwrap()
-        .to_string();
+    let e = build_controller("nope", plant()).err().unwrap().to_string();
     assert!(
         e.contains("hinf-schedule") && e.contains("lqr-point"),
         "{e}"

@@ -61,6 +61,8 @@ pub struct LogInfo {
     pub duration_s: f64,
     /// True if the file has its summary section (finalized cleanly).
     pub has_summary: bool,
+    /// Metadata records by name (`ghv.flight`: wall-clock start, scenario, controller, ...).
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
 }
 
 /// Reads every message of `path` (a complete file, or with `lenient` a truncated one up to
@@ -107,10 +109,43 @@ fn enumset_ignore_end() -> enumset::EnumSet<Options> {
     Options::IgnoreEndMagic.into()
 }
 
+/// Name of the metadata record every `ghv run` log carries.
+pub const FLIGHT_METADATA: &str = "ghv.flight";
+
+/// The metadata records of a log, by name (readable in a truncated file too, up to its
+/// last complete record).
+pub fn metadata(path: &Path) -> Result<BTreeMap<String, BTreeMap<String, String>>, LogError> {
+    let buf = read(path)?;
+    metadata_of(path, &buf)
+}
+
+fn metadata_of(
+    path: &Path,
+    buf: &[u8],
+) -> Result<BTreeMap<String, BTreeMap<String, String>>, LogError> {
+    if !buf.starts_with(mcap::MAGIC) {
+        return Err(err(path, "not an MCAP file (no MCAP magic at the start)"));
+    }
+    let reader = mcap::read::LinearReader::new_with_options(buf, enumset_ignore_end())
+        .map_err(|e| err(path, format!("not an MCAP file: {e}")))?;
+    let mut out = BTreeMap::new();
+    for r in reader {
+        match r {
+            Ok(mcap::records::Record::Metadata(m)) => {
+                out.insert(m.name, m.metadata);
+            }
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    Ok(out)
+}
+
 /// `ghv log info`: channels, counts, duration, gaps.
 pub fn info(path: &Path) -> Result<LogInfo, LogError> {
     let buf = read(path)?;
     let has_summary = matches!(mcap::Summary::read(&buf), Ok(Some(_)));
+    let metadata = metadata_of(path, &buf)?;
     let mut per: BTreeMap<String, (String, String, Vec<u64>)> = BTreeMap::new();
     for_each_message(path, &buf, false, |m| {
         let e = per.entry(m.channel.topic.clone()).or_insert_with(|| {
@@ -162,6 +197,7 @@ pub fn info(path: &Path) -> Result<LogInfo, LogError> {
             0.0
         },
         has_summary,
+        metadata,
     })
 }
 

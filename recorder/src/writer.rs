@@ -120,6 +120,20 @@ impl McapRecorder {
         })
     }
 
+    /// Writes a metadata record `name` (MCAP `Metadata`): facts about the flight that are
+    /// not messages (wall-clock start, scenario, controller, schedule, program version).
+    pub fn write_metadata(
+        &mut self,
+        name: &str,
+        entries: &BTreeMap<String, String>,
+    ) -> Result<(), RecordError> {
+        let m = mcap::records::Metadata {
+            name: name.to_string(),
+            metadata: entries.clone(),
+        };
+        self.w.write_metadata(&m).map_err(|e| self.err(e))
+    }
+
     fn err(&self, source: mcap::McapError) -> RecordError {
         RecordError::Mcap {
             path: self.path.clone(),

@@ -4,7 +4,9 @@
 use bus_schema::{
     ControllerStatus, Fault, GuidanceCommand, InnerLoopRef, PlantState, SurfaceCommand,
 };
+use controller::schedule::Grid;
 use ghv_runtime::runner::RunOutput;
+use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Everything one run recorded, each series in time order.
@@ -22,6 +24,8 @@ pub struct FlightData {
     pub status: Vec<ControllerStatus>,
     /// Faults the processes raised (failsafe engaged, peer lost or recovered).
     pub faults: Vec<Fault>,
+    /// The log's `ghv.flight` metadata (empty for an in-process run).
+    pub metadata: BTreeMap<String, String>,
 }
 
 impl FlightData {
@@ -34,6 +38,7 @@ impl FlightData {
             commands: out.commands,
             status: out.status,
             faults: Vec::new(),
+            metadata: BTreeMap::new(),
         }
     }
 
@@ -60,7 +65,18 @@ impl FlightData {
         if d.truth.is_empty() {
             return Err(format!("{}: no PlantState messages", path.display()));
         }
+        d.metadata = recorder::tools::metadata(path)
+            .map_err(|e| e.to_string())?
+            .remove(recorder::tools::FLIGHT_METADATA)
+            .unwrap_or_default();
         Ok(d)
+    }
+
+    /// The grid of the gain schedule the flight flew, as its log recorded it.
+    pub fn schedule_grid(&self) -> Option<Grid> {
+        self.metadata
+            .get(controller::registry::SCHEDULE_GRID_KEY)
+            .and_then(|j| serde_json::from_str(j).ok())
     }
 }
 

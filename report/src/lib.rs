@@ -8,6 +8,7 @@
 //! and the [`figures`] table.
 
 pub mod checks;
+pub mod compare;
 pub mod data;
 pub mod figures;
 mod markdown;

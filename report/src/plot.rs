@@ -181,7 +181,9 @@ fn draw_time_panels(path: &Path, title: &str, t_s: &[f64], panels: &[Panel]) -> 
             .axis_desc_style((FONT, 15))
             .draw()?;
         for s in &p.series {
-            let pts = decimate(t_s, s.y, 2000);
+            // A run shorter than the frame (a comparison) ends in NaN: stop the line there.
+            let n = s.y.iter().rposition(|v| v.is_finite()).map_or(0, |i| i + 1);
+            let pts = decimate(&t_s[..n.min(t_s.len())], &s.y[..n], 2000);
             let style = s.color.stroke_width(2);
             if s.dashed {
                 chart

@@ -15,8 +15,10 @@ pub struct Summary {
     pub scenario: String,
     /// `lockstep` or `realtime`.
     pub mode: String,
-    /// Inner-loop controller.
+    /// Inner-loop controller (its kind).
     pub controller: String,
+    /// The controller in one line (its parameters, the artifact it flies).
+    pub controller_detail: String,
     /// Guidance law.
     pub guidance: String,
     /// Whether sensor noise or disturbances were on.
@@ -62,8 +64,9 @@ pub fn summarize(scn: &Scenario, d: &FlightData, grid: Option<&Grid>) -> Summary
             Mode::Lockstep => "lockstep".into(),
             Mode::Realtime => "realtime".into(),
         },
-        controller: scn.controller.clone(),
-        guidance: scn.guidance.law.clone(),
+        controller: scn.controller_name().to_string(),
+        controller_detail: scn.controller().describe(),
+        guidance: scn.guidance.kind.clone(),
         disturbed: scn.sensors.is_active(),
         simulated_s: t_last - t.first().copied().unwrap_or(0.0),
         samples: a.truth.len(),

@@ -42,6 +42,8 @@ pub struct LaunchOptions {
     pub out: PathBuf,
     /// The node executable, started as `NODE_EXE ROLE ARGS` for each process.
     pub node_exe: PathBuf,
+    /// `--controller NAME` of the command line, passed on to the nodes.
+    pub controller_override: Option<String>,
     /// How long to wait for every node to connect.
     pub ready_timeout: Duration,
 }
@@ -148,6 +150,14 @@ pub enum LaunchError {
     /// The node executable could not be located.
     #[error("node executable: {0}")]
     NodeExe(String),
+    /// Another flight runs on this prefix.
+    #[error("prefix `{prefix}` is in use by a running flight ({who}); choose another --prefix or stop that flight")]
+    PrefixInUse {
+        /// The prefix.
+        prefix: String,
+        /// Its live nodes and their process ids.
+        who: String,
+    },
     /// The supervisor's bus endpoint failed.
     #[error("supervisor bus: {0}")]
     Bus(String),
@@ -159,7 +169,8 @@ pub enum LaunchError {
 /// Messages from the supervisor's bus thread.
 enum BusEvent {
     Cleaned(CleanupReport),
-    Ready(u64),
+    /// A node's first RUNNING heartbeat: its role, pid and schema version.
+    Ready(Heartbeat),
     /// A node beat STOPPING: its loop is over.
     Stopping(u64),
     Fault(Fault),
@@ -207,7 +218,7 @@ fn bus_thread(
     cmds: std_mpsc::Receiver<BusCmd>,
 ) {
     let run = || -> Result<(), bus_transport::BusError> {
-        let bus = Bus::new("ghv-launcher", &prefix)?;
+        let bus = Bus::new(&bus_transport::node_name("ghv-launcher", &prefix), &prefix)?;
         let _ = events.send(BusEvent::Cleaned(bus.cleanup_dead_nodes()?));
         let hb_sub = bus.subscriber::<Heartbeat>()?;
         let fault_sub = bus.subscriber::<Fault>()?;
@@ -266,7 +277,7 @@ fn bus_thread(
                 let bit = 1u64 << h.role.min(63);
                 if h.state == hb_state::RUNNING && h.role != role::SUPERVISOR && seen & bit == 0 {
                     seen |= bit;
-                    let _ = events.send(BusEvent::Ready(h.role));
+                    let _ = events.send(BusEvent::Ready(h));
                 }
                 if h.state == hb_state::STOPPING && h.role != role::SUPERVISOR && stopped & bit == 0
                 {
@@ -364,25 +375,110 @@ impl Proc {
     }
 }
 
-/// The node command line of `role`.
-fn node_command(opts: &LaunchOptions, role_name: &str) -> tokio::process::Command {
-    let scn = &opts.scenario;
-    let mut cmd = tokio::process::Command::new(&opts.node_exe);
-    cmd.arg(role_name);
+/// The scenario file every process reads: the one given, or the embedded default written
+/// to the output folder (an external process needs a file).
+fn scenario_path(opts: &LaunchOptions) -> Result<PathBuf, LaunchError> {
     if let Some(f) = &opts.scenario_file {
-        cmd.arg("--config").arg(f);
+        return std::fs::canonicalize(f).map_err(|err| LaunchError::Spawn {
+            bin: f.display().to_string(),
+            err,
+        });
     }
-    cmd.args(["--prefix", &opts.prefix, "--mode", mode_name(scn.mode)]);
-    if role_name == "recorder" {
-        cmd.arg("--out").arg(opts.out.join("run.mcap"));
-    } else {
-        cmd.args(["--controller", &scn.controller])
-            .arg("--out")
-            .arg(&opts.out);
-    }
-    if role_name == "plant" {
-        cmd.args(["--wait-start", "--recorder"]);
-    }
+    let p = opts.out.join("scenario.toml");
+    std::fs::write(&p, crate::scenario::DEFAULT_SCENARIO).map_err(|err| LaunchError::Spawn {
+        bin: p.display().to_string(),
+        err,
+    })?;
+    std::fs::canonicalize(&p).map_err(|err| LaunchError::Spawn {
+        bin: p.display().to_string(),
+        err,
+    })
+}
+
+/// The environment of an external process in a slot: everything the bus contract says a
+/// peer is handed (bus-schema/README.md, "External processes").
+pub fn process_env(
+    opts: &LaunchOptions,
+    role_name: &str,
+    scenario: &Path,
+) -> Vec<(String, String)> {
+    let scn = &opts.scenario;
+    let out = std::fs::canonicalize(&opts.out).unwrap_or_else(|_| opts.out.clone());
+    [
+        ("GHV_ROLE", role_name.to_string()),
+        ("GHV_PREFIX", opts.prefix.clone()),
+        ("GHV_MODE", mode_name(scn.mode).to_string()),
+        ("GHV_BUS_HZ", scn.rates.bus_hz.to_string()),
+        (
+            "GHV_PLANT_INTEGRATION_HZ",
+            scn.rates.plant_integration_hz.to_string(),
+        ),
+        ("GHV_TICKS", scn.ticks().to_string()),
+        ("GHV_DURATION_S", format!("{:?}", scn.duration_s)),
+        ("GHV_SCENARIO", scenario.display().to_string()),
+        ("GHV_OUT", out.display().to_string()),
+        ("GHV_SCHEMA_VERSION", SCHEMA_VERSION.to_string()),
+        (
+            "GHV_LOCKSTEP_TIMEOUT_MS",
+            scn.failsafe.lockstep_timeout_ms.to_string(),
+        ),
+        (
+            "GHV_DEADLINE_PERIODS",
+            scn.failsafe.deadline_periods.to_string(),
+        ),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
+/// The command line of `role`: `ghv-node ROLE ...`, or the scenario's external process.
+fn node_command(
+    opts: &LaunchOptions,
+    role_name: &str,
+    scenario: &Path,
+) -> (tokio::process::Command, String) {
+    let scn = &opts.scenario;
+    let external = match role_name {
+        "controller" => match scn.controller() {
+            crate::scenario::ControllerSlot::Process(p) => Some(p),
+            crate::scenario::ControllerSlot::Builtin(_) => None,
+        },
+        "guidance" => scn.guidance_process(),
+        _ => None,
+    };
+    let (mut cmd, what) = match external {
+        Some(p) => {
+            let mut cmd = tokio::process::Command::new(&p.command[0]);
+            cmd.args(&p.command[1..]);
+            if let Some(d) = &p.cwd {
+                cmd.current_dir(d);
+            }
+            cmd.envs(process_env(opts, role_name, scenario))
+                .envs(&p.env);
+            (
+                cmd,
+                format!("{role_name} command `{}`", p.command.join(" ")),
+            )
+        }
+        None => {
+            let mut cmd = tokio::process::Command::new(&opts.node_exe);
+            cmd.arg(role_name).arg("--config").arg(scenario);
+            cmd.args(["--prefix", &opts.prefix, "--mode", mode_name(scn.mode)]);
+            if let Some(c) = &opts.controller_override {
+                cmd.args(["--controller", c]);
+            }
+            if role_name == "recorder" {
+                cmd.arg("--out").arg(opts.out.join("run.mcap"));
+            } else {
+                cmd.arg("--out").arg(&opts.out);
+            }
+            if role_name == "plant" {
+                cmd.args(["--wait-start", "--recorder"]);
+            }
+            (cmd, format!("{role_name} ({})", opts.node_exe.display()))
+        }
+    };
     cmd.stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -390,7 +486,7 @@ fn node_command(opts: &LaunchOptions, role_name: &str) -> tokio::process::Comman
         // stops the children in order.
         .process_group(0)
         .kill_on_drop(true);
-    cmd
+    (cmd, what)
 }
 
 fn mode_name(m: Mode) -> &'static str {
@@ -400,25 +496,24 @@ fn mode_name(m: Mode) -> &'static str {
     }
 }
 
-/// Starts every role; on a spawn failure kills what was started.
+/// Starts every role in order; stops at the first that cannot be started and returns
+/// what was started with that error (the caller stops those the usual way, so nothing
+/// they opened is left behind).
 fn spawn_all(
     opts: &LaunchOptions,
     log: &std_mpsc::Sender<BusCmd>,
     streams: &mut Vec<tokio::task::JoinHandle<()>>,
-) -> Result<Vec<Proc>, LaunchError> {
+) -> (Vec<Proc>, Option<LaunchError>) {
+    let scenario = match scenario_path(opts) {
+        Ok(p) => p,
+        Err(e) => return (Vec::new(), Some(e)),
+    };
     let mut procs: Vec<Proc> = Vec::new();
     for (name, role_id) in ROLES {
-        let mut child = match node_command(opts, name).spawn() {
+        let (mut cmd, what) = node_command(opts, name, &scenario);
+        let mut child = match cmd.spawn() {
             Ok(c) => c,
-            Err(err) => {
-                for p in &procs {
-                    p.signal(Sig::Kill);
-                }
-                return Err(LaunchError::Spawn {
-                    bin: opts.node_exe.display().to_string(),
-                    err,
-                });
-            }
+            Err(err) => return (procs, Some(LaunchError::Spawn { bin: what, err })),
         };
         let pid = child.id().unwrap_or(0);
         say(&format!("started {name} (pid {pid})"));
@@ -435,7 +530,7 @@ fn spawn_all(
             status: None,
         });
     }
-    Ok(procs)
+    (procs, None)
 }
 
 /// The supervisor's state over one run.
@@ -444,6 +539,7 @@ struct Supervisor<'a> {
     procs: Vec<Proc>,
     cmd_tx: std_mpsc::Sender<BusCmd>,
     ready: usize,
+    ready_roles: Vec<u64>,
     started_at: Option<Instant>,
     wall_s: f64,
     flight_s: Option<f64>,
@@ -482,9 +578,35 @@ impl Supervisor<'_> {
 
     fn on_bus(&mut self, ev: BusEvent) {
         match ev {
-            BusEvent::Ready(r) => {
+            BusEvent::Ready(h) => {
+                let r = h.role;
+                if h.schema_version != u64::from(SCHEMA_VERSION) && self.start_error.is_none() {
+                    let e = format!(
+                        "{} (pid {}) speaks bus schema version {}; this runtime speaks {SCHEMA_VERSION}",
+                        role::name(r),
+                        h.pid,
+                        h.schema_version
+                    );
+                    say(&e);
+                    self.start_error = Some(e);
+                    self.stop_all();
+                    return;
+                }
+                // Only this run's processes count: a child or what it started (its
+                // process group).
+                let ours = ghv_sys::process_group_of(h.pid as u32)
+                    .is_some_and(|g| self.procs.iter().any(|p| p.pid == g));
+                if !ours {
+                    say(&format!(
+                        "ignoring a RUNNING heartbeat of a {} (pid {}) that this run did not start",
+                        role::name(r),
+                        h.pid
+                    ));
+                    return;
+                }
                 if ROLES.iter().any(|(_, x)| *x == r) {
                     self.ready += 1;
+                    self.ready_roles.push(r);
                     say(&format!("{} connected", role::name(r)));
                 }
                 if self.ready == ROLES.len() && self.started_at.is_none() {
@@ -513,7 +635,7 @@ impl Supervisor<'_> {
                 self.flight_s = self.started_at.map(|t| t.elapsed().as_secs_f64());
             }
             BusEvent::Stopping(_) => {}
-            BusEvent::Cleaned(r) => report_cleanup(&r, "after the run"),
+            BusEvent::Cleaned(r) => report_cleanup(&r, "after a process died"),
             BusEvent::Failed(e) => say(&format!("supervisor bus failed: {e}")),
         }
     }
@@ -527,7 +649,12 @@ impl Supervisor<'_> {
             };
             let o = self.procs[i].outcome().expect("reaped");
             say(&o.describe());
-            self.any_killed |= st.signal().is_some();
+            if st.signal().is_some() {
+                // Now, not after the run: cleaning a dead node's resources tells its
+                // subscribers at once (event 3) that their publisher is gone.
+                self.any_killed = true;
+                let _ = self.cmd_tx.send(BusCmd::Cleanup);
+            }
             let role_name = self.procs[i].role;
             if role_name == "plant" {
                 if let Some(t) = self.started_at {
@@ -562,11 +689,17 @@ impl Supervisor<'_> {
         let now = Instant::now();
         if self.ready_deadline.is_some_and(|d| now >= d) {
             self.ready_deadline = None;
+            let missing: Vec<&str> = ROLES
+                .iter()
+                .filter(|(_, r)| !self.ready_roles.contains(r))
+                .map(|(n, _)| *n)
+                .collect();
             let e = format!(
-                "not every node connected within {:.0} s ({} of {})",
+                "not every node connected within {:.0} s ({} of {}): no RUNNING heartbeat from {}",
                 self.opts.ready_timeout.as_secs_f64(),
                 self.ready,
-                ROLES.len()
+                ROLES.len(),
+                missing.join(", ")
             );
             say(&e);
             self.start_error = Some(e);
@@ -598,7 +731,26 @@ impl Supervisor<'_> {
     }
 }
 
+/// Refuses a prefix another flight is using: its heartbeats would start our clock and
+/// our log lines would land in its log.
+fn check_prefix_free(prefix: &str) -> Result<(), LaunchError> {
+    let live = bus_transport::live_nodes_of_run(bus_transport::bus_config(), prefix)
+        .map_err(|e| LaunchError::Bus(e.to_string()))?;
+    if live.is_empty() {
+        return Ok(());
+    }
+    Err(LaunchError::PrefixInUse {
+        prefix: prefix.to_string(),
+        who: live
+            .iter()
+            .map(|(n, pid)| format!("{n} pid {pid}"))
+            .collect::<Vec<_>>()
+            .join(", "),
+    })
+}
+
 async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
+    check_prefix_free(&opts.prefix)?;
     let (ev_tx, mut ev_rx) = mpsc::unbounded_channel();
     let (cmd_tx, cmd_rx) = std_mpsc::channel();
     let prefix = opts.prefix.clone();
@@ -611,19 +763,13 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
         _ => return Err(LaunchError::Bus("supervisor thread ended".into())),
     }
     let mut streams = Vec::new();
-    let procs = match spawn_all(opts, &cmd_tx, &mut streams) {
-        Ok(p) => p,
-        Err(e) => {
-            let _ = cmd_tx.send(BusCmd::Stop);
-            let _ = bus.join();
-            return Err(e);
-        }
-    };
+    let (procs, spawn_error) = spawn_all(opts, &cmd_tx, &mut streams);
     let mut sup = Supervisor {
         opts,
         procs,
         cmd_tx: cmd_tx.clone(),
         ready: 0,
+        ready_roles: Vec::new(),
         started_at: None,
         wall_s: 0.0,
         flight_s: None,
@@ -635,6 +781,11 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
         int_deadline: None,
         kill_deadline: None,
     };
+    if let Some(e) = &spawn_error {
+        sup.start_error = Some(e.to_string());
+        sup.ready_deadline = None;
+        sup.stop_all();
+    }
     // Exits and the stop flag are polled: 20 ms is fast for a supervisor and keeps the
     // reaping in this one task.
     let mut poll = tokio::time::interval(Duration::from_millis(20));
@@ -666,6 +817,9 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
     }
     let _ = cmd_tx.send(BusCmd::Stop);
     let _ = tokio::task::spawn_blocking(move || bus.join()).await;
+    if let Some(e) = spawn_error {
+        return Err(e);
+    }
     let realtime = if opts.scenario.mode == Mode::Realtime {
         collect_realtime(&opts.out, &ROLES.map(|r| r.0))
     } else {
@@ -742,6 +896,7 @@ mod tests {
         LaunchOptions {
             scenario_file: None,
             scenario: Scenario::resolve(None, None, Some("lqr-point")).unwrap(),
+            controller_override: None,
             prefix: format!(
                 "ghvlt{}{}",
                 std::process::id(),

@@ -3,12 +3,12 @@
 
 use crate::scenario::Scenario;
 use bus_schema::{ControllerStatus, GuidanceCommand, InnerLoopRef, PlantState, SurfaceCommand};
+use controller::law::Controller;
 use guidance::{Guidance, HoldGuidance, InitialTrim, OuterLoops};
 use plant::sensors::Sensors;
 use plant::sim::PlantStepper;
 use plant::{build_plant, AeroKind};
 use std::fmt::Write as _;
-use {controller::law::Controller, controller::registry::build_controller};
 
 /// Everything a run needs, built from a scenario.
 pub struct RunSetup {
@@ -58,7 +58,7 @@ pub fn build_guidance(scn: &Scenario, plant: &PlantStepper) -> Box<dyn Guidance>
     let i = &scn.initial;
     let x0 = plant.state();
     let (psi, theta) = (x0[plant::eom::ix::PSI], x0[plant::eom::ix::THETA]);
-    match scn.guidance.law.as_str() {
+    match scn.guidance.kind.as_str() {
         "hold" => Box::new(HoldGuidance::new(i.mach, i.alt_ft, psi, theta)),
         _ => Box::new(OuterLoops::new(
             scn.outer_loop_config(),
@@ -73,11 +73,19 @@ pub fn build_guidance(scn: &Scenario, plant: &PlantStepper) -> Box<dyn Guidance>
     }
 }
 
-/// Builds the plant (trimmed at the scenario's initial condition), controller and guidance.
-pub fn setup(scn: &Scenario, controller_name: &str) -> Result<RunSetup, String> {
+/// Builds the plant (trimmed at the scenario's initial condition), the slot's controller
+/// and the guidance; an external process in a slot cannot be hosted in one process.
+pub fn setup(scn: &Scenario) -> Result<RunSetup, String> {
+    if let Some(g) = scn.guidance_process() {
+        return Err(format!(
+            "the guidance is an external {}; only the launcher (`ghv run` without --in-process) starts it",
+            g.describe()
+        ));
+    }
+    let spec = scn.controller().builtin()?;
     let p = setup_plant(scn)?;
-    let controller =
-        build_controller(controller_name, p.plant.plant()).map_err(|e| e.to_string())?;
+    spec.prepare(p.plant.plant()).map_err(|e| e.to_string())?;
+    let controller = spec.build(p.plant.plant()).map_err(|e| e.to_string())?;
     let guidance = build_guidance(scn, &p.plant);
     Ok(RunSetup {
         plant: p.plant,

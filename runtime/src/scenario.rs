@@ -1,10 +1,13 @@
 //! Scenario files (`configs/scenarios/*.toml`): what to fly, with which controller, at
 //! which rates, in which mode. Every problem names the file and the field.
 
+use controller::registry::{ParamCtx, Registry, Spec};
 use guidance::{CommandProfile, OuterLoopConfig};
 use plant::sensors::SensorConfig;
 use serde::Deserialize;
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 /// Embedded default scenario (`configs/scenarios/climb_m5_m7.toml`).
 pub const DEFAULT_SCENARIO: &str = include_str!("../../configs/scenarios/climb_m5_m7.toml");
@@ -139,13 +142,22 @@ fn default_lockstep_timeout_ms() -> u64 {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GuidanceSection {
-    /// Guidance law (`outer-loops` or `hold`).
-    #[serde(default = "default_law")]
-    pub law: String,
+    /// Guidance kind: `outer-loops`, `hold`, or `process` (an external process).
+    #[serde(default = "default_law", alias = "law")]
+    pub kind: String,
     /// Outer-loop gains file, relative to the scenario file (default: the embedded
     /// `configs/guidance/outer_loops.toml`).
     #[serde(default)]
     pub gains: Option<PathBuf>,
+    /// `kind = "process"`: the command and its arguments.
+    #[serde(default)]
+    pub command: Option<Vec<String>>,
+    /// `kind = "process"`: its working folder, relative to the scenario.
+    #[serde(default)]
+    pub cwd: Option<PathBuf>,
+    /// `kind = "process"`: extra environment variables.
+    #[serde(default)]
+    pub env: BTreeMap<String, String>,
 }
 
 fn default_law() -> String {
@@ -155,10 +167,130 @@ fn default_law() -> String {
 impl Default for GuidanceSection {
     fn default() -> Self {
         Self {
-            law: default_law(),
+            kind: default_law(),
             gains: None,
+            command: None,
+            cwd: None,
+            env: BTreeMap::new(),
         }
     }
+}
+
+/// An external process in a slot (`kind = "process"`): started by the launcher in place of
+/// `ghv-node ROLE`, supervised like it; it speaks the bus contract (bus-schema/README.md).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProcessSpec {
+    /// Program and arguments.
+    pub command: Vec<String>,
+    /// Working folder (absolute, or relative to where `ghv run` was started).
+    pub cwd: Option<PathBuf>,
+    /// Extra environment variables, on top of the `GHV_*` ones the launcher sets.
+    pub env: BTreeMap<String, String>,
+}
+
+impl ProcessSpec {
+    /// One line for logs, e.g. `process python3 controller.py`.
+    pub fn describe(&self) -> String {
+        format!("process `{}`", self.command.join(" "))
+    }
+}
+
+/// What flies in the controller slot.
+#[derive(Debug, Clone)]
+pub enum ControllerSlot {
+    /// A controller of the registry, hosted by `ghv-node controller` (or the in-process
+    /// runner).
+    Builtin(Arc<dyn Spec>),
+    /// An external process.
+    Process(ProcessSpec),
+}
+
+impl ControllerSlot {
+    /// The kind's name (`process` for an external one).
+    pub fn kind(&self) -> &str {
+        match self {
+            ControllerSlot::Builtin(s) => s.kind(),
+            ControllerSlot::Process(_) => "process",
+        }
+    }
+
+    /// One line for logs and the report.
+    pub fn describe(&self) -> String {
+        match self {
+            ControllerSlot::Builtin(s) => s.describe(),
+            ControllerSlot::Process(p) => p.describe(),
+        }
+    }
+
+    /// The registry controller, or an error naming the external process that cannot be
+    /// hosted here.
+    pub fn builtin(&self) -> Result<&Arc<dyn Spec>, String> {
+        match self {
+            ControllerSlot::Builtin(s) => Ok(s),
+            ControllerSlot::Process(p) => Err(format!(
+                "the controller is an external {}; only the launcher (`ghv run` without --in-process) starts it",
+                p.describe()
+            )),
+        }
+    }
+}
+
+/// Parses `kind = "process"` parameters of a slot (`command`, `cwd`, `env`).
+fn process_spec(t: &toml::Table, ctx: &ParamCtx) -> Result<ProcessSpec, String> {
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    struct P {
+        command: Vec<String>,
+        #[serde(default)]
+        cwd: Option<PathBuf>,
+        #[serde(default)]
+        env: BTreeMap<String, String>,
+    }
+    let p: P = ctx.parse(t)?;
+    if p.command.is_empty() || p.command[0].is_empty() {
+        return Err(ctx.err(
+            "command",
+            "must name a program: command = [\"prog\", \"arg\", ...]",
+        ));
+    }
+    if let Some(k) = p.env.keys().find(|k| k.starts_with("GHV_")) {
+        return Err(ctx.err(
+            "env",
+            format!("`{k}`: GHV_* variables are set by the launcher"),
+        ));
+    }
+    Ok(ProcessSpec {
+        command: p.command,
+        cwd: p.cwd.map(|c| ctx.path(&c)),
+        env: p.env,
+    })
+}
+
+/// Configures a controller slot from its table (or the legacy `controller = "NAME"`).
+fn controller_slot(
+    v: &toml::Value,
+    ctx: &ParamCtx,
+    reg: &Registry,
+) -> Result<ControllerSlot, String> {
+    let t = match v {
+        toml::Value::String(name) => {
+            let mut t = toml::Table::new();
+            t.insert("kind".into(), toml::Value::String(name.clone()));
+            t
+        }
+        toml::Value::Table(t) => t.clone(),
+        other => return Err(ctx.err(
+            "",
+            format!(
+                "must be a table with a `kind` (e.g. [{}] kind = \"hinf-schedule\"), got {other}",
+                ctx.section
+            ),
+        )),
+    };
+    if t.get("kind").and_then(|k| k.as_str()) == Some("process") {
+        return Ok(ControllerSlot::Process(process_spec(&t, ctx)?));
+    }
+    reg.configure(&t, ctx).map(ControllerSlot::Builtin)
 }
 
 /// Pass criteria of the report (issue 7 defaults), overridable per scenario.
@@ -208,8 +340,12 @@ pub struct Scenario {
     pub duration_s: f64,
     /// Run mode.
     pub mode: Mode,
-    /// Controller name.
-    pub controller: String,
+    /// The `[controller]` table as written (or the legacy `controller = "NAME"`).
+    #[serde(rename = "controller")]
+    controller_table: toml::Value,
+    /// The configured controller slot (from `controller_table`, or `--controller`).
+    #[serde(skip)]
+    slot: Option<ControllerSlot>,
     /// Rates.
     pub rates: Rates,
     /// Initial condition.
@@ -234,6 +370,9 @@ pub struct Scenario {
     /// The outer-loop gains, loaded from `guidance.gains` or the embedded default.
     #[serde(skip)]
     pub outer_loops: Option<OuterLoopConfig>,
+    /// The guidance as an external process (`[guidance] kind = "process"`).
+    #[serde(skip)]
+    guidance_process: Option<ProcessSpec>,
 }
 
 impl Scenario {
@@ -245,8 +384,26 @@ impl Scenario {
 
     /// As [`Self::from_toml`], with relative paths read from `base` (the scenario's folder).
     pub fn from_toml_in(text: &str, file: &str, base: Option<&Path>) -> Result<Self, String> {
+        Self::from_toml_with(text, file, base, &Registry::builtin())
+    }
+
+    /// As [`Self::from_toml_in`], with the controller kinds of `reg` (a registry extended
+    /// with a user's own kinds).
+    pub fn from_toml_with(
+        text: &str,
+        file: &str,
+        base: Option<&Path>,
+        reg: &Registry,
+    ) -> Result<Self, String> {
         let mut s: Scenario = guidance::outer::parse_toml(text, file)?;
         s.validate(file)?;
+        let ctx = ParamCtx {
+            file,
+            base,
+            section: "controller",
+        };
+        s.slot = Some(controller_slot(&s.controller_table, &ctx, reg)?);
+        s.guidance_process = s.guidance_process_spec(file, base)?;
         s.outer_loops = Some(match &s.guidance.gains {
             Some(g) => {
                 let path = match base {
@@ -265,6 +422,67 @@ impl Scenario {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: {e}"))?;
         Self::from_toml_in(&text, &file, path.parent())
+    }
+
+    /// What flies in the controller slot.
+    pub fn controller(&self) -> &ControllerSlot {
+        self.slot
+            .as_ref()
+            .expect("a parsed scenario has a configured controller slot")
+    }
+
+    /// The controller kind's name.
+    pub fn controller_name(&self) -> &str {
+        self.controller().kind()
+    }
+
+    /// The guidance as an external process, if `[guidance] kind = "process"`.
+    pub fn guidance_process(&self) -> Option<&ProcessSpec> {
+        self.guidance_process.as_ref()
+    }
+
+    fn guidance_process_spec(
+        &self,
+        file: &str,
+        base: Option<&Path>,
+    ) -> Result<Option<ProcessSpec>, String> {
+        let g = &self.guidance;
+        let ctx = ParamCtx {
+            file,
+            base,
+            section: "guidance",
+        };
+        if g.kind != "process" {
+            if g.command.is_some() || g.cwd.is_some() || !g.env.is_empty() {
+                return Err(ctx.err(
+                    "command",
+                    "only a guidance of kind = \"process\" has a command, cwd or env",
+                ));
+            }
+            return Ok(None);
+        }
+        let mut t = toml::Table::new();
+        if let Some(c) = &g.command {
+            t.insert(
+                "command".into(),
+                toml::Value::Array(c.iter().map(|a| toml::Value::String(a.clone())).collect()),
+            );
+        }
+        if let Some(c) = &g.cwd {
+            t.insert("cwd".into(), toml::Value::String(c.display().to_string()));
+        }
+        if !g.env.is_empty() {
+            t.insert(
+                "env".into(),
+                toml::Value::Table(
+                    g.env
+                        .iter()
+                        .map(|(k, v)| (k.clone(), toml::Value::String(v.clone())))
+                        .collect(),
+                ),
+            );
+        }
+        process_spec(&t, &ctx).map(Some)
     }
 
     /// The command profile flown: the scenario's, or a hold of the initial condition.
@@ -299,13 +517,9 @@ impl Scenario {
             s.mode = m;
         }
         if let Some(c) = controller {
-            if !controller::registry::CONTROLLERS.contains(&c) {
-                return Err(format!(
-                    "--controller: unknown controller `{c}` (available: {})",
-                    controller::registry::CONTROLLERS.join(", ")
-                ));
-            }
-            s.controller = c.to_string();
+            s.slot = Some(ControllerSlot::Builtin(
+                Registry::builtin().configure_default(c)?,
+            ));
         }
         Ok(s)
     }
@@ -356,16 +570,6 @@ impl Scenario {
                 ),
             );
         }
-        if !controller::registry::CONTROLLERS.contains(&self.controller.as_str()) {
-            return bad(
-                "controller",
-                format!(
-                    "unknown controller `{}` (available: {})",
-                    self.controller,
-                    controller::registry::CONTROLLERS.join(", ")
-                ),
-            );
-        }
         if self.failsafe.deadline_periods == 0 {
             return bad("failsafe.deadline_periods", "must be at least 1".into());
         }
@@ -381,12 +585,14 @@ impl Scenario {
         if self.failsafe.lockstep_timeout_ms == 0 {
             return bad("failsafe.lockstep_timeout_ms", "must be at least 1".into());
         }
-        if !guidance::GUIDANCE_LAWS.contains(&self.guidance.law.as_str()) {
+        if self.guidance.kind != "process"
+            && !guidance::GUIDANCE_LAWS.contains(&self.guidance.kind.as_str())
+        {
             return bad(
-                "guidance.law",
+                "guidance.kind",
                 format!(
-                    "unknown guidance law `{}` (available: {})",
-                    self.guidance.law,
+                    "unknown guidance `{}` (available: {}, process)",
+                    self.guidance.kind,
                     guidance::GUIDANCE_LAWS.join(", ")
                 ),
             );
@@ -425,7 +631,7 @@ mod tests {
         assert_eq!(s.ticks(), 6000);
         assert_eq!(s.mode, Mode::Lockstep);
         let d = Scenario::from_toml(DEFAULT_SCENARIO, DEFAULT_SCENARIO_NAME).unwrap();
-        assert_eq!(d.controller, "hinf-schedule");
+        assert_eq!(d.controller_name(), "hinf-schedule");
         assert_eq!(d.command_profile().mach, 7.0);
     }
 
@@ -453,7 +659,7 @@ mod tests {
             ),
             (
                 HOLD_SCENARIO.replace("\"lqr-point\"", "\"pid-magic\""),
-                "unknown controller `pid-magic`",
+                "controller.kind: unknown controller `pid-magic`",
             ),
             (
                 HOLD_SCENARIO.replace("plant_integration_hz = 1000", "plant_integration_hz = 1050"),

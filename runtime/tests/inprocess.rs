@@ -7,7 +7,7 @@ use ghv_runtime::scenario::{Scenario, HOLD_SCENARIO};
 #[test]
 fn lqr_point_holds_straight_and_level_for_60_s() {
     let scn = Scenario::from_toml(HOLD_SCENARIO, "hold_m6.toml").unwrap();
-    let mut s = setup(&scn, "lqr-point").unwrap();
+    let mut s = setup(&scn).unwrap();
     let out = run_in_process(&mut s, scn.ticks());
     assert_eq!(out.history.len(), 6001);
     for h in &out.history {
@@ -43,7 +43,7 @@ fn two_in_process_runs_are_bit_identical() {
         "s.toml",
     )
     .unwrap();
-    let a = run_in_process(&mut setup(&scn, "lqr-point").unwrap(), scn.ticks());
-    let b = run_in_process(&mut setup(&scn, "lqr-point").unwrap(), scn.ticks());
+    let a = run_in_process(&mut setup(&scn).unwrap(), scn.ticks());
+    let b = run_in_process(&mut setup(&scn).unwrap(), scn.ticks());
     assert_eq!(history_csv(&a.history), history_csv(&b.history));
 }

@@ -170,6 +170,16 @@ pub fn terminate_with_parent(expected_parent: u32) -> std::io::Result<bool> {
     )
 }
 
+/// The process group of `pid` (`None` when the process is gone).
+pub fn process_group_of(pid: u32) -> Option<u32> {
+    let p = i32::try_from(pid)
+        .ok()
+        .and_then(rustix::process::Pid::from_raw)?;
+    rustix::process::getpgid(Some(p))
+        .ok()
+        .map(|g| g.as_raw_nonzero().get() as u32)
+}
+
 /// The parent process id (0 when there is none).
 pub fn parent_pid() -> u32 {
     rustix::process::getppid().map_or(0, |p| p.as_raw_nonzero().get() as u32)

@@ -72,7 +72,7 @@ fn publish_flight(prefix: &str, secs: f64) -> Vec<(&'static str, u64)> {
     let p_hb = bus.publisher::<Heartbeat>().unwrap();
     let p_fault = bus.publisher::<Fault>().unwrap();
     let scn = Scenario::from_toml(HOLD_SCENARIO, "hold_m6.toml").unwrap();
-    let mut s = setup(&scn, "lqr-point").unwrap();
+    let mut s = setup(&scn).unwrap();
     let ticks = (secs * 100.0) as u64;
     p_hb.publish(&Heartbeat {
         state: bus_schema::hb_state::RUNNING,

@@ -245,7 +245,7 @@ fn bad_scenario_files_fail_with_one_line_errors() {
         ),
         (
             format!("{HOLD_SCENARIO}\n[guidance]\nlaw = \"autopilot\"\n"),
-            "guidance.law: unknown guidance law `autopilot`",
+            "guidance.kind: unknown guidance `autopilot`",
         ),
         (
             format!("{HOLD_SCENARIO}\n[guidance]\ngains = \"no_such_gains.toml\"\n"),

@@ -78,6 +78,19 @@ pub enum DesignCommand {
     },
     /// Write one node's design model and weights as a case file (configs/hinf-cases format,
     /// plus the generalized plant under "P"), e.g. for scripts/slycot_baseline.py.
+    /// The LQR point design (`lqr-point`) as JSON: trim, gain on the design states, limits:
+    /// everything an external controller needs to apply the same law.
+    Lqr {
+        /// Design Mach.
+        #[arg(long, default_value_t = controller::lqr_point::LQR_POINT.0)]
+        mach: f64,
+        /// Design altitude, ft.
+        #[arg(long, default_value_t = controller::lqr_point::LQR_POINT.1)]
+        alt_ft: f64,
+        /// Design weight, lb.
+        #[arg(long, default_value_t = controller::lqr_point::LQR_POINT.2)]
+        weight_lb: f64,
+    },
     ExportCase {
         /// Weights file (default: the embedded default).
         #[arg(long)]
@@ -273,6 +286,11 @@ pub fn run(c: &DesignCommand) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        DesignCommand::Lqr {
+            mach,
+            alt_ft,
+            weight_lb,
+        } => lqr_json(*mach, *alt_ft, *weight_lb),
         DesignCommand::ExportCase {
             weights,
             mach,
@@ -349,4 +367,42 @@ pub fn run(c: &DesignCommand) -> anyhow::Result<()> {
             Ok(())
         }
     }
+}
+
+/// `ghv design lqr`: the LQR point design as JSON on stdout.
+fn lqr_json(mach: f64, alt_ft: f64, weight_lb: f64) -> anyhow::Result<()> {
+    use controller::law::{Controller as _, DESIGN_STATES};
+    let p = plant()?;
+    let c = controller::lqr_point::LqrPoint::design(
+        &p,
+        mach,
+        alt_ft,
+        weight_lb,
+        &controller::lqr_point::LqrWeights::default(),
+    )?;
+    let (x, u) = c.trim();
+    let k = c.gain();
+    let l = &p.vehicle.limits;
+    let j = serde_json::json!({
+        "controller": "lqr-point",
+        "design_point": {"mach": mach, "alt_ft": alt_ft, "weight_lb": weight_lb},
+        "state_names": plant::eom::STATE_NAMES,
+        "design_states": DESIGN_STATES,
+        "design_state_names": DESIGN_STATES.map(|i| plant::eom::STATE_NAMES[i]),
+        "x_trim": x.as_slice(),
+        "u_trim": u,
+        "input_names": ["aileron_deg", "elevator_deg", "rudder_deg", "equivalence_ratio"],
+        "gain": (0..4).map(|i| (0..9).map(|jj| k[(i, jj)]).collect::<Vec<f64>>()).collect::<Vec<_>>(),
+        "law": "u = u_trim - gain * (x[design_states] - x_trim[design_states]), then each input clamped to its limits (NaN: mid-range); elevons = (aileron + elevator, -aileron + elevator)",
+        "limits": {
+            "aileron_deg": l.aileron_deg,
+            "elevator_deg": l.elevator_deg,
+            "rudder_deg": l.rudder_deg,
+            "equivalence_ratio": l.equivalence_ratio,
+            "elevon_deg": l.elevon_deg,
+        },
+        "closed_loop_abscissa": c.closed_loop_abscissa(),
+    });
+    println!("{}", serde_json::to_string_pretty(&j)?);
+    Ok(())
 }

@@ -51,6 +51,15 @@ pub fn run(c: &LogCommand) -> Result<()> {
                     "no summary (not finalized)"
                 }
             );
+            for (name, entries) in &i.metadata {
+                println!("  metadata {name}:");
+                for (k, v) in entries {
+                    // The grid is long and for tools; the rest is for a person.
+                    if k != "schedule_grid" {
+                        println!("    {k}: {v}");
+                    }
+                }
+            }
             for ch in &i.channels {
                 println!(
                     "  {:<20} {:<26} {:>9} msgs  {:>10.3} .. {:>10.3} s  gaps {} (longest {:.3} s)",

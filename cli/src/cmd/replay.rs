@@ -55,7 +55,11 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
     all.extend(cmds.into_iter().map(Sample::Cmd));
     // Stable: at equal times guidance samples stay after the measurement they answered.
     all.sort_by_key(Sample::time_ns);
-    let bus = Bus::new("ghv-replay", &a.prefix).map_err(|e| anyhow!("{e}"))?;
+    let bus = Bus::new(
+        &bus_transport::node_name("ghv-replay", &a.prefix),
+        &a.prefix,
+    )
+    .map_err(|e| anyhow!("{e}"))?;
     let p_meas = bus.publisher::<Measurement>().map_err(|e| anyhow!("{e}"))?;
     let p_ref = bus
         .publisher::<InnerLoopRef>()

@@ -7,7 +7,7 @@ use controller::schedule::Grid;
 use ghv_report::{summarize, write_report, FlightData, Summary};
 use ghv_runtime::launcher::{launch, node_exe, LaunchOptions};
 use ghv_runtime::runner::{history_csv, run_in_process, setup};
-use ghv_runtime::scenario::{Mode, Scenario};
+use ghv_runtime::scenario::{ControllerSlot, Mode, Scenario};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -50,25 +50,23 @@ fn nominal_twin(scn: &Scenario) -> Result<Option<FlightData>> {
     let mut twin = scn.clone();
     twin.sensors = Default::default();
     twin.mode = Mode::Lockstep;
-    let mut s = setup(&twin, &twin.controller).map_err(|e| anyhow!(e))?;
+    let mut s = setup(&twin).map_err(|e| anyhow!(e))?;
     Ok(Some(FlightData::from_run(run_in_process(
         &mut s,
         twin.ticks(),
     ))))
 }
 
-/// The grid of the gain schedule the scenario's controller flies, if it flies one (the
-/// report's envelope and scheduling-path figure).
-fn schedule_grid(scn: &Scenario) -> Result<Option<Grid>> {
-    if scn.controller != "hinf-schedule" {
-        return Ok(None);
+/// The grid of the gain schedule the flight flew, if any (the report's envelope and
+/// scheduling-path figure): as its log recorded it, else from the scenario's controller.
+fn schedule_grid(scn: &Scenario, data: &FlightData) -> Result<Option<Grid>> {
+    if let Some(g) = data.schedule_grid() {
+        return Ok(Some(g));
     }
-    let path = controller::schedule::store::default_path()?;
-    Ok(Some(
-        controller::schedule::artifact::load(&path, None)
-            .map_err(|e| anyhow!("{e}"))?
-            .grid,
-    ))
+    match scn.controller() {
+        ControllerSlot::Builtin(spec) => spec.schedule_grid().map_err(|e| anyhow!("{e}")),
+        ControllerSlot::Process(_) => Ok(None),
+    }
 }
 
 /// Writes the report of a flight to `dir` and prints the verdict; `wall_s` is the flight's
@@ -81,7 +79,7 @@ pub fn report_to(
     realtime: Option<serde_json::Value>,
 ) -> Result<Summary> {
     let nominal = nominal_twin(scn)?;
-    let grid = schedule_grid(scn)?;
+    let grid = schedule_grid(scn, data)?;
     let mut sum = summarize(scn, data, grid.as_ref());
     sum.wall_s = wall_s;
     sum.speedup = wall_s.map(|w| sum.simulated_s / w.max(1e-9));
@@ -144,7 +142,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
     if scn.mode == Mode::Realtime {
         bail!("--in-process runs lockstep only (it has no wall-clock deadlines)");
     }
-    let mut s = setup(&scn, &scn.controller).map_err(|e| anyhow!(e))?;
+    let mut s = setup(&scn).map_err(|e| anyhow!(e))?;
     let t0 = std::time::Instant::now();
     let out = run_in_process(&mut s, scn.ticks());
     let wall = t0.elapsed().as_secs_f64();
@@ -196,13 +194,11 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
     ] {
         let _ = std::fs::remove_file(a.out.join(f));
     }
-    if scn.controller == "hinf-schedule" {
-        // Build (with a progress bar) or validate the schedule once here, so the controller
-        // process only loads it and the start barrier is not spent synthesizing.
+    if let ControllerSlot::Builtin(spec) = scn.controller() {
+        // Once here, with a progress bar (e.g. building a missing schedule), so the
+        // controller process only loads and the start barrier is not spent synthesizing.
         let plant = plant::build_plant(plant::AeroKind::Ghv, None).map_err(|e| anyhow!("{e}"))?;
-        let path = controller::schedule::store::default_path()?;
-        controller::schedule::store::load_or_build(&plant, &path, true)
-            .map_err(|e| anyhow!("{e}"))?;
+        spec.prepare(&plant).map_err(|e| anyhow!("{e}"))?;
     }
     let prefix = a
         .prefix
@@ -214,6 +210,7 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
         prefix,
         out: a.out.clone(),
         node_exe: node_exe()?,
+        controller_override: a.controller.clone(),
         ready_timeout: Duration::from_secs_f64(a.ready_timeout_s.clamp(0.1, 3600.0)),
     };
     let r = launch(&opts)?;

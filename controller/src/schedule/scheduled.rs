@@ -18,14 +18,124 @@
 
 use super::artifact::{self, Schedule};
 use super::interp::{Interpolator, NodeMatrices, SchedulePoint};
-use super::{ScheduleError, NIO, NK};
+use super::weights::Weights;
+use super::{Grid, ScheduleError, NIO, NK};
 use crate::law::{limit_command, Controller};
+use crate::registry::{ControlError, Kind, ParamCtx, Spec};
 use bus_schema::{health, ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
 use nalgebra::{SMatrix, SVector};
 use plant::eom::{Input, State};
 use plant::vehicle::Limits;
 use plant::Plant;
+use serde::Deserialize;
+use std::collections::BTreeMap;
 use std::path::Path;
+use std::path::PathBuf;
+use std::sync::Arc;
+
+/// `[controller] kind = "hinf-schedule"`: optional `schedule` (the artifact, relative to the
+/// scenario) and `weights` (a weights file like `configs/weights/thesis.toml`: the artifact
+/// is built from them; without `schedule` it lives beside the default one as
+/// `ghv_schedule_<name>.bin`).
+pub const KIND: Kind = Kind {
+    name: "hinf-schedule",
+    about: "the gain-scheduled H-infinity inner loop (thesis chapters 5 and 6)",
+    configure,
+};
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScheduleParams {
+    #[serde(default)]
+    schedule: Option<PathBuf>,
+    #[serde(default)]
+    weights: Option<PathBuf>,
+}
+
+/// The gain schedule a flight flies: its artifact and, when given, the weights it must be
+/// built from.
+#[derive(Debug, Clone)]
+pub struct ScheduleSpec {
+    /// The artifact.
+    pub path: PathBuf,
+    /// Weights the artifact must have been built from (`None`: its own, or the default).
+    pub weights: Option<Weights>,
+}
+
+fn configure(t: &toml::Table, ctx: &ParamCtx) -> Result<Arc<dyn Spec>, String> {
+    let p: ScheduleParams = ctx.parse(t)?;
+    let weights = match &p.weights {
+        Some(w) => {
+            let path = ctx.path(w);
+            Some(Weights::load(&path).map_err(|e| ctx.err("weights", e))?)
+        }
+        None => None,
+    };
+    let path = match (&p.schedule, &weights) {
+        (Some(s), _) => ctx.path(s),
+        (None, Some(w)) => {
+            super::store::default_path_for(&w.name).map_err(|e| ctx.err("schedule", e))?
+        }
+        (None, None) => super::store::default_path().map_err(|e| ctx.err("schedule", e))?,
+    };
+    Ok(Arc::new(ScheduleSpec { path, weights }))
+}
+
+impl ScheduleSpec {
+    fn load(&self, plant: &Plant, progress: bool) -> Result<Schedule, ControlError> {
+        Ok(super::store::load_or_build_with(
+            plant,
+            &self.path,
+            self.weights.as_ref(),
+            progress,
+        )?)
+    }
+}
+
+impl Spec for ScheduleSpec {
+    fn kind(&self) -> &'static str {
+        KIND.name
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "hinf-schedule ({}, artifact {})",
+            self.weights
+                .as_ref()
+                .map_or("weights of the artifact".to_string(), |w| format!(
+                    "weights `{}`",
+                    w.name
+                )),
+            self.path.display()
+        )
+    }
+
+    fn prepare(&self, plant: &Plant) -> Result<(), ControlError> {
+        self.load(plant, true).map(|_| ())
+    }
+
+    fn build(&self, plant: &Plant) -> Result<Box<dyn Controller>, ControlError> {
+        let s = self.load(plant, true)?;
+        Ok(Box::new(HinfSchedule::new(&s, plant)?))
+    }
+
+    fn schedule_grid(&self) -> Result<Option<Grid>, ControlError> {
+        Ok(Some(artifact::load(&self.path, None)?.grid))
+    }
+
+    fn metadata(&self) -> BTreeMap<String, String> {
+        let mut m = BTreeMap::new();
+        m.insert("schedule".into(), self.path.display().to_string());
+        if let Ok(s) = artifact::load(&self.path, None) {
+            m.insert("schedule_input_hash".into(), artifact::hex(&s.input_hash));
+            m.insert("schedule_weights".into(), s.weights.name.clone());
+            if let Ok(g) = serde_json::to_string(&s.grid) {
+                m.insert(crate::registry::SCHEDULE_GRID_KEY.into(), g);
+            }
+        }
+        m
+    }
+}
 
 /// The gain-scheduled H-infinity inner loop.
 #[derive(Debug, Clone)]

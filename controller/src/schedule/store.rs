@@ -4,8 +4,9 @@
 //! The default artifact is `$GHV_SCHEDULE` when set, else `ghv/ghv_schedule.bin` in the
 //! user's cache directory (`$XDG_CACHE_HOME`, else `$HOME/.cache`).
 
-use super::artifact::{is_current, load, save, Schedule};
+use super::artifact::{input_hash, is_current, load, save, Schedule};
 use super::grid::Grid;
+use super::weights::Weights;
 use super::ScheduleError;
 use std::path::{Path, PathBuf};
 
@@ -33,6 +34,76 @@ pub fn default_path() -> Result<PathBuf, ScheduleError> {
     Ok(cache.join("ghv").join("ghv_schedule.bin"))
 }
 
+/// The artifact of a schedule built from the weights named `weights_name` when no path is
+/// given: beside the default one, `ghv_schedule_<name>.bin` (the default weights keep
+/// [`default_path`]).
+pub fn default_path_for(weights_name: &str) -> Result<PathBuf, ScheduleError> {
+    let d = default_path()?;
+    if weights_name == super::weights::default_weights().name {
+        return Ok(d);
+    }
+    let safe: String = weights_name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    Ok(d.with_file_name(format!("ghv_schedule_{safe}.bin")))
+}
+
+/// Loads the artifact at `path`, building it when it is missing, stale, or built from
+/// other weights than `weights` (when given): Table 6 (or its own grid) and `weights` (or
+/// its own, or the default). Refuses corrupt files.
+pub fn load_or_build_with(
+    plant: &plant::Plant,
+    path: &Path,
+    weights: Option<&Weights>,
+    progress: bool,
+) -> Result<Schedule, ScheduleError> {
+    let (grid, w) = if path.exists() {
+        let s = load(path, None)?;
+        let wanted = weights.is_none_or(|w| input_hash(&s.grid, w) == s.input_hash);
+        if is_current(&s) && wanted {
+            return Ok(s);
+        }
+        eprintln!(
+            "{}: {}; rebuilding",
+            path.display(),
+            if wanted {
+                "stale (vehicle data or code changed since it was built)"
+            } else {
+                "built from other weights"
+            }
+        );
+        (s.grid, weights.cloned().unwrap_or(s.weights))
+    } else {
+        eprintln!("{}: missing; building the gain schedule", path.display());
+        (
+            Grid::table6(),
+            weights
+                .cloned()
+                .unwrap_or_else(super::weights::default_weights),
+        )
+    };
+    if let Some(d) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(d).map_err(|e| ScheduleError::Io {
+            path: d.display().to_string(),
+            reason: e.to_string(),
+        })?;
+    }
+    let opts = super::design::BuildOptions {
+        progress,
+        ..Default::default()
+    };
+    let s = super::design::build_schedule(plant, &grid, &w, &opts)?;
+    save(&s, path)?;
+    Ok(s)
+}
+
 /// Loads the artifact at `path`, building it first when it is missing (Table 6, default
 /// weights) or stale (rebuilt from its own grid and weights); refuses corrupt files.
 pub fn load_or_build(
@@ -40,27 +111,7 @@ pub fn load_or_build(
     path: &Path,
     progress: bool,
 ) -> Result<Schedule, ScheduleError> {
-    let (grid, weights) = if path.exists() {
-        let s = load(path, None)?;
-        if is_current(&s) {
-            return Ok(s);
-        }
-        eprintln!(
-            "{}: stale (vehicle data or code changed since it was built); rebuilding",
-            path.display()
-        );
-        (s.grid, s.weights)
-    } else {
-        eprintln!("{}: missing; building the gain schedule", path.display());
-        (Grid::table6(), super::weights::default_weights())
-    };
-    let opts = super::design::BuildOptions {
-        progress,
-        ..Default::default()
-    };
-    let s = super::design::build_schedule(plant, &grid, &weights, &opts)?;
-    save(&s, path)?;
-    Ok(s)
+    load_or_build_with(plant, path, None, progress)
 }
 
 #[cfg(test)]

@@ -328,7 +328,8 @@ impl Node {
     pub fn open(role: u64, args: &NodeArgs) -> Result<Self, NodeError> {
         let scn = args.scenario()?;
         apply_affinity(role, &scn, &args.prefix);
-        let bus = Bus::new(&format!("ghv-{}", role::name(role)), &args.prefix)?;
+        let name = bus_transport::node_name(&format!("ghv-{}", role::name(role)), &args.prefix);
+        let bus = Bus::new(&name, &args.prefix)?;
         cleanup(&bus);
         let heart = Heart::new(&bus, role)?;
         Ok(Self {

@@ -50,12 +50,30 @@ struct ControllerNode {
 impl ControllerNode {
     /// The reference computed from tick `k` (or later); `None` if the guidance stayed
     /// silent for `timeout` or left.
-    fn wait_ref(&mut self, node: &mut Node, k: u64) -> Result<Option<InnerLoopRef>, NodeError> {
-        match node.wait(&self.refs_sub, 0, self.lockstep_timeout, |r| {
-            r.source_seq >= k
-        }) {
+    fn wait_ref(
+        &mut self,
+        node: &mut Node,
+        k: u64,
+        timeout: Duration,
+    ) -> Result<Option<InnerLoopRef>, NodeError> {
+        match node.wait(&self.refs_sub, 0, timeout, |r| r.source_seq >= k) {
             Err(NodeError::Bus(BusError::PublisherGone { .. })) => Ok(None),
             r => r,
+        }
+    }
+
+    /// Takes measurement `k` (or later) if it is already queued; true if it was.
+    fn measurement_queued(&mut self, k: u64) -> Result<bool, NodeError> {
+        if self.m.seq >= k {
+            return Ok(true);
+        }
+        match self.meas.wait_for(Duration::ZERO, |x| x.seq >= k) {
+            Ok(Some(x)) => {
+                self.m = x;
+                Ok(true)
+            }
+            Ok(None) | Err(BusError::PublisherGone { .. }) => Ok(false),
+            Err(e) => Err(e.into()),
         }
     }
 
@@ -113,13 +131,16 @@ impl Step for ControllerNode {
         let mut k = self.next;
         if !self.guidance_lost {
             // The reference of tick k exists only after measurement k, so waking on the
-            // reference alone gives one wake-up per tick; the measurement is queued.
-            let mut r = self.wait_ref(node, k)?;
-            if r.is_none() {
-                // Late guidance or late plant? Only a guidance that stays silent once
-                // measurement k is in is lost.
+            // reference alone gives one wake-up per tick; the measurement is queued. Half
+            // the plant's timeout each: a lost guidance is declared (and the last
+            // reference held) before the plant would blame this controller.
+            let half = self.lockstep_timeout / 2;
+            let mut r = self.wait_ref(node, k, half)?;
+            if r.is_none() && !self.measurement_queued(k)? {
+                // The plant is late, not the guidance: wait for it, then give the
+                // guidance its time from there.
                 self.measurement(node, k)?;
-                r = self.wait_ref(node, k)?;
+                r = self.wait_ref(node, k, half)?;
             }
             match r {
                 Some(r) => {
@@ -209,7 +230,11 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     let mut node = Node::open(role::CONTROLLER, args)?;
     let scn = node.scn.clone();
     let s = setup_plant(&scn).map_err(NodeError::Setup)?;
-    let ctrl = controller::registry::build_controller(&scn.controller, s.plant.plant())
+    let ctrl = scn
+        .controller()
+        .builtin()
+        .map_err(NodeError::Config)?
+        .build(s.plant.plant())
         .map_err(|e| NodeError::Setup(e.to_string()))?;
     // The command publisher first: a second controller must be refused before it does
     // anything else.

@@ -119,9 +119,11 @@ pub fn record(
     bus: &Bus,
     out: &Path,
     cfg: RecorderConfig,
+    metadata: &BTreeMap<String, String>,
     stop: &AtomicBool,
 ) -> Result<RecordSummary, NodeError> {
     let mut rec = McapRecorder::create(out, cfg)?;
+    rec.write_metadata(recorder::tools::FLIGHT_METADATA, metadata)?;
     let plant = Tap::<PlantState>::polled(bus, true)?;
     let meas = Tap::<Measurement>::polled(bus, true)?;
     // Only the plant numbers its samples by tick and publishes every tick; the other

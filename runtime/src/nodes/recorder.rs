@@ -4,6 +4,7 @@
 
 use super::record_loop;
 use recorder::RecorderConfig;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -16,6 +17,9 @@ pub struct RecorderArgs {
     /// Override the scenario's mode (lockstep | realtime).
     #[arg(long)]
     pub mode: Option<crate::scenario::Mode>,
+    /// Override the scenario's controller (recorded in the log's metadata).
+    #[arg(long)]
+    pub controller: Option<String>,
     /// iceoryx2 service-name prefix of the run to record.
     #[arg(long, default_value = bus_schema::services::DEFAULT_PREFIX)]
     pub prefix: String,
@@ -37,11 +41,18 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
         eprintln!("error: {m}");
         ExitCode::FAILURE
     };
-    // The scenario (checked, and for its CPU placement; the embedded one without --config).
-    match crate::scenario::Scenario::resolve(a.config.as_deref(), a.mode, None) {
-        Ok(s) => crate::node::apply_affinity(bus_schema::role::RECORDER, &s, &a.prefix),
+    // The scenario (checked, for its CPU placement and the log's metadata; the embedded
+    // one without --config).
+    let scn = match crate::scenario::Scenario::resolve(
+        a.config.as_deref(),
+        a.mode,
+        a.controller.as_deref(),
+    ) {
+        Ok(s) => s,
         Err(e) => return fail(e),
-    }
+    };
+    crate::node::apply_affinity(bus_schema::role::RECORDER, &scn, &a.prefix);
+    let metadata = flight_metadata(&scn, a);
     if !(a.origin_lat_deg.abs() < 89.0 && a.origin_lon_deg.abs() <= 180.0) {
         return fail(format!(
             "--origin-lat-deg/--origin-lon-deg: ({}, {}) is not a usable origin",
@@ -56,7 +67,10 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
     if let Err(e) = ghv_sys::install_stop_signals() {
         return fail(format!("installing signal handlers: {e}"));
     }
-    let bus = match bus_transport::Bus::new("ghv-recorder", &a.prefix) {
+    let bus = match bus_transport::Bus::new(
+        &bus_transport::node_name("ghv-recorder", &a.prefix),
+        &a.prefix,
+    ) {
         Ok(b) => b,
         Err(e) => return fail(e.to_string()),
     };
@@ -71,7 +85,7 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
         a.out.display()
     );
     let t0 = std::time::Instant::now();
-    match record_loop::record(&bus, &a.out, cfg, ghv_sys::stop_flag()) {
+    match record_loop::record(&bus, &a.out, cfg, &metadata, ghv_sys::stop_flag()) {
         Ok(s) => {
             let total: u64 = s.counts.values().sum();
             let missed: u64 = s.missed.values().sum();
@@ -100,4 +114,38 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
         }
         Err(e) => fail(e.to_string()),
     }
+}
+
+/// The log's `ghv.flight` metadata: what a viewer or `ghv report` needs to know about the
+/// flight that the messages do not say.
+fn flight_metadata(scn: &crate::scenario::Scenario, a: &RecorderArgs) -> BTreeMap<String, String> {
+    let mut m = BTreeMap::new();
+    let mut put = |k: &str, v: String| {
+        m.insert(k.to_string(), v);
+    };
+    let wall = std::time::UNIX_EPOCH + std::time::Duration::from_nanos(ghv_sys::realtime_ns());
+    put(
+        "wall_clock_start",
+        humantime::format_rfc3339_millis(wall).to_string(),
+    );
+    put("program", format!("ghv {}", env!("CARGO_PKG_VERSION")));
+    put("schema_version", bus_schema::SCHEMA_VERSION.to_string());
+    put("scenario", scn.name.clone());
+    put(
+        "scenario_file",
+        a.config
+            .as_ref()
+            .map_or(crate::scenario::DEFAULT_SCENARIO_NAME.to_string(), |p| {
+                p.display().to_string()
+            }),
+    );
+    put("mode", format!("{:?}", scn.mode).to_lowercase());
+    put("prefix", a.prefix.clone());
+    put("controller", scn.controller_name().to_string());
+    put("controller_detail", scn.controller().describe());
+    put("guidance", scn.guidance.kind.clone());
+    if let crate::scenario::ControllerSlot::Builtin(spec) = scn.controller() {
+        m.extend(spec.metadata());
+    }
+    m
 }
