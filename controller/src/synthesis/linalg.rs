@@ -16,7 +16,10 @@ pub(crate) struct InvWork {
 /// The sign-function iteration needs the inverse and the determinant every step; one pass of
 /// column axpys (contiguous in nalgebra's column-major storage) gives both without the extra
 /// triangular solves an LU-then-inverse would cost. On x86-64 with AVX2+FMA a copy compiled
-/// for those features is used (detected at run time, so the binary stays portable).
+/// for those features is used (detected at run time, so the binary stays portable). Both
+/// copies compute the same fused multiply-adds (`f64::mul_add` is correctly rounded with or
+/// without an FMA instruction), so every machine gets the same bits; the copies differ only
+/// in speed.
 #[cfg(test)]
 pub(crate) fn invert_in_place(m: &mut DMatrix<f64>, work: &mut InvWork) -> Option<f64> {
     let n = m.nrows();
@@ -57,8 +60,12 @@ pub(crate) fn sign_step(w: &mut [f64], winv: &[f64], h1: f64, h2: f64) -> (f64, 
     sign_step_generic(w, winv, h1, h2)
 }
 
+// One arithmetic on every machine: the rank-1 and rank-2 column updates are fused
+// multiply-adds in both copies of the kernels (on a machine without FMA `mul_add` is computed
+// in software, slower but with the same correctly rounded result), and the sign step uses no
+// fused operations in either. The run-time dispatch therefore changes speed, never bits.
 macro_rules! kernels {
-    ($gj:ident, $step:ident, $fma:expr) => {
+    ($gj:ident, $step:ident) => {
         #[inline(always)]
         fn $step(w: &mut [f64], winv: &[f64], h1: f64, h2: f64) -> (f64, f64) {
             // Four independent accumulators so the reductions vectorize.
@@ -114,11 +121,7 @@ macro_rules! kernels {
             #[inline(always)]
             fn axpy(y: &mut [f64], x: &[f64], f: f64) {
                 for (yi, xi) in y.iter_mut().zip(x) {
-                    *yi = if $fma {
-                        (-xi).mul_add(f, *yi)
-                    } else {
-                        *yi - xi * f
-                    };
+                    *yi = (-xi).mul_add(f, *yi);
                 }
             }
             let mut logdet = 0.0;
@@ -193,20 +196,12 @@ macro_rules! kernels {
                                 .zip(c1.chunks_exact(4))
                             {
                                 for l in 0..4 {
-                                    y4[l] = if $fma {
-                                        (-z4[l]).mul_add(f1, (-x4[l]).mul_add(f0, y4[l]))
-                                    } else {
-                                        y4[l] - x4[l] * f0 - z4[l] * f1
-                                    };
+                                    y4[l] = (-z4[l]).mul_add(f1, (-x4[l]).mul_add(f0, y4[l]));
                                 }
                             }
                         } else {
                             for ((yi, xi), zi) in y.iter_mut().zip(c0).zip(c1) {
-                                *yi = if $fma {
-                                    (-zi).mul_add(f1, (-xi).mul_add(f0, *yi))
-                                } else {
-                                    *yi - xi * f0 - zi * f1
-                                };
+                                *yi = (-zi).mul_add(f1, (-xi).mul_add(f0, *yi));
                             }
                         }
                         y[k] = f0 - c1k * f1;
@@ -246,7 +241,7 @@ macro_rules! kernels {
     };
 }
 
-kernels!(gj_generic_inner, sign_step_generic_inner, false);
+kernels!(gj_generic_inner, sign_step_generic_inner);
 
 fn gj_generic(a: &mut [f64], n: usize, ld: usize, work: &mut InvWork) -> Option<f64> {
     gj_generic_inner(a, n, ld, work)
@@ -259,7 +254,7 @@ fn sign_step_generic(w: &mut [f64], winv: &[f64], h1: f64, h2: f64) -> (f64, f64
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::InvWork;
-    kernels!(gj_inner, step_inner, true);
+    kernels!(gj_inner, step_inner);
 
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn gj(a: &mut [f64], n: usize, ld: usize, work: &mut InvWork) -> Option<f64> {
@@ -507,34 +502,44 @@ mod tests {
     }
 
     #[test]
-    fn portable_kernels_match_dispatched_ones() {
-        // The machine running the tests may take the AVX2 path; the portable copy must agree.
-        let n = 34;
-        let ld = 36;
-        let a = DMatrix::from_fn(n, n, |i, j| {
-            ((i * 5 + j * 11) as f64 * 0.29).sin() + if i == j { 2.0 } else { 0.0 }
-        });
-        let mut b1 = vec![0.0; ld * n];
-        for j in 0..n {
-            b1[j * ld..j * ld + n].copy_from_slice(a.column(j).as_slice());
+    fn portable_kernels_match_dispatched_ones_bit_for_bit() {
+        // The machine running the tests may take the AVX2+FMA path; the portable copy must give
+        // the same bits (one arithmetic everywhere), on odd and padded sizes alike.
+        for (n, ld, seed) in [
+            (1usize, 1usize, 0.1f64),
+            (5, 8, 0.3),
+            (17, 17, 0.7),
+            (34, 36, 0.29),
+            (34, 34, 1.3),
+            (67, 68, 0.05),
+        ] {
+            let a = DMatrix::from_fn(n, n, |i, j| {
+                ((i * 5 + j * 11) as f64 * seed).sin() + if i == j { 2.0 } else { 0.0 }
+            });
+            let mut b1 = vec![0.0; ld * n];
+            for j in 0..n {
+                b1[j * ld..j * ld + n].copy_from_slice(a.column(j).as_slice());
+            }
+            let mut b2 = b1.clone();
+            let mut w = InvWork::default();
+            let l1 = invert_padded(&mut b1, n, ld, &mut w).unwrap();
+            w.col2.resize(ld, 0.0);
+            let l2 = gj_generic(&mut b2, n, ld, &mut w).unwrap();
+            assert_eq!(l1.to_bits(), l2.to_bits(), "n = {n}: log|det|");
+            assert!(
+                b1.iter().zip(&b2).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "n = {n}: inverses differ"
+            );
+            let mut w1 = b1.clone();
+            let mut w2 = b1.clone();
+            let r1 = sign_step(&mut w1, &b2, 0.3, 0.7);
+            let r2 = sign_step_generic(&mut w2, &b2, 0.3, 0.7);
+            assert_eq!(
+                (r1.0.to_bits(), r1.1.to_bits()),
+                (r2.0.to_bits(), r2.1.to_bits())
+            );
+            assert!(w1.iter().zip(&w2).all(|(x, y)| x.to_bits() == y.to_bits()));
         }
-        let mut b2 = b1.clone();
-        let mut w = InvWork::default();
-        let l1 = invert_padded(&mut b1, n, ld, &mut w).unwrap();
-        w.col2.resize(ld, 0.0);
-        let l2 = gj_generic(&mut b2, n, ld, &mut w).unwrap();
-        assert!((l1 - l2).abs() < 1e-10);
-        let diff = b1
-            .iter()
-            .zip(&b2)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max);
-        assert!(diff < 1e-10, "{diff}");
-        let mut w1 = b1.clone();
-        let mut w2 = b1.clone();
-        let r1 = sign_step(&mut w1, &b2, 0.3, 0.7);
-        let r2 = sign_step_generic(&mut w2, &b2, 0.3, 0.7);
-        assert!((r1.0 - r2.0).abs() <= 1e-12 * r1.0 && (r1.1 - r2.1).abs() <= 1e-12 * r1.1);
     }
 
     #[test]
