@@ -17,7 +17,8 @@
 //! Every gain-schedule node therefore uses the same, interpolable, convention.
 
 use super::linalg::{
-    chol_shifted, eigenvalues, inverse, is_hurwitz, sigma_max, state_scaling, symmetrize, InvWork,
+    chol_shifted, eigenvalues_of, inverse, is_hurwitz_of, poles_and_stability, sigma_max,
+    state_scaling, symmetrize, InvWork,
 };
 use super::riccati::{solve_hamiltonian_deferred, HomogeneousRiccati, PendingSpectrum};
 use super::statespace::{lft_lower, StateSpace};
@@ -234,7 +235,7 @@ fn prepare(p: &StateSpace, nmeas: usize, ncon: usize, opts: &HinfOptions) -> Res
     let c1 = ps.c.rows(0, p1).into_owned();
     let c2 = ps.c.rows(p1, p2).into_owned();
     // A and A^T share eigenvalues: one Schur decomposition serves both PBH tests.
-    let eigs = eigenvalues(&ps.a)?;
+    let eigs = eigenvalues_of(&ps.a, "the generalized plant's A")?;
     check_stabilizable(&ps.a, &b2, &eigs, "(A, B2) is not stabilizable")?;
     check_stabilizable(
         &ps.a.transpose(),
@@ -614,7 +615,7 @@ fn finish(
     // Every gamma test already required |Re l| > 1e-10 ||H|| for A - G X (and for a Y from
     // the Hamiltonian solver); a fast-path Y gets its eigenvalue check here, once.
     if let Some(acl) = &pt.acl_y_fast {
-        if !is_hurwitz(acl)? {
+        if !is_hurwitz_of(acl, "the Y Riccati closed-loop matrix A~ - G Y")? {
             return Err(SynthesisError::NoStabilizingSolution(format!(
                 "the Y Riccati closed-loop matrix is not stable at gamma = {}",
                 pt.gamma
@@ -642,8 +643,7 @@ fn finish(
 /// Closes the loop of `p` with `k` and reports poles, stability and the achieved norm.
 pub fn check_loop(p: &StateSpace, k: &StateSpace, nmeas: usize, ncon: usize) -> Result<LoopCheck> {
     let cl = lft_lower(p, k, nmeas, ncon)?;
-    let poles = eigenvalues(&cl.a)?;
-    let stable = super::linalg::is_hurwitz(&cl.a)?;
+    let (poles, stable) = poles_and_stability(&cl.a, "the closed-loop A")?;
     let achieved_norm = if stable { Some(hinf_norm(&cl)?) } else { None };
     Ok(LoopCheck {
         poles,

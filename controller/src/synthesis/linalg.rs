@@ -382,31 +382,166 @@ pub(crate) fn state_scaling(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>
     t
 }
 
-/// Eigenvalues of a real square matrix (balanced first).
+/// Eigenvalues of a real square matrix (balanced first); see [`eigenvalues_of`].
 pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>> {
-    eigenvalues_balanced(a).map(|(ev, _)| ev)
+    eigenvalues_of(a, "a matrix")
+}
+
+/// Eigenvalues of a real square matrix; `what` names it in the error.
+///
+/// The matrix is balanced (power-of-two diagonal similarity), then reduced to Hessenberg form
+/// and real Schur form by faer's LAPACK-style QR: multishift sweeps with aggressive early
+/// deflation above 75 rows, `dlahqr`-style double-shift QR with exceptional shifts below,
+/// and LAPACK's `30 max(10, n)` iteration limit (that is `dhseqr`'s algorithm; nalgebra's
+/// real Schur, used before, has neither the exceptional shifts nor the early deflation and
+/// did not converge on issue 18's plant). Should that fail, the same QR on the unbalanced
+/// matrix, nalgebra's Schur on the balanced one and a QR of the shifted matrix
+/// `A + s I` (`s = ||A||_F / (8 sqrt n)`, which changes the deflation decisions) are tried in
+/// turn; only when all fail is [`SynthesisError::Numerical`] returned, naming the matrix, its
+/// size and its norms.
+pub fn eigenvalues_of(a: &DMatrix<f64>, what: &str) -> Result<Vec<Complex<f64>>> {
+    eigenvalues_balanced(a, what).map(|(ev, _)| ev)
+}
+
+/// The attempts of [`eigenvalues_of`], in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum EigAttempt {
+    /// faer's QR on the balanced matrix.
+    Balanced,
+    /// faer's QR on the matrix as given.
+    Unbalanced,
+    /// nalgebra's real Schur on the balanced matrix (the path before issue 18).
+    Nalgebra,
+    /// faer's QR on the balanced matrix shifted by `s I`, eigenvalues shifted back.
+    Shifted,
+}
+
+impl EigAttempt {
+    pub(crate) const ALL: [EigAttempt; 4] = [
+        EigAttempt::Balanced,
+        EigAttempt::Unbalanced,
+        EigAttempt::Nalgebra,
+        EigAttempt::Shifted,
+    ];
+
+    /// Runs this attempt; `None` if it did not converge or gave non-finite values.
+    pub(crate) fn run(
+        self,
+        a: &DMatrix<f64>,
+        balanced: &DMatrix<f64>,
+    ) -> Option<Vec<Complex<f64>>> {
+        match self {
+            EigAttempt::Balanced => faer_eigenvalues(balanced),
+            EigAttempt::Unbalanced => faer_eigenvalues(a),
+            EigAttempt::Nalgebra => nalgebra_eigenvalues(balanced),
+            EigAttempt::Shifted => {
+                let n = balanced.nrows();
+                let s = balanced.norm() / (8.0 * (n as f64).sqrt());
+                let mut m = balanced.clone();
+                for i in 0..n {
+                    m[(i, i)] += s;
+                }
+                let ev = faer_eigenvalues(&m)?;
+                Some(
+                    ev.into_iter()
+                        .map(|l| Complex::new(l.re - s, l.im))
+                        .collect(),
+                )
+            }
+        }
+    }
+}
+
+/// Eigenvalues by faer's real Schur QR (sequential: the callers already run in parallel).
+fn faer_eigenvalues(m: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::evd::{evd_real, evd_scratch, ComputeEigenvectors, EvdParams};
+    let n = m.nrows();
+    let a = faer::MatRef::from_column_major_slice(m.as_slice(), n, n);
+    let mut re = faer::diag::Diag::<f64>::zeros(n);
+    let mut im = faer::diag::Diag::<f64>::zeros(n);
+    let par = faer::Par::Seq;
+    let params: faer::Spec<EvdParams, f64> = Default::default();
+    let mut mem = MemBuffer::new(evd_scratch::<f64>(
+        n,
+        ComputeEigenvectors::No,
+        ComputeEigenvectors::No,
+        par,
+        params,
+    ));
+    evd_real(
+        a,
+        re.as_mut(),
+        im.as_mut(),
+        None,
+        None,
+        par,
+        MemStack::new(&mut mem),
+        params,
+    )
+    .ok()?;
+    let (re, im) = (re.column_vector(), im.column_vector());
+    let ev: Vec<Complex<f64>> = (0..n).map(|i| Complex::new(re[i], im[i])).collect();
+    ev.iter()
+        .all(|l| l.re.is_finite() && l.im.is_finite())
+        .then_some(ev)
+}
+
+/// nalgebra's real Schur (the eigenvalue path before issue 18), on the matrix as given.
+fn nalgebra_eigenvalues(m: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
+    let schur = Schur::try_new(m.clone(), f64::EPSILON, 100 * m.nrows().max(10))?;
+    let ev: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().copied().collect();
+    ev.iter()
+        .all(|l| l.re.is_finite() && l.im.is_finite())
+        .then_some(ev)
+}
+
+/// Today's comparison point for the benchmarks: balancing, then nalgebra's real Schur
+/// (`None` where it does not converge). Not used by the synthesis except as a fallback.
+pub fn eigenvalues_nalgebra(a: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
+    if a.nrows() != a.ncols() || a.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    nalgebra_eigenvalues(&balance(a).0)
+}
+
+fn eig_failure(what: &str, a: &DMatrix<f64>, balanced: &DMatrix<f64>) -> SynthesisError {
+    let n = a.nrows();
+    SynthesisError::Numerical(format!(
+        "eigenvalues of {what} ({n}x{n}, ||A||_F = {:.3e}, balanced {:.3e}) did not converge: \
+         the QR iteration failed on the balanced and the unbalanced matrix, nalgebra's real \
+         Schur and a shifted retry failed too",
+        a.norm(),
+        balanced.norm()
+    ))
 }
 
 /// Eigenvalues and the Frobenius norm of the balanced matrix they were computed from.
-fn eigenvalues_balanced(a: &DMatrix<f64>) -> Result<(Vec<Complex<f64>>, f64)> {
+fn eigenvalues_balanced(a: &DMatrix<f64>, what: &str) -> Result<(Vec<Complex<f64>>, f64)> {
     if a.nrows() != a.ncols() {
-        return Err(SynthesisError::Dimension(
-            "eigenvalues of a non-square matrix".into(),
-        ));
+        return Err(SynthesisError::Dimension(format!(
+            "eigenvalues of {what}: not square ({}x{})",
+            a.nrows(),
+            a.ncols()
+        )));
     }
     if a.is_empty() {
         return Ok((Vec::new(), 0.0));
     }
     if a.iter().any(|v| !v.is_finite()) {
-        return Err(SynthesisError::NonFinite(
-            "matrix passed to the eigenvalue solver".into(),
-        ));
+        return Err(SynthesisError::NonFinite(format!(
+            "{what} ({}x{}) passed to the eigenvalue solver",
+            a.nrows(),
+            a.ncols()
+        )));
     }
     let (m, _) = balance(a);
     let norm = m.norm();
-    let schur = Schur::try_new(m, f64::EPSILON, 100 * a.nrows().max(10))
-        .ok_or_else(|| SynthesisError::Numerical("real Schur iteration did not converge".into()))?;
-    Ok((schur.complex_eigenvalues().iter().copied().collect(), norm))
+    EigAttempt::ALL
+        .iter()
+        .find_map(|t| t.run(a, &m))
+        .map(|ev| (ev, norm))
+        .ok_or_else(|| eig_failure(what, a, &m))
 }
 
 /// Stability margin rule of the design notes: `Re l + 1e-6 |l| + 10 eps ||A||_F < 0` for every
@@ -414,15 +549,32 @@ fn eigenvalues_balanced(a: &DMatrix<f64>) -> Result<(Vec<Complex<f64>>, f64)> {
 /// with); a relative 1e-10 ||A|| rule would reject loops whose slow weight poles sit near
 /// -1e-5 beside controller poles near -1e9.
 pub fn is_hurwitz(a: &DMatrix<f64>) -> Result<bool> {
-    let (ev, norm) = eigenvalues_balanced(a)?;
+    is_hurwitz_of(a, "a matrix")
+}
+
+/// [`is_hurwitz`] naming the matrix in errors.
+pub fn is_hurwitz_of(a: &DMatrix<f64>, what: &str) -> Result<bool> {
+    let (ev, norm) = eigenvalues_balanced(a, what)?;
     Ok(ev
         .iter()
         .all(|l| l.re + 1e-6 * l.norm() + 10.0 * f64::EPSILON * norm < 0.0))
 }
 
+/// Eigenvalues and the stability verdict of [`is_hurwitz`] from one decomposition.
+pub(crate) fn poles_and_stability(
+    a: &DMatrix<f64>,
+    what: &str,
+) -> Result<(Vec<Complex<f64>>, bool)> {
+    let (ev, norm) = eigenvalues_balanced(a, what)?;
+    let stable = ev
+        .iter()
+        .all(|l| l.re + 1e-6 * l.norm() + 10.0 * f64::EPSILON * norm < 0.0);
+    Ok((ev, stable))
+}
+
 /// Largest real part of the eigenvalues (`-inf` for an empty matrix).
-pub(crate) fn spectral_abscissa(a: &DMatrix<f64>) -> Result<f64> {
-    Ok(eigenvalues(a)?
+pub(crate) fn spectral_abscissa(a: &DMatrix<f64>, what: &str) -> Result<f64> {
+    Ok(eigenvalues_of(a, what)?
         .iter()
         .map(|l| l.re)
         .fold(f64::NEG_INFINITY, f64::max))

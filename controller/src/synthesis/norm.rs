@@ -4,7 +4,7 @@
 //! log grid), then Hamiltonian iterations whose imaginary-axis eigenvalues give the
 //! frequency intervals where `sigma_max(G(jw))` exceeds the current level.
 
-use super::linalg::{eigenvalues, inverse, is_hurwitz, sigma_max, state_scaling};
+use super::linalg::{eigenvalues_of, inverse, is_hurwitz_of, sigma_max, state_scaling};
 use super::statespace::StateSpace;
 use super::{Result, SynthesisError};
 use nalgebra::{Complex, DMatrix, SVD};
@@ -109,7 +109,7 @@ pub fn hinf_norm(sys: &StateSpace) -> Result<f64> {
     if n == 0 || sys.ninputs() == 0 || sys.noutputs() == 0 {
         return Ok(dnorm);
     }
-    if !is_hurwitz(&sys.a)? {
+    if !is_hurwitz_of(&sys.a, "the A of the system whose norm is computed")? {
         return Err(SynthesisError::Unstable(
             "H-infinity norm requested for an unstable system".into(),
         ));
@@ -118,7 +118,7 @@ pub fn hinf_norm(sys: &StateSpace) -> Result<f64> {
     let t = state_scaling(&sys.a, &sys.b, &sys.c);
     let sys = sys.diag_similarity(&t);
     let fe = FreqEval::new(&sys);
-    let poles = eigenvalues(&sys.a)?;
+    let poles = eigenvalues_of(&sys.a, "the A of the system whose norm is computed")?;
     let mut lb = dnorm;
     let consider = |w: f64, lb: &mut f64| {
         if let Some(s) = fe.sigma(w) {
@@ -177,7 +177,7 @@ pub fn hinf_norm(sys: &StateSpace) -> Result<f64> {
         h.view_mut((n, 0), (n, n)).copy_from(&(-&q));
         h.view_mut((n, n), (n, n)).copy_from(&(-a1.transpose()));
         let hn = h.norm();
-        let mut ws: Vec<f64> = eigenvalues(&h)?
+        let mut ws: Vec<f64> = eigenvalues_of(&h, "the H-infinity norm Hamiltonian")?
             .into_iter()
             .filter(|l| l.re.abs() <= 1e-6 * l.norm() + 1e-14 * hn && l.im >= 0.0)
             .map(|l| l.im)

@@ -241,7 +241,7 @@ impl PendingSpectrum {
     /// and return an X with a small residual. The eigenvalues of A - G X (the stable half of
     /// H's) must keep the design notes' margin |Re l| > 1e-10 ||H||.
     pub(crate) fn check(&self) -> Result<()> {
-        let abscissa = spectral_abscissa(&self.acl)?;
+        let abscissa = spectral_abscissa(&self.acl, "the Riccati closed-loop matrix A - G X")?;
         if !(abscissa < -1e-10 * self.hnorm) {
             return Err(SynthesisError::NoStabilizingSolution(format!(
                 "closed-loop matrix A - G X has an eigenvalue with real part {abscissa:.3e} \
@@ -448,7 +448,7 @@ impl HomogeneousRiccati {
         // Same imaginary-axis margin as the Hamiltonian path: M's eigenvalues are half of H's.
         let (mb, _) = super::linalg::balance(m);
         let margin = 1e-10 * mb.norm();
-        if super::linalg::eigenvalues(m)
+        if super::linalg::eigenvalues_of(m, "the Y equation's M = (A - B1 D21^-1 C2)^T")
             .ok()?
             .iter()
             .any(|l| !(l.re.abs() > margin))

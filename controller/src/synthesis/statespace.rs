@@ -1,6 +1,6 @@
 //! Continuous-time state-space systems and the few operations the synthesis needs.
 
-use super::linalg::{eigenvalues, is_hurwitz};
+use super::linalg::{eigenvalues_of, is_hurwitz_of};
 use super::{Result, SynthesisError};
 use nalgebra::{Complex, DMatrix};
 
@@ -85,13 +85,13 @@ impl StateSpace {
 
     /// Eigenvalues of A.
     pub fn poles(&self) -> Result<Vec<Complex<f64>>> {
-        eigenvalues(&self.a)
+        eigenvalues_of(&self.a, "the state matrix")
     }
 
     /// Whether every pole is in the open left half plane, with the stiffness-aware tolerance of
     /// the design notes (near-optimal loops mix poles near -1e9 with weight poles near -1e-5).
     pub fn is_stable(&self) -> Result<bool> {
-        is_hurwitz(&self.a)
+        is_hurwitz_of(&self.a, "the state matrix")
     }
 
     /// Frequency response `C (sI - A)^-1 B + D` at a complex point `s`.
