@@ -13,6 +13,12 @@ mixed-sensitivity plant exactly like controller::synthesis::mixsyn (state order
   4. one SB10AD job=4 call at a fixed gamma
 
 Usage: python3 scripts/slycot_baseline.py [CASE.json] [--runs N]
+
+Campaign mode (issue 18): python3 scripts/slycot_baseline.py --campaign PLANTS.json --out REFS.json
+reads the plants exported by the Rust generator (controller::synthesis::campaign, written by
+`cargo bench -p controller --bench synthesis_campaign -- --export PLANTS.json`) and stores, per
+plant, SLICOT's optimum and the time of a slycot synthesis (see campaign_reference below).
+
 Needs: pip install slycot control numpy
 """
 import os
@@ -172,6 +178,123 @@ def bisection(P, rtol=1e-3, backoff=1.001, warm=None):
     return hi, tests + 1, out
 
 
+def closed_loop_certified(P, gamma):
+    """SB10AD job=4 at gamma AND its own closed loop stable with AB13DD norm <= gamma (1 + 1e-4).
+
+    Returns (ok, reason). SB10AD's feasibility alone is not enough: on aircraft seed 193 it
+    accepts gammas down to 1.06 while its controllers never achieve less than 2.51.
+    """
+    try:
+        out = sb10ad4(P, gamma)
+    except Exception as e:  # SlycotArithmeticError / ValueError on info != 0
+        return False, "SB10AD: " + " ".join(str(e).split())
+    ac, bc, cc, dc = out[5:9]
+    ev = np.linalg.eigvals(ac)
+    if not np.all(np.isfinite(ev)) or np.max(ev.real) >= 0.0:
+        return False, "closed loop of the SB10AD controller is unstable"
+    n2, m, p = ac.shape[0], bc.shape[1], cc.shape[0]
+    try:
+        norm, _ = slycot.ab13dd("C", "I", "N", "D", n2, m, p, ac, np.eye(n2), bc, cc, dc)
+    except Exception as e:
+        return False, "AB13DD: " + " ".join(str(e).split())
+    if not norm <= gamma * (1.0 + 1e-4):
+        return False, f"AB13DD norm {norm:.6g} above gamma"
+    return True, ""
+
+
+def bisect_predicate(pred, rtol, gamma_max=1e8):
+    """Smallest gamma passing pred, cold bracket like the Rust code (hi = 1, x4 until it
+    passes, then bisection to hi - lo <= rtol hi). Returns (hi, lo, calls, last_reason) or
+    (None, gamma_max, calls, reason) when nothing up to gamma_max passes."""
+    lo, hi, calls = 0.0, 1.0, 0
+    reason = ""
+    while True:
+        calls += 1
+        ok, why = pred(hi)
+        if ok:
+            break
+        reason = why
+        lo, hi = hi, hi * 4.0
+        if hi > gamma_max:
+            calls += 1
+            ok, why = pred(gamma_max)
+            if not ok:
+                return None, gamma_max, calls, why
+            hi = gamma_max
+            break
+    while hi - lo > rtol * hi:
+        mid = 0.5 * (lo + hi)
+        calls += 1
+        ok, _ = pred(mid)
+        if ok:
+            hi = mid
+        else:
+            lo = mid
+    return hi, lo, calls, reason
+
+
+def campaign_reference(P, runs):
+    """One plant's reference: gamma_opt = smallest gamma (rtol 1e-5) at which SB10AD returns a
+    controller whose closed loop is stable and achieves <= gamma (AB13DD); gamma_sb10ad = the
+    same bisection over SB10AD's success alone; time_ms = median of `runs` cold syntheses as a
+    user would run them (bisection over SB10AD job=4 to rtol 1e-3, then the controller at
+    1.001 x the best gamma), or of the failing search for a rejected plant."""
+    g_opt, g_lo, calls, reason = bisect_predicate(lambda g: closed_loop_certified(P, g), 1e-5)
+    g_raw, _, _, reason_raw = bisect_predicate(lambda g: (feasible(P, g), ""), 1e-5)
+    ts = []
+    for _ in range(runs):
+        t0 = time.perf_counter()
+        try:
+            bisection(P)
+        except Exception:
+            pass
+        ts.append((time.perf_counter() - t0) * 1e3)
+    ref = {
+        "solved": g_opt is not None,
+        "gamma_opt": g_opt,
+        "gamma_opt_lower": g_lo if g_opt is not None else None,
+        "gamma_sb10ad": g_raw,
+        "time_ms": statistics.median(ts),
+    }
+    if g_opt is None:
+        ref["reason"] = reason
+    return ref
+
+
+def run_campaign(args):
+    with open(args.campaign) as f:
+        doc = json.load(f)
+    plants = doc["plants"]
+    if args.limit:
+        plants = plants[: args.limit]
+    out = {
+        "generator": doc["generator"],
+        "seed": doc["seed"],
+        "count": len(plants),
+        "reference": "SLICOT SB10AD (job=4) + AB13DD via slycot "
+        f"{slycot.__version__}, python-control {control.__version__}, numpy {np.__version__}; "
+        "gamma_opt: smallest gamma (bisection, rtol 1e-5) whose SB10AD controller gives a stable "
+        "closed loop with AB13DD norm <= gamma (1 + 1e-4); gamma_sb10ad: the same bisection over "
+        "SB10AD success alone; time_ms: median of cold rtol-1e-3 bisections + controller",
+        "machine": f"nproc {os.cpu_count()}, {cpu_model()}",
+        "refs": [],
+    }
+    t_start = time.perf_counter()
+    for k, pl in enumerate(plants):
+        P = mixsyn(pl["case"])
+        ref = campaign_reference(P, args.runs)
+        ref = {"index": pl["index"], "class": pl["class"], "nstates": int(P[0].shape[0]), **ref}
+        out["refs"].append(ref)
+        if (k + 1) % 50 == 0 or k + 1 == len(plants):
+            solved = sum(r["solved"] for r in out["refs"])
+            print(f"{k + 1}/{len(plants)} plants, {solved} solved, "
+                  f"{time.perf_counter() - t_start:.0f} s", flush=True)
+    with open(args.out, "w") as f:
+        json.dump(out, f, indent=0, separators=(",", ":"))
+        f.write("\n")
+    print(f"wrote {args.out}")
+
+
 def median_ms(fn, runs):
     fn()  # warm-up
     ts = []
@@ -196,8 +319,19 @@ def cpu_model():
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("case", nargs="?", default=DEFAULT_CASE)
-    ap.add_argument("--runs", type=int, default=21)
+    ap.add_argument("--runs", type=int, default=None,
+                    help="timing runs (default 21; 3 per plant in --campaign mode)")
+    ap.add_argument("--campaign", help="plants JSON exported by the Rust campaign generator")
+    ap.add_argument("--out", help="references JSON to write (--campaign mode)")
+    ap.add_argument("--limit", type=int, default=0, help="only the first N campaign plants")
     args = ap.parse_args()
+    if args.campaign:
+        if not args.out:
+            ap.error("--campaign needs --out")
+        args.runs = args.runs or 3
+        run_campaign(args)
+        return
+    args.runs = args.runs or 21
     with open(args.case) as f:
         case = json.load(f)
     P = mixsyn(case)

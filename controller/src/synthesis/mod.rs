@@ -1,5 +1,6 @@
 //! H-infinity synthesis: Riccati equations, gamma iteration, central controller,
-//! mixed-sensitivity augmentation, H-infinity norm and LQR, on nalgebra only.
+//! mixed-sensitivity augmentation, H-infinity norm and LQR, on nalgebra (and faer's real
+//! Schur QR for eigenvalues).
 //!
 //! Typical use for one gain-schedule node:
 //!
@@ -15,6 +16,7 @@
 // Index loops mirror the matrix formulas of the design notes.
 #![allow(clippy::needless_range_loop)]
 
+pub mod campaign;
 pub mod case;
 pub mod hinf;
 pub mod linalg;
