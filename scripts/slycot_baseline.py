@@ -258,7 +258,41 @@ def campaign_reference(P, runs):
     }
     if g_opt is None:
         ref["reason"] = reason
+        ref.update(balanced_reference(P))
     return ref
+
+
+def balanced_reference(P):
+    """For a rejected plant: the same certified bisection on SLICOT's own balancing of the
+    plant (TB01ID, a diagonal state similarity: same transfer function). A plant that SB10AD
+    solves only after balancing was rejected for SB10AD's numerics, not for want of a
+    controller."""
+    A, B, C, D, nmeas, ncon = P
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    _, ab, bb, cb, _ = slycot.tb01id(n, m, p, 0.0, A.copy(), B.copy(), C.copy(), job="A")
+    Pb = (ab, bb, cb, D, nmeas, ncon)
+    g, _, _, why = bisect_predicate(lambda g: closed_loop_certified(Pb, g), 1e-5)
+    out = {"gamma_opt_balanced": g}
+    if g is None:
+        out["reason_balanced"] = why
+    return out
+
+
+def update_rejected(args):
+    """Recomputes the balanced reference of the rejected plants of an existing --out file."""
+    with open(args.campaign) as f:
+        plants = {p["index"]: p for p in json.load(f)["plants"]}
+    with open(args.out) as f:
+        out = json.load(f)
+    for r in out["refs"]:
+        if not r["solved"]:
+            for k in ("gamma_opt_balanced", "reason_balanced"):
+                r.pop(k, None)
+            r.update(balanced_reference(mixsyn(plants[r["index"]]["case"])))
+    with open(args.out, "w") as f:
+        json.dump(out, f, indent=0, separators=(",", ":"))
+        f.write("\n")
+    print(f"updated the rejected plants of {args.out}")
 
 
 def run_campaign(args):
@@ -275,7 +309,8 @@ def run_campaign(args):
         f"{slycot.__version__}, python-control {control.__version__}, numpy {np.__version__}; "
         "gamma_opt: smallest gamma (bisection, rtol 1e-5) whose SB10AD controller gives a stable "
         "closed loop with AB13DD norm <= gamma (1 + 1e-4); gamma_sb10ad: the same bisection over "
-        "SB10AD success alone; time_ms: median of cold rtol-1e-3 bisections + controller",
+        "SB10AD success alone; time_ms: median of cold rtol-1e-3 bisections + controller; "
+        "gamma_opt_balanced (rejected plants): gamma_opt of the TB01ID-balanced plant",
         "machine": f"nproc {os.cpu_count()}, {cpu_model()}",
         "refs": [],
     }
@@ -324,12 +359,17 @@ def main():
     ap.add_argument("--campaign", help="plants JSON exported by the Rust campaign generator")
     ap.add_argument("--out", help="references JSON to write (--campaign mode)")
     ap.add_argument("--limit", type=int, default=0, help="only the first N campaign plants")
+    ap.add_argument("--update-rejected", action="store_true",
+                    help="only recompute the balanced reference of the rejected plants in --out")
     args = ap.parse_args()
     if args.campaign:
         if not args.out:
             ap.error("--campaign needs --out")
         args.runs = args.runs or 3
-        run_campaign(args)
+        if args.update_rejected:
+            update_rejected(args)
+        else:
+            run_campaign(args)
         return
     args.runs = args.runs or 21
     with open(args.case) as f:

@@ -1,6 +1,7 @@
 //! Randomized campaign against SLICOT (issue 18): every plant slycot solves, we solve, with
 //! gamma within 5e-3 of its gamma_opt (or below it, certified), a stable loop and an achieved
-//! norm at most gamma; every plant slycot rejects, we reject with a reason.
+//! norm at most gamma; every plant slycot rejects, we reject with a reason, unless SLICOT
+//! itself solves the plant once balanced (TB01ID), in which case we must match that.
 //!
 //! The plants come from `controller::synthesis::campaign` (seed `CAMPAIGN_SEED`); the stored
 //! files in `tests/data/campaign/` are the exported plants (`plants.json`, which the reference
@@ -96,6 +97,10 @@ fn references_cover_the_campaign() {
         // The reject classes are built so that no controller exists.
         if class.expects_rejection() {
             assert!(!r.solved, "SLICOT solves the {} plant {i}", r.class);
+            assert!(
+                r.gamma_opt_balanced.is_none(),
+                "SLICOT solves plant {i} balanced"
+            );
         }
     }
     assert!(refs.iter().filter(|r| r.solved).count() >= 800);
@@ -129,4 +134,37 @@ fn campaign_slice_agrees_with_slycot() {
 fn campaign_full_agrees_with_slycot() {
     let evals = run(1);
     assert_eq!(evals.len(), CAMPAIGN_SIZE);
+}
+
+#[test]
+fn issue18_plants_where_nalgebra_schur_fails_are_solved() {
+    // Issue 18's plant class: nalgebra's real Schur (the eigenvalue path before) fails on some
+    // of these closed loops; the synthesis and its verification must not depend on it.
+    use controller::synthesis::linalg::{eigenvalues, eigenvalues_nalgebra};
+    use controller::synthesis::{hinfsyn, lft_lower, HinfOptions};
+    let mut nalgebra_failures = Vec::new();
+    for i in (0..CAMPAIGN_SIZE)
+        .filter(|i| PlantClass::ALL[i % PlantClass::ALL.len()] == PlantClass::Issue18)
+    {
+        let p = campaign_plant(CAMPAIGN_SEED, i);
+        let gp = p.case.generalized_plant().unwrap();
+        assert_eq!(gp.p.nstates(), 17);
+        let opts = HinfOptions {
+            verify: true,
+            ..HinfOptions::default()
+        };
+        let sol =
+            hinfsyn(&gp.p, gp.nmeas, gp.ncon, &opts).unwrap_or_else(|e| panic!("plant {i}: {e}"));
+        let chk = sol.check.unwrap();
+        assert!(
+            chk.stable && chk.achieved_norm.unwrap() <= sol.gamma * (1.0 + 1e-4),
+            "plant {i}"
+        );
+        let cl = lft_lower(&gp.p, &sol.k, gp.nmeas, gp.ncon).unwrap();
+        assert_eq!(eigenvalues(&cl.a).unwrap().len(), 34);
+        if eigenvalues_nalgebra(&cl.a).is_none() {
+            nalgebra_failures.push(i);
+        }
+    }
+    eprintln!("nalgebra's Schur fails on the closed loops of plants {nalgebra_failures:?}");
 }

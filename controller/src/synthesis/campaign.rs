@@ -405,6 +405,9 @@ pub struct Reference {
     pub time_ms: f64,
     /// Why SLICOT found nothing, for a rejected plant.
     pub reason: Option<String>,
+    /// For a rejected plant: SLICOT's gamma_opt after its own balancing (TB01ID) of the same
+    /// plant, if it then finds one (the rejection was SB10AD's numerics).
+    pub gamma_opt_balanced: Option<f64>,
 }
 
 /// The stored references: `(seed, generator, refs)`.
@@ -434,6 +437,7 @@ pub fn load_references(path: &std::path::Path) -> Result<(u64, String, Vec<Refer
                 gamma_sb10ad: field(r, "gamma_sb10ad").as_f64(),
                 time_ms: field(r, "time_ms").as_f64().unwrap_or(f64::NAN),
                 reason: field(r, "reason").as_str().map(str::to_string),
+                gamma_opt_balanced: field(r, "gamma_opt_balanced").as_f64(),
             })
         })
         .collect::<Result<Vec<_>, &str>>()?;
@@ -453,6 +457,9 @@ pub enum Verdict {
     BelowCertified,
     /// Both rejected; our reason.
     Rejected(String),
+    /// SLICOT rejects the plant as given but solves its TB01ID-balanced realization; we solve
+    /// the plant as given, certified, within [`GAMMA_RTOL`] of (or below) the balanced gamma_opt.
+    SlicotNeedsBalancing,
     /// Anything else: a failure of the campaign, with what went wrong.
     Failed(String),
 }
@@ -470,7 +477,8 @@ pub struct Evaluation {
     pub gamma: Option<f64>,
     /// `gamma / reference gamma_opt`, when both solved.
     pub ratio: Option<f64>,
-    /// Wall time of our synthesis (`hinfsyn`, default options, no verification), seconds.
+    /// Wall time of our synthesis (`hinfsyn` with verification; the bench re-times it with the
+    /// default options), seconds.
     pub seconds: f64,
 }
 
@@ -565,39 +573,59 @@ pub fn evaluate(p: &CampaignPlant, r: &Reference) -> Evaluation {
             return ev;
         }
     };
+    // The user-facing path (the CLI's): verification on, so a controller that misses its gamma
+    // by rounding is rebuilt at a slightly larger gamma.
+    let opts = HinfOptions {
+        verify: true,
+        ..HinfOptions::default()
+    };
     let t0 = std::time::Instant::now();
-    let sol = hinfsyn(&gp.p, gp.nmeas, gp.ncon, &HinfOptions::default());
+    let sol = hinfsyn(&gp.p, gp.nmeas, gp.ncon, &opts);
     ev.seconds = t0.elapsed().as_secs_f64();
+    let judge = |s: &super::hinf::HinfSolution, g_ref: f64, ev: &mut Evaluation, ok: Verdict| {
+        ev.gamma = Some(s.gamma_opt_estimate);
+        let ratio = s.gamma_opt_estimate / g_ref;
+        ev.ratio = Some(ratio);
+        match certify(&gp.p, &s.k, gp.nmeas, gp.ncon, s.gamma) {
+            Err(why) => Verdict::Failed(format!("gamma {:.6}: {why}", s.gamma)),
+            Ok(()) if (ratio - 1.0).abs() <= GAMMA_RTOL => ok,
+            Ok(()) if ratio < 1.0 => {
+                if ok == Verdict::Agrees {
+                    Verdict::BelowCertified
+                } else {
+                    ok
+                }
+            }
+            Ok(()) => Verdict::Failed(format!(
+                "gamma {:.6} is {:.3e} above SLICOT's {g_ref:.6}",
+                s.gamma_opt_estimate,
+                ratio - 1.0
+            )),
+        }
+    };
     ev.verdict = match (r.solved, sol) {
         (false, Err(e)) => match e {
             SynthesisError::Numerical(m) => Verdict::Failed(format!("numerical failure: {m}")),
             e => Verdict::Rejected(e.to_string()),
         },
-        (false, Ok(s)) => Verdict::Failed(format!(
-            "SLICOT rejects ({}), we return gamma {:.6}",
-            r.reason.as_deref().unwrap_or("?"),
-            s.gamma
-        )),
+        (false, Ok(s)) => match r.gamma_opt_balanced {
+            Some(gb) => judge(&s, gb, &mut ev, Verdict::SlicotNeedsBalancing),
+            None => Verdict::Failed(format!(
+                "SLICOT rejects ({}) even after balancing, we return gamma {:.6}",
+                r.reason.as_deref().unwrap_or("?"),
+                s.gamma
+            )),
+        },
         (true, Err(e)) => Verdict::Failed(format!(
             "SLICOT solves at {:.6}, we fail: {e}",
             r.gamma_opt.unwrap_or(f64::NAN)
         )),
-        (true, Ok(s)) => {
-            ev.gamma = Some(s.gamma_opt_estimate);
-            let g_ref = r.gamma_opt.unwrap_or(f64::NAN);
-            let ratio = s.gamma_opt_estimate / g_ref;
-            ev.ratio = Some(ratio);
-            match certify(&gp.p, &s.k, gp.nmeas, gp.ncon, s.gamma) {
-                Err(why) => Verdict::Failed(format!("gamma {:.6}: {why}", s.gamma)),
-                Ok(()) if (ratio - 1.0).abs() <= GAMMA_RTOL => Verdict::Agrees,
-                Ok(()) if ratio < 1.0 => Verdict::BelowCertified,
-                Ok(()) => Verdict::Failed(format!(
-                    "gamma {:.6} is {:.3e} above SLICOT's {g_ref:.6}",
-                    s.gamma_opt_estimate,
-                    ratio - 1.0
-                )),
-            }
-        }
+        (true, Ok(s)) => judge(
+            &s,
+            r.gamma_opt.unwrap_or(f64::NAN),
+            &mut ev,
+            Verdict::Agrees,
+        ),
     };
     ev
 }
@@ -656,8 +684,8 @@ fn median(mut v: Vec<f64>) -> f64 {
 pub fn summary_table(evals: &[Evaluation], refs: &[Reference]) -> String {
     let mut out = String::from(
         "| class | plants | slycot solved | we solved | within 5e-3 | below (certified) | \
-         both reject | failed | worst \\|ratio-1\\| | ours median | slycot median | speed-up |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
+         slycot only balanced | both reject | failed | worst \\|ratio-1\\| | ours median | \
+         slycot median | speed-up |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let by_index: std::collections::HashMap<usize, &Reference> =
         refs.iter().map(|r| (r.index, r)).collect();
@@ -683,6 +711,7 @@ pub fn summary_table(evals: &[Evaluation], refs: &[Reference]) -> String {
         let agree = count(&|v| matches!(v, Verdict::Agrees));
         let below = count(&|v| matches!(v, Verdict::BelowCertified));
         let rejected = count(&|v| matches!(v, Verdict::Rejected(_)));
+        let balanced = count(&|v| matches!(v, Verdict::SlicotNeedsBalancing));
         let failed = count(&|v| matches!(v, Verdict::Failed(_)));
         let worst = es
             .iter()
@@ -698,7 +727,7 @@ pub fn summary_table(evals: &[Evaluation], refs: &[Reference]) -> String {
         );
         let theirs = median(rs.iter().filter(|r| r.solved).map(|r| r.time_ms).collect());
         out += &format!(
-            "| {name} | {} | {} | {} | {agree} | {below} | {rejected} | {failed} | {worst:.1e} | \
+            "| {name} | {} | {} | {} | {agree} | {below} | {balanced} | {rejected} | {failed} | {worst:.1e} | \
              {ours:.2} ms | {theirs:.2} ms | {:.1}x |\n",
             es.len(),
             rs.iter().filter(|r| r.solved).count(),

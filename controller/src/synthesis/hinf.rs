@@ -41,6 +41,10 @@ pub struct HinfOptions {
     /// Balance the plant by a diagonal state similarity before synthesis.
     pub scale_states: bool,
     /// Also form the closed loop and check stability and `||Tzw|| <= gamma (1 + 1e-4)`.
+    /// In [`hinfsyn`], a controller that fails the check is rebuilt at 1.01, 1.05 and 1.2
+    /// times its gamma (first that passes), since near a badly conditioned optimum the central
+    /// controller can miss its gamma by rounding (campaign plant 145: gamma_opt ~ 8.8e6,
+    /// achieved 5e-4 above gamma at the 1.001 back-off).
     pub verify: bool,
 }
 
@@ -737,5 +741,25 @@ pub fn hinfsyn(
             gamma,
             reason: format!("{f:?} at the backed-off gamma"),
         })?;
-    finish(p, &prep, &pt, hi, lo, tests, nmeas, ncon, opts)
+    let mut sol = finish(p, &prep, &pt, hi, lo, tests, nmeas, ncon, opts)?;
+    for factor in [1.01, 1.05, 1.2] {
+        if sol.check.as_ref().is_none_or(check_passes(sol.gamma)) {
+            break;
+        }
+        let g = gamma * factor;
+        tests += 1;
+        let Ok(pt) = prep.test(g, &mut work) else {
+            continue;
+        };
+        let next = finish(p, &prep, &pt, hi, lo, tests, nmeas, ncon, opts)?;
+        if next.check.as_ref().is_some_and(check_passes(next.gamma)) {
+            sol = next;
+        }
+    }
+    Ok(sol)
+}
+
+/// The closed-loop acceptance of [`HinfOptions::verify`]: stable, `||Tzw|| <= gamma (1 + 1e-4)`.
+fn check_passes(gamma: f64) -> impl Fn(&LoopCheck) -> bool {
+    move |c| c.stable && c.achieved_norm.is_some_and(|n| n <= gamma * (1.0 + 1e-4))
 }
