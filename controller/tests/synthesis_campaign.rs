@@ -137,15 +137,12 @@ fn campaign_full_agrees_with_slycot() {
 }
 
 #[test]
-fn issue18_plants_where_nalgebra_schur_fails_are_solved() {
-    // Issue 18's plant class: nalgebra's real Schur (the eigenvalue path before) fails on some
-    // of these closed loops; the synthesis and its verification must not depend on it.
-    use controller::synthesis::linalg::{eigenvalues, eigenvalues_nalgebra};
-    use controller::synthesis::{hinfsyn, lft_lower, HinfOptions};
-    let mut nalgebra_failures = Vec::new();
-    for i in (0..CAMPAIGN_SIZE)
-        .filter(|i| PlantClass::ALL[i % PlantClass::ALL.len()] == PlantClass::Issue18)
-    {
+fn issue18_plants_solve_and_verify() {
+    // Issue 18's plant class (9 states, 4x4, a pole near +1.2, one near -1e-3, a pair with
+    // zeta near 0.05, 17-state generalized plant), all 100 of them, on the CLI's path.
+    use controller::synthesis::{hinfsyn, HinfOptions};
+    let is_issue18 = |i: &usize| PlantClass::ALL[i % PlantClass::ALL.len()] == PlantClass::Issue18;
+    for i in (0..CAMPAIGN_SIZE).filter(is_issue18) {
         let p = campaign_plant(CAMPAIGN_SEED, i);
         let gp = p.case.generalized_plant().unwrap();
         assert_eq!(gp.p.nstates(), 17);
@@ -156,15 +153,10 @@ fn issue18_plants_where_nalgebra_schur_fails_are_solved() {
         let sol =
             hinfsyn(&gp.p, gp.nmeas, gp.ncon, &opts).unwrap_or_else(|e| panic!("plant {i}: {e}"));
         let chk = sol.check.unwrap();
+        assert_eq!(chk.poles.len(), 34);
         assert!(
             chk.stable && chk.achieved_norm.unwrap() <= sol.gamma * (1.0 + 1e-4),
             "plant {i}"
         );
-        let cl = lft_lower(&gp.p, &sol.k, gp.nmeas, gp.ncon).unwrap();
-        assert_eq!(eigenvalues(&cl.a).unwrap().len(), 34);
-        if eigenvalues_nalgebra(&cl.a).is_none() {
-            nalgebra_failures.push(i);
-        }
     }
-    eprintln!("nalgebra's Schur fails on the closed loops of plants {nalgebra_failures:?}");
 }

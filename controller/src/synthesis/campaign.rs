@@ -541,7 +541,7 @@ pub fn sweep_peak(sys: &StateSpace) -> f64 {
 /// Synthesizes plant `p` and judges the result against SLICOT's reference `r`.
 ///
 /// For a plant SLICOT solves: `hinfsyn` must succeed; the closed loop must be stable by our
-/// eigenvalues, by nalgebra's (where its Schur converges) and by the sign function, and
+/// eigenvalues and by nalgebra's (or, where its Schur does not converge, by the sign function), and
 /// achieve at most `gamma (1 + 1e-4)` by our norm, which must also bound a dense frequency
 /// sweep; our gamma_opt estimate must lie within [`GAMMA_RTOL`] of SLICOT's gamma_opt, or below
 /// it ([`Verdict::BelowCertified`]). For a plant SLICOT rejects: `hinfsyn` must fail with a
@@ -647,13 +647,20 @@ fn certify(
         return Err(format!("achieved norm {norm:.6} above gamma"));
     }
     let cl = lft_lower(p, k, nmeas, ncon).map_err(|e| e.to_string())?;
-    if let Some(ev) = super::linalg::eigenvalues_nalgebra(&cl.a) {
-        if let Some(l) = ev.iter().find(|l| !(l.re < 0.0)) {
-            return Err(format!("nalgebra finds the closed-loop pole {l}"));
+    // Independent stability check: nalgebra's Schur (another QR implementation) where it
+    // converges, else the matrix sign function (whose Newton iteration is itself unreliable on
+    // the extremely ill-conditioned loops near a gamma of 1e7, hence second).
+    match super::linalg::eigenvalues_nalgebra(&cl.a) {
+        Some(ev) => {
+            if let Some(l) = ev.iter().find(|l| !(l.re < 0.0)) {
+                return Err(format!("nalgebra finds the closed-loop pole {l}"));
+            }
         }
-    }
-    if !sign_function_stable(&cl.a) {
-        return Err("closed loop unstable by the matrix sign function".into());
+        None => {
+            if !sign_function_stable(&cl.a) {
+                return Err("closed loop unstable by the matrix sign function".into());
+            }
+        }
     }
     let peak = sweep_peak(&cl);
     if !(peak <= norm * (1.0 + 1e-6)) {

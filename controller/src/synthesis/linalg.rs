@@ -694,6 +694,97 @@ mod tests {
         }
     }
 
+    /// Sorted by angle: the spectra compared below lie on circles.
+    fn sorted(mut ev: Vec<Complex<f64>>) -> Vec<Complex<f64>> {
+        ev.sort_by(|a, b| {
+            a.arg()
+                .total_cmp(&b.arg())
+                .then(a.norm().total_cmp(&b.norm()))
+        });
+        ev
+    }
+
+    #[test]
+    fn cyclic_permutations_converge_where_nalgebra_does_not() {
+        // The cyclic shift is the textbook matrix on which double-shift QR without exceptional
+        // shifts makes no progress (every Francis step maps it to itself); balancing leaves it
+        // alone. Its eigenvalues are the n-th roots of unity.
+        let mut nalgebra_failed = Vec::new();
+        for n in [3usize, 4, 5, 8, 9, 17, 34, 68] {
+            let p = DMatrix::from_fn(n, n, |i, j| if i == (j + 1) % n { 1.0 } else { 0.0 });
+            let ev = sorted(eigenvalues_of(&p, "the cyclic shift").unwrap());
+            let want = sorted(
+                (0..n)
+                    .map(|k| {
+                        Complex::from_polar(1.0, 2.0 * std::f64::consts::PI * k as f64 / n as f64)
+                    })
+                    .collect(),
+            );
+            for (a, b) in ev.iter().zip(&want) {
+                assert!((a - b).norm() < 1e-12, "n = {n}: {a} vs {b}");
+            }
+            if eigenvalues_nalgebra(&p).is_none() {
+                nalgebra_failed.push(n);
+            }
+        }
+        assert!(
+            !nalgebra_failed.is_empty(),
+            "nalgebra's Schur now converges on every size"
+        );
+        eprintln!("nalgebra's Schur fails on the cyclic shift of sizes {nalgebra_failed:?}");
+    }
+
+    #[test]
+    fn every_attempt_gives_the_same_spectrum() {
+        // Stiff and non-normal: poles from -1e-5 to -1e4 and a lightly damped pair, mixed.
+        let n = 9;
+        let mut d = DMatrix::zeros(n, n);
+        for (i, v) in [-1e-5, -1e-3, -0.5, -3.0, -40.0, -1e4, 1.2]
+            .iter()
+            .enumerate()
+        {
+            d[(i, i)] = *v;
+        }
+        d[(7, 7)] = -0.075;
+        d[(8, 8)] = -0.075;
+        d[(7, 8)] = 1.5;
+        d[(8, 7)] = -1.5;
+        let t = DMatrix::from_fn(n, n, |i, j| {
+            (if i == j { 1.0 } else { 0.0 }) + 0.3 * ((i * 7 + j * 3) as f64).sin()
+        });
+        let a = &t * d * t.clone().try_inverse().unwrap();
+        let (bal, _) = balance(&a);
+        let reference = sorted(EigAttempt::Balanced.run(&a, &bal).unwrap());
+        for attempt in EigAttempt::ALL {
+            let ev = sorted(attempt.run(&a, &bal).unwrap());
+            for (x, y) in ev.iter().zip(&reference) {
+                assert!(
+                    (x - y).norm() <= 1e-9 * (1.0 + y.norm()),
+                    "{attempt:?}: {x} vs {y}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn eigenvalue_errors_name_the_matrix_size_and_norm() {
+        let a = DMatrix::from_element(3, 3, 2.0);
+        let msg = eig_failure("the closed-loop A", &a, &a).to_string();
+        assert!(
+            msg.contains("the closed-loop A (3x3, ||A||_F = 6.000e0"),
+            "{msg}"
+        );
+        let mut b = a.clone();
+        b[(1, 2)] = f64::NAN;
+        let msg = eigenvalues_of(&b, "the norm Hamiltonian")
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("the norm Hamiltonian (3x3)"), "{msg}");
+        let c = DMatrix::zeros(2, 3);
+        let msg = eigenvalues_of(&c, "M").unwrap_err().to_string();
+        assert!(msg.contains("M: not square (2x3)"), "{msg}");
+    }
+
     #[test]
     fn singular_matrix_is_reported() {
         let mut a = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 4.0]);
