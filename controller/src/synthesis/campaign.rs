@@ -276,10 +276,9 @@ pub fn campaign_plant(seed: u64, index: usize) -> CampaignPlant {
                     let zeta = rng.gen_range(0.01..0.1);
                     modes.push(pair(wn, zeta));
                 }
-                PlantClass::BadlyScaled | PlantClass::NonSquare => {
-                    if rng.gen_bool(0.5) {
-                        modes.push(Mode::Real(log_uniform(&mut rng, 0.05, 3.0)));
-                    }
+                // Half of them with one unstable pole (the guard draws once either way).
+                PlantClass::BadlyScaled | PlantClass::NonSquare if rng.gen_bool(0.5) => {
+                    modes.push(Mode::Real(log_uniform(&mut rng, 0.05, 3.0)));
                 }
                 PlantClass::Issue18 => {
                     modes.push(Mode::Real(1.2 * rng.gen_range(0.8..1.2)));
@@ -733,13 +732,31 @@ pub fn summary_table(evals: &[Evaluation], refs: &[Reference]) -> String {
                 .collect(),
         );
         let theirs = median(rs.iter().filter(|r| r.solved).map(|r| r.time_ms).collect());
+        let ms = |v: f64| {
+            if v.is_finite() {
+                format!("{v:.2} ms")
+            } else {
+                "-".into()
+            }
+        };
+        let speedup = if (theirs / ours).is_finite() {
+            format!("{:.1}x", theirs / ours)
+        } else {
+            "-".into()
+        };
+        let worst = if agree > 0 {
+            format!("{worst:.1e}")
+        } else {
+            "-".into()
+        };
         out += &format!(
-            "| {name} | {} | {} | {} | {agree} | {below} | {balanced} | {rejected} | {failed} | {worst:.1e} | \
-             {ours:.2} ms | {theirs:.2} ms | {:.1}x |\n",
+            "| {name} | {} | {} | {} | {agree} | {below} | {balanced} | {rejected} | {failed} | \
+             {worst} | {} | {} | {speedup} |\n",
             es.len(),
             rs.iter().filter(|r| r.solved).count(),
             es.iter().filter(|e| e.gamma.is_some()).count(),
-            theirs / ours
+            ms(ours),
+            ms(theirs),
         );
     }
     out
