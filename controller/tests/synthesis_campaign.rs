@@ -130,7 +130,7 @@ fn campaign_slice_agrees_with_slycot() {
 }
 
 #[test]
-#[ignore = "whole campaign (1,100 plants, about a minute in release): run with --ignored"]
+#[ignore = "whole campaign (1,100 plants, about 30 s in release): run with --ignored"]
 fn campaign_full_agrees_with_slycot() {
     let evals = run(1);
     assert_eq!(evals.len(), CAMPAIGN_SIZE);
@@ -159,4 +159,29 @@ fn issue18_plants_solve_and_verify() {
             "plant {i}"
         );
     }
+}
+
+#[test]
+fn verified_synthesis_rebuilds_a_controller_that_misses_its_gamma() {
+    // Plant 145 (SISO, two unstable poles, gamma_opt about 8.8e6): at the 1.001 back-off the
+    // central controller achieves 5e-4 more than its gamma; the verified path must return one
+    // that achieves its gamma, at a slightly larger one.
+    use controller::synthesis::{check_loop, hinfsyn, HinfOptions};
+    let p = campaign_plant(CAMPAIGN_SEED, 145);
+    let gp = p.case.generalized_plant().unwrap();
+    let plain = hinfsyn(&gp.p, gp.nmeas, gp.ncon, &HinfOptions::default()).unwrap();
+    let chk = check_loop(&gp.p, &plain.k, gp.nmeas, gp.ncon).unwrap();
+    assert!(
+        !(chk.achieved_norm.unwrap() <= plain.gamma * (1.0 + 1e-4)),
+        "plant 145 no longer exercises the retry"
+    );
+    let opts = HinfOptions {
+        verify: true,
+        ..HinfOptions::default()
+    };
+    let sol = hinfsyn(&gp.p, gp.nmeas, gp.ncon, &opts).unwrap();
+    let chk = sol.check.as_ref().unwrap();
+    assert!(chk.stable && chk.achieved_norm.unwrap() <= sol.gamma * (1.0 + 1e-4));
+    assert!(sol.gamma > plain.gamma && sol.gamma <= 1.2 * plain.gamma);
+    assert_eq!(sol.gamma_opt_estimate, plain.gamma_opt_estimate);
 }
