@@ -17,7 +17,8 @@
 //! Every gain-schedule node therefore uses the same, interpolable, convention.
 
 use super::linalg::{
-    chol_shifted, eigenvalues, inverse, is_hurwitz, sigma_max, state_scaling, symmetrize, InvWork,
+    chol_shifted, eigenvalues_of, inverse, is_hurwitz_of, poles_and_stability, sigma_max,
+    state_scaling, symmetrize, InvWork,
 };
 use super::riccati::{solve_hamiltonian_deferred, HomogeneousRiccati, PendingSpectrum};
 use super::statespace::{lft_lower, StateSpace};
@@ -40,6 +41,10 @@ pub struct HinfOptions {
     /// Balance the plant by a diagonal state similarity before synthesis.
     pub scale_states: bool,
     /// Also form the closed loop and check stability and `||Tzw|| <= gamma (1 + 1e-4)`.
+    /// In [`hinfsyn`], a controller that fails the check is rebuilt at 1.01, 1.05 and 1.2
+    /// times its gamma (first that passes), since near a badly conditioned optimum the central
+    /// controller can miss its gamma by rounding (campaign plant 145: gamma_opt ~ 8.8e6,
+    /// achieved 5e-4 above gamma at the 1.001 back-off).
     pub verify: bool,
 }
 
@@ -234,7 +239,7 @@ fn prepare(p: &StateSpace, nmeas: usize, ncon: usize, opts: &HinfOptions) -> Res
     let c1 = ps.c.rows(0, p1).into_owned();
     let c2 = ps.c.rows(p1, p2).into_owned();
     // A and A^T share eigenvalues: one Schur decomposition serves both PBH tests.
-    let eigs = eigenvalues(&ps.a)?;
+    let eigs = eigenvalues_of(&ps.a, "the generalized plant's A")?;
     check_stabilizable(&ps.a, &b2, &eigs, "(A, B2) is not stabilizable")?;
     check_stabilizable(
         &ps.a.transpose(),
@@ -614,7 +619,7 @@ fn finish(
     // Every gamma test already required |Re l| > 1e-10 ||H|| for A - G X (and for a Y from
     // the Hamiltonian solver); a fast-path Y gets its eigenvalue check here, once.
     if let Some(acl) = &pt.acl_y_fast {
-        if !is_hurwitz(acl)? {
+        if !is_hurwitz_of(acl, "the Y Riccati closed-loop matrix A~ - G Y")? {
             return Err(SynthesisError::NoStabilizingSolution(format!(
                 "the Y Riccati closed-loop matrix is not stable at gamma = {}",
                 pt.gamma
@@ -642,8 +647,7 @@ fn finish(
 /// Closes the loop of `p` with `k` and reports poles, stability and the achieved norm.
 pub fn check_loop(p: &StateSpace, k: &StateSpace, nmeas: usize, ncon: usize) -> Result<LoopCheck> {
     let cl = lft_lower(p, k, nmeas, ncon)?;
-    let poles = eigenvalues(&cl.a)?;
-    let stable = super::linalg::is_hurwitz(&cl.a)?;
+    let (poles, stable) = poles_and_stability(&cl.a, "the closed-loop A")?;
     let achieved_norm = if stable { Some(hinf_norm(&cl)?) } else { None };
     Ok(LoopCheck {
         poles,
@@ -737,5 +741,25 @@ pub fn hinfsyn(
             gamma,
             reason: format!("{f:?} at the backed-off gamma"),
         })?;
-    finish(p, &prep, &pt, hi, lo, tests, nmeas, ncon, opts)
+    let mut sol = finish(p, &prep, &pt, hi, lo, tests, nmeas, ncon, opts)?;
+    for factor in [1.01, 1.05, 1.2] {
+        if sol.check.as_ref().is_none_or(check_passes(sol.gamma)) {
+            break;
+        }
+        let g = gamma * factor;
+        tests += 1;
+        let Ok(pt) = prep.test(g, &mut work) else {
+            continue;
+        };
+        let next = finish(p, &prep, &pt, hi, lo, tests, nmeas, ncon, opts)?;
+        if next.check.as_ref().is_some_and(check_passes(next.gamma)) {
+            sol = next;
+        }
+    }
+    Ok(sol)
+}
+
+/// The closed-loop acceptance of [`HinfOptions::verify`]: stable, `||Tzw|| <= gamma (1 + 1e-4)`.
+fn check_passes(gamma: f64) -> impl Fn(&LoopCheck) -> bool {
+    move |c| c.stable && c.achieved_norm.is_some_and(|n| n <= gamma * (1.0 + 1e-4))
 }

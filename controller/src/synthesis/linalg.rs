@@ -16,7 +16,10 @@ pub(crate) struct InvWork {
 /// The sign-function iteration needs the inverse and the determinant every step; one pass of
 /// column axpys (contiguous in nalgebra's column-major storage) gives both without the extra
 /// triangular solves an LU-then-inverse would cost. On x86-64 with AVX2+FMA a copy compiled
-/// for those features is used (detected at run time, so the binary stays portable).
+/// for those features is used (detected at run time, so the binary stays portable). Both
+/// copies compute the same fused multiply-adds (`f64::mul_add` is correctly rounded with or
+/// without an FMA instruction), so every machine gets the same bits; the copies differ only
+/// in speed.
 #[cfg(test)]
 pub(crate) fn invert_in_place(m: &mut DMatrix<f64>, work: &mut InvWork) -> Option<f64> {
     let n = m.nrows();
@@ -57,8 +60,12 @@ pub(crate) fn sign_step(w: &mut [f64], winv: &[f64], h1: f64, h2: f64) -> (f64, 
     sign_step_generic(w, winv, h1, h2)
 }
 
+// One arithmetic on every machine: the rank-1 and rank-2 column updates are fused
+// multiply-adds in both copies of the kernels (on a machine without FMA `mul_add` is computed
+// in software, slower but with the same correctly rounded result), and the sign step uses no
+// fused operations in either. The run-time dispatch therefore changes speed, never bits.
 macro_rules! kernels {
-    ($gj:ident, $step:ident, $fma:expr) => {
+    ($gj:ident, $step:ident) => {
         #[inline(always)]
         fn $step(w: &mut [f64], winv: &[f64], h1: f64, h2: f64) -> (f64, f64) {
             // Four independent accumulators so the reductions vectorize.
@@ -114,11 +121,7 @@ macro_rules! kernels {
             #[inline(always)]
             fn axpy(y: &mut [f64], x: &[f64], f: f64) {
                 for (yi, xi) in y.iter_mut().zip(x) {
-                    *yi = if $fma {
-                        (-xi).mul_add(f, *yi)
-                    } else {
-                        *yi - xi * f
-                    };
+                    *yi = (-xi).mul_add(f, *yi);
                 }
             }
             let mut logdet = 0.0;
@@ -193,20 +196,12 @@ macro_rules! kernels {
                                 .zip(c1.chunks_exact(4))
                             {
                                 for l in 0..4 {
-                                    y4[l] = if $fma {
-                                        (-z4[l]).mul_add(f1, (-x4[l]).mul_add(f0, y4[l]))
-                                    } else {
-                                        y4[l] - x4[l] * f0 - z4[l] * f1
-                                    };
+                                    y4[l] = (-z4[l]).mul_add(f1, (-x4[l]).mul_add(f0, y4[l]));
                                 }
                             }
                         } else {
                             for ((yi, xi), zi) in y.iter_mut().zip(c0).zip(c1) {
-                                *yi = if $fma {
-                                    (-zi).mul_add(f1, (-xi).mul_add(f0, *yi))
-                                } else {
-                                    *yi - xi * f0 - zi * f1
-                                };
+                                *yi = (-zi).mul_add(f1, (-xi).mul_add(f0, *yi));
                             }
                         }
                         y[k] = f0 - c1k * f1;
@@ -246,7 +241,7 @@ macro_rules! kernels {
     };
 }
 
-kernels!(gj_generic_inner, sign_step_generic_inner, false);
+kernels!(gj_generic_inner, sign_step_generic_inner);
 
 fn gj_generic(a: &mut [f64], n: usize, ld: usize, work: &mut InvWork) -> Option<f64> {
     gj_generic_inner(a, n, ld, work)
@@ -259,7 +254,7 @@ fn sign_step_generic(w: &mut [f64], winv: &[f64], h1: f64, h2: f64) -> (f64, f64
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::InvWork;
-    kernels!(gj_inner, step_inner, true);
+    kernels!(gj_inner, step_inner);
 
     #[target_feature(enable = "avx2,fma")]
     pub(super) unsafe fn gj(a: &mut [f64], n: usize, ld: usize, work: &mut InvWork) -> Option<f64> {
@@ -387,31 +382,166 @@ pub(crate) fn state_scaling(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>
     t
 }
 
-/// Eigenvalues of a real square matrix (balanced first).
+/// Eigenvalues of a real square matrix (balanced first); see [`eigenvalues_of`].
 pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex<f64>>> {
-    eigenvalues_balanced(a).map(|(ev, _)| ev)
+    eigenvalues_of(a, "a matrix")
+}
+
+/// Eigenvalues of a real square matrix; `what` names it in the error.
+///
+/// The matrix is balanced (power-of-two diagonal similarity), then reduced to Hessenberg form
+/// and real Schur form by faer's LAPACK-style QR: multishift sweeps with aggressive early
+/// deflation above 75 rows, `dlahqr`-style double-shift QR with exceptional shifts below,
+/// and LAPACK's `30 max(10, n)` iteration limit (that is `dhseqr`'s algorithm; nalgebra's
+/// real Schur, used before, has neither the exceptional shifts nor the early deflation and
+/// did not converge on issue 18's plant). Should that fail, the same QR on the unbalanced
+/// matrix, nalgebra's Schur on the balanced one and a QR of the shifted matrix
+/// `A + s I` (`s = ||A||_F / (8 sqrt n)`, which changes the deflation decisions) are tried in
+/// turn; only when all fail is [`SynthesisError::Numerical`] returned, naming the matrix, its
+/// size and its norms.
+pub fn eigenvalues_of(a: &DMatrix<f64>, what: &str) -> Result<Vec<Complex<f64>>> {
+    eigenvalues_balanced(a, what).map(|(ev, _)| ev)
+}
+
+/// The attempts of [`eigenvalues_of`], in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum EigAttempt {
+    /// faer's QR on the balanced matrix.
+    Balanced,
+    /// faer's QR on the matrix as given.
+    Unbalanced,
+    /// nalgebra's real Schur on the balanced matrix (the path before issue 18).
+    Nalgebra,
+    /// faer's QR on the balanced matrix shifted by `s I`, eigenvalues shifted back.
+    Shifted,
+}
+
+impl EigAttempt {
+    pub(crate) const ALL: [EigAttempt; 4] = [
+        EigAttempt::Balanced,
+        EigAttempt::Unbalanced,
+        EigAttempt::Nalgebra,
+        EigAttempt::Shifted,
+    ];
+
+    /// Runs this attempt; `None` if it did not converge or gave non-finite values.
+    pub(crate) fn run(
+        self,
+        a: &DMatrix<f64>,
+        balanced: &DMatrix<f64>,
+    ) -> Option<Vec<Complex<f64>>> {
+        match self {
+            EigAttempt::Balanced => faer_eigenvalues(balanced),
+            EigAttempt::Unbalanced => faer_eigenvalues(a),
+            EigAttempt::Nalgebra => nalgebra_eigenvalues(balanced),
+            EigAttempt::Shifted => {
+                let n = balanced.nrows();
+                let s = balanced.norm() / (8.0 * (n as f64).sqrt());
+                let mut m = balanced.clone();
+                for i in 0..n {
+                    m[(i, i)] += s;
+                }
+                let ev = faer_eigenvalues(&m)?;
+                Some(
+                    ev.into_iter()
+                        .map(|l| Complex::new(l.re - s, l.im))
+                        .collect(),
+                )
+            }
+        }
+    }
+}
+
+/// Eigenvalues by faer's real Schur QR (sequential: the callers already run in parallel).
+fn faer_eigenvalues(m: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::evd::{evd_real, evd_scratch, ComputeEigenvectors, EvdParams};
+    let n = m.nrows();
+    let a = faer::MatRef::from_column_major_slice(m.as_slice(), n, n);
+    let mut re = faer::diag::Diag::<f64>::zeros(n);
+    let mut im = faer::diag::Diag::<f64>::zeros(n);
+    let par = faer::Par::Seq;
+    let params: faer::Spec<EvdParams, f64> = Default::default();
+    let mut mem = MemBuffer::new(evd_scratch::<f64>(
+        n,
+        ComputeEigenvectors::No,
+        ComputeEigenvectors::No,
+        par,
+        params,
+    ));
+    evd_real(
+        a,
+        re.as_mut(),
+        im.as_mut(),
+        None,
+        None,
+        par,
+        MemStack::new(&mut mem),
+        params,
+    )
+    .ok()?;
+    let (re, im) = (re.column_vector(), im.column_vector());
+    let ev: Vec<Complex<f64>> = (0..n).map(|i| Complex::new(re[i], im[i])).collect();
+    ev.iter()
+        .all(|l| l.re.is_finite() && l.im.is_finite())
+        .then_some(ev)
+}
+
+/// nalgebra's real Schur (the eigenvalue path before issue 18), on the matrix as given.
+fn nalgebra_eigenvalues(m: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
+    let schur = Schur::try_new(m.clone(), f64::EPSILON, 100 * m.nrows().max(10))?;
+    let ev: Vec<Complex<f64>> = schur.complex_eigenvalues().iter().copied().collect();
+    ev.iter()
+        .all(|l| l.re.is_finite() && l.im.is_finite())
+        .then_some(ev)
+}
+
+/// Today's comparison point for the benchmarks: balancing, then nalgebra's real Schur
+/// (`None` where it does not converge). Not used by the synthesis except as a fallback.
+pub fn eigenvalues_nalgebra(a: &DMatrix<f64>) -> Option<Vec<Complex<f64>>> {
+    if a.nrows() != a.ncols() || a.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    nalgebra_eigenvalues(&balance(a).0)
+}
+
+fn eig_failure(what: &str, a: &DMatrix<f64>, balanced: &DMatrix<f64>) -> SynthesisError {
+    let n = a.nrows();
+    SynthesisError::Numerical(format!(
+        "eigenvalues of {what} ({n}x{n}, ||A||_F = {:.3e}, balanced {:.3e}) did not converge: \
+         the QR iteration failed on the balanced and the unbalanced matrix, nalgebra's real \
+         Schur and a shifted retry failed too",
+        a.norm(),
+        balanced.norm()
+    ))
 }
 
 /// Eigenvalues and the Frobenius norm of the balanced matrix they were computed from.
-fn eigenvalues_balanced(a: &DMatrix<f64>) -> Result<(Vec<Complex<f64>>, f64)> {
+fn eigenvalues_balanced(a: &DMatrix<f64>, what: &str) -> Result<(Vec<Complex<f64>>, f64)> {
     if a.nrows() != a.ncols() {
-        return Err(SynthesisError::Dimension(
-            "eigenvalues of a non-square matrix".into(),
-        ));
+        return Err(SynthesisError::Dimension(format!(
+            "eigenvalues of {what}: not square ({}x{})",
+            a.nrows(),
+            a.ncols()
+        )));
     }
     if a.is_empty() {
         return Ok((Vec::new(), 0.0));
     }
     if a.iter().any(|v| !v.is_finite()) {
-        return Err(SynthesisError::NonFinite(
-            "matrix passed to the eigenvalue solver".into(),
-        ));
+        return Err(SynthesisError::NonFinite(format!(
+            "{what} ({}x{}) passed to the eigenvalue solver",
+            a.nrows(),
+            a.ncols()
+        )));
     }
     let (m, _) = balance(a);
     let norm = m.norm();
-    let schur = Schur::try_new(m, f64::EPSILON, 100 * a.nrows().max(10))
-        .ok_or_else(|| SynthesisError::Numerical("real Schur iteration did not converge".into()))?;
-    Ok((schur.complex_eigenvalues().iter().copied().collect(), norm))
+    EigAttempt::ALL
+        .iter()
+        .find_map(|t| t.run(a, &m))
+        .map(|ev| (ev, norm))
+        .ok_or_else(|| eig_failure(what, a, &m))
 }
 
 /// Stability margin rule of the design notes: `Re l + 1e-6 |l| + 10 eps ||A||_F < 0` for every
@@ -419,15 +549,32 @@ fn eigenvalues_balanced(a: &DMatrix<f64>) -> Result<(Vec<Complex<f64>>, f64)> {
 /// with); a relative 1e-10 ||A|| rule would reject loops whose slow weight poles sit near
 /// -1e-5 beside controller poles near -1e9.
 pub fn is_hurwitz(a: &DMatrix<f64>) -> Result<bool> {
-    let (ev, norm) = eigenvalues_balanced(a)?;
+    is_hurwitz_of(a, "a matrix")
+}
+
+/// [`is_hurwitz`] naming the matrix in errors.
+pub fn is_hurwitz_of(a: &DMatrix<f64>, what: &str) -> Result<bool> {
+    let (ev, norm) = eigenvalues_balanced(a, what)?;
     Ok(ev
         .iter()
         .all(|l| l.re + 1e-6 * l.norm() + 10.0 * f64::EPSILON * norm < 0.0))
 }
 
+/// Eigenvalues and the stability verdict of [`is_hurwitz`] from one decomposition.
+pub(crate) fn poles_and_stability(
+    a: &DMatrix<f64>,
+    what: &str,
+) -> Result<(Vec<Complex<f64>>, bool)> {
+    let (ev, norm) = eigenvalues_balanced(a, what)?;
+    let stable = ev
+        .iter()
+        .all(|l| l.re + 1e-6 * l.norm() + 10.0 * f64::EPSILON * norm < 0.0);
+    Ok((ev, stable))
+}
+
 /// Largest real part of the eigenvalues (`-inf` for an empty matrix).
-pub(crate) fn spectral_abscissa(a: &DMatrix<f64>) -> Result<f64> {
-    Ok(eigenvalues(a)?
+pub(crate) fn spectral_abscissa(a: &DMatrix<f64>, what: &str) -> Result<f64> {
+    Ok(eigenvalues_of(a, what)?
         .iter()
         .map(|l| l.re)
         .fold(f64::NEG_INFINITY, f64::max))
@@ -507,34 +654,135 @@ mod tests {
     }
 
     #[test]
-    fn portable_kernels_match_dispatched_ones() {
-        // The machine running the tests may take the AVX2 path; the portable copy must agree.
-        let n = 34;
-        let ld = 36;
-        let a = DMatrix::from_fn(n, n, |i, j| {
-            ((i * 5 + j * 11) as f64 * 0.29).sin() + if i == j { 2.0 } else { 0.0 }
-        });
-        let mut b1 = vec![0.0; ld * n];
-        for j in 0..n {
-            b1[j * ld..j * ld + n].copy_from_slice(a.column(j).as_slice());
+    fn portable_kernels_match_dispatched_ones_bit_for_bit() {
+        // The machine running the tests may take the AVX2+FMA path; the portable copy must give
+        // the same bits (one arithmetic everywhere), on odd and padded sizes alike.
+        for (n, ld, seed) in [
+            (1usize, 1usize, 0.1f64),
+            (5, 8, 0.3),
+            (17, 17, 0.7),
+            (34, 36, 0.29),
+            (34, 34, 1.3),
+            (67, 68, 0.05),
+        ] {
+            let a = DMatrix::from_fn(n, n, |i, j| {
+                ((i * 5 + j * 11) as f64 * seed).sin() + if i == j { 2.0 } else { 0.0 }
+            });
+            let mut b1 = vec![0.0; ld * n];
+            for j in 0..n {
+                b1[j * ld..j * ld + n].copy_from_slice(a.column(j).as_slice());
+            }
+            let mut b2 = b1.clone();
+            let mut w = InvWork::default();
+            let l1 = invert_padded(&mut b1, n, ld, &mut w).unwrap();
+            w.col2.resize(ld, 0.0);
+            let l2 = gj_generic(&mut b2, n, ld, &mut w).unwrap();
+            assert_eq!(l1.to_bits(), l2.to_bits(), "n = {n}: log|det|");
+            assert!(
+                b1.iter().zip(&b2).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "n = {n}: inverses differ"
+            );
+            let mut w1 = b1.clone();
+            let mut w2 = b1.clone();
+            let r1 = sign_step(&mut w1, &b2, 0.3, 0.7);
+            let r2 = sign_step_generic(&mut w2, &b2, 0.3, 0.7);
+            assert_eq!(
+                (r1.0.to_bits(), r1.1.to_bits()),
+                (r2.0.to_bits(), r2.1.to_bits())
+            );
+            assert!(w1.iter().zip(&w2).all(|(x, y)| x.to_bits() == y.to_bits()));
         }
-        let mut b2 = b1.clone();
-        let mut w = InvWork::default();
-        let l1 = invert_padded(&mut b1, n, ld, &mut w).unwrap();
-        w.col2.resize(ld, 0.0);
-        let l2 = gj_generic(&mut b2, n, ld, &mut w).unwrap();
-        assert!((l1 - l2).abs() < 1e-10);
-        let diff = b1
+    }
+
+    /// Sorted by angle: the spectra compared below lie on circles.
+    fn sorted(mut ev: Vec<Complex<f64>>) -> Vec<Complex<f64>> {
+        ev.sort_by(|a, b| {
+            a.arg()
+                .total_cmp(&b.arg())
+                .then(a.norm().total_cmp(&b.norm()))
+        });
+        ev
+    }
+
+    #[test]
+    fn cyclic_permutations_converge_where_nalgebra_does_not() {
+        // The cyclic shift is the textbook matrix on which double-shift QR without exceptional
+        // shifts makes no progress (every Francis step maps it to itself); balancing leaves it
+        // alone. Its eigenvalues are the n-th roots of unity.
+        let mut nalgebra_failed = Vec::new();
+        for n in [3usize, 4, 5, 8, 9, 17, 34, 68] {
+            let p = DMatrix::from_fn(n, n, |i, j| if i == (j + 1) % n { 1.0 } else { 0.0 });
+            let ev = sorted(eigenvalues_of(&p, "the cyclic shift").unwrap());
+            let want = sorted(
+                (0..n)
+                    .map(|k| {
+                        Complex::from_polar(1.0, 2.0 * std::f64::consts::PI * k as f64 / n as f64)
+                    })
+                    .collect(),
+            );
+            for (a, b) in ev.iter().zip(&want) {
+                assert!((a - b).norm() < 1e-12, "n = {n}: {a} vs {b}");
+            }
+            if eigenvalues_nalgebra(&p).is_none() {
+                nalgebra_failed.push(n);
+            }
+        }
+        assert!(
+            !nalgebra_failed.is_empty(),
+            "nalgebra's Schur now converges on every size"
+        );
+        eprintln!("nalgebra's Schur fails on the cyclic shift of sizes {nalgebra_failed:?}");
+    }
+
+    #[test]
+    fn every_attempt_gives_the_same_spectrum() {
+        // Stiff and non-normal: poles from -1e-5 to -1e4 and a lightly damped pair, mixed.
+        let n = 9;
+        let mut d = DMatrix::zeros(n, n);
+        for (i, v) in [-1e-5, -1e-3, -0.5, -3.0, -40.0, -1e4, 1.2]
             .iter()
-            .zip(&b2)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f64::max);
-        assert!(diff < 1e-10, "{diff}");
-        let mut w1 = b1.clone();
-        let mut w2 = b1.clone();
-        let r1 = sign_step(&mut w1, &b2, 0.3, 0.7);
-        let r2 = sign_step_generic(&mut w2, &b2, 0.3, 0.7);
-        assert!((r1.0 - r2.0).abs() <= 1e-12 * r1.0 && (r1.1 - r2.1).abs() <= 1e-12 * r1.1);
+            .enumerate()
+        {
+            d[(i, i)] = *v;
+        }
+        d[(7, 7)] = -0.075;
+        d[(8, 8)] = -0.075;
+        d[(7, 8)] = 1.5;
+        d[(8, 7)] = -1.5;
+        let t = DMatrix::from_fn(n, n, |i, j| {
+            (if i == j { 1.0 } else { 0.0 }) + 0.3 * ((i * 7 + j * 3) as f64).sin()
+        });
+        let a = &t * d * t.clone().try_inverse().unwrap();
+        let (bal, _) = balance(&a);
+        let reference = sorted(EigAttempt::Balanced.run(&a, &bal).unwrap());
+        for attempt in EigAttempt::ALL {
+            let ev = sorted(attempt.run(&a, &bal).unwrap());
+            for (x, y) in ev.iter().zip(&reference) {
+                assert!(
+                    (x - y).norm() <= 1e-9 * (1.0 + y.norm()),
+                    "{attempt:?}: {x} vs {y}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn eigenvalue_errors_name_the_matrix_size_and_norm() {
+        let a = DMatrix::from_element(3, 3, 2.0);
+        let msg = eig_failure("the closed-loop A", &a, &a).to_string();
+        assert!(
+            msg.contains("the closed-loop A (3x3, ||A||_F = 6.000e0"),
+            "{msg}"
+        );
+        let mut b = a.clone();
+        b[(1, 2)] = f64::NAN;
+        let msg = eigenvalues_of(&b, "the norm Hamiltonian")
+            .unwrap_err()
+            .to_string();
+        assert!(msg.contains("the norm Hamiltonian (3x3)"), "{msg}");
+        let c = DMatrix::zeros(2, 3);
+        let msg = eigenvalues_of(&c, "M").unwrap_err().to_string();
+        assert!(msg.contains("M: not square (2x3)"), "{msg}");
     }
 
     #[test]
