@@ -34,7 +34,7 @@ fn py_scalar(s: ScalarType) -> &'static str {
 fn services_of(p: &PayloadInfo) -> Vec<ServiceSpec> {
     services::ALL
         .iter()
-        .filter(|s| s.topic == p.service.topic)
+        .filter(|s| services::primary_topic(s) == p.service.topic)
         .copied()
         .collect()
 }

@@ -2,8 +2,8 @@
 
 use crate::layout::FieldDesc;
 use crate::payloads::{
-    ControllerStatus, Fault, GuidanceCommand, Heartbeat, InnerLoopRef, LogLine, Measurement,
-    PlantState, RecorderProgress, SurfaceCommand, CODES,
+    Arbitration, ControllerStatus, Fault, GuidanceCommand, Heartbeat, InnerLoopRef, LogLine,
+    Measurement, PlantState, RecorderProgress, SurfaceCommand, SwitchRequest, CODES,
 };
 use crate::services::{self, ServiceSpec};
 use crate::{BusPayload, SCHEMA_VERSION};
@@ -61,6 +61,8 @@ pub fn all_payloads() -> Vec<PayloadInfo> {
         info::<InnerLoopRef>(),
         info::<SurfaceCommand>(),
         info::<ControllerStatus>(),
+        info::<Arbitration>(),
+        info::<SwitchRequest>(),
         info::<Heartbeat>(),
         info::<Fault>(),
         info::<LogLine>(),
@@ -92,7 +94,7 @@ pub fn render_generated() -> String {
     for sp in services::ALL {
         let payload = payloads
             .iter()
-            .find(|p| p.service.topic == sp.topic)
+            .find(|p| p.service.topic == services::primary_topic(sp))
             .map(|p| p.base)
             .unwrap_or("-");
         let rate = if sp.rate_hz == 0 {

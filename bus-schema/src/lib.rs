@@ -25,7 +25,7 @@ pub use payloads::*;
 pub use services::ServiceSpec;
 
 /// Bus-wide schema version; part of every type name. Bump it on any layout or meaning change.
-pub const SCHEMA_VERSION: u32 = 1;
+pub const SCHEMA_VERSION: u32 = 2;
 
 /// A message that may cross the bus: plain data with a field table and a versioned type name.
 ///

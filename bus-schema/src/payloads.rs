@@ -21,6 +21,8 @@ pub mod role {
     pub const RECORDER: u64 = 4;
     /// Supervisor / launcher.
     pub const SUPERVISOR: u64 = 5;
+    /// The standby controller (`[backup_controller]`).
+    pub const CONTROLLER_BACKUP: u64 = 6;
 
     /// Name of a role code, for logs (`unknown` for a code no role has).
     pub fn name(role: u64) -> &'static str {
@@ -30,6 +32,7 @@ pub mod role {
             GUIDANCE => "guidance",
             RECORDER => "recorder",
             SUPERVISOR => "supervisor",
+            CONTROLLER_BACKUP => "backup controller",
             _ => "unknown",
         }
     }
@@ -103,6 +106,67 @@ pub mod fault_code {
     pub const CONTROLLER_RECOVERED: u64 = 4;
     /// A lost guidance publishes on time again and is back in the loop (controller).
     pub const GUIDANCE_RECOVERED: u64 = 5;
+    /// The plant switched controllers (scheduled, operator, or the active one failed).
+    pub const CONTROLLER_SWITCHED: u64 = 6;
+    /// An operator's switch request was refused (the target is not healthy).
+    pub const SWITCH_REFUSED: u64 = 7;
+    /// A lost controller answers again and stands by (plant).
+    pub const CONTROLLER_REJOINED: u64 = 8;
+}
+
+/// Values of [`Arbitration`](crate::Arbitration) and
+/// [`SwitchRequest`](crate::SwitchRequest) fields.
+pub mod arbitration {
+    /// Slot: the primary controller (`[controller]`).
+    pub const PRIMARY: u64 = 0;
+    /// Slot: the standby controller (`[backup_controller]`).
+    pub const BACKUP: u64 = 1;
+    /// Slot: none (no healthy controller: the plant's failsafe flies).
+    pub const NONE: u64 = 2;
+    /// Reason: the start (the primary flies).
+    pub const REASON_START: u64 = 0;
+    /// Reason: the active controller was lost (killed, stalled past the deadline).
+    pub const REASON_LOST: u64 = 1;
+    /// Reason: the active controller's command was non-finite or its health FAILED.
+    pub const REASON_FAILED: u64 = 2;
+    /// Reason: the active controller's schedule was clamped (policy).
+    pub const REASON_CLAMPED: u64 = 3;
+    /// Reason: the active controller saturated for longer than allowed (policy).
+    pub const REASON_SATURATED: u64 = 4;
+    /// Reason: a scheduled event (`[[events]]`).
+    pub const REASON_SCHEDULED: u64 = 5;
+    /// Reason: an operator's request.
+    pub const REASON_OPERATOR: u64 = 6;
+    /// Slot state: answering, healthy.
+    pub const STATE_OK: u64 = 0;
+    /// Slot state: answering, health DEGRADED or FAILED.
+    pub const STATE_DEGRADED: u64 = 1;
+    /// Slot state: lost.
+    pub const STATE_LOST: u64 = 2;
+    /// Slot state: not configured.
+    pub const STATE_ABSENT: u64 = 3;
+    /// Request result: none handled yet.
+    pub const RESULT_NONE: u64 = 0;
+    /// Request result: switched.
+    pub const RESULT_DONE: u64 = 1;
+    /// Request result: refused, the target is lost or unhealthy.
+    pub const RESULT_REFUSED: u64 = 2;
+    /// Request result: refused, the target already flies.
+    pub const RESULT_ALREADY_ACTIVE: u64 = 3;
+
+    /// Name of a reason code, for logs.
+    pub fn reason_name(r: u64) -> &'static str {
+        match r {
+            REASON_START => "start",
+            REASON_LOST => "lost",
+            REASON_FAILED => "failed output",
+            REASON_CLAMPED => "schedule clamped",
+            REASON_SATURATED => "saturated too long",
+            REASON_SCHEDULED => "scheduled",
+            REASON_OPERATOR => "operator",
+            _ => "unknown",
+        }
+    }
 }
 
 /// One enumerated value of a code/bit field, for the README.
@@ -144,6 +208,21 @@ pub const CODES: &[CodeDesc] = &[
         value: fault_code::GUIDANCE_RECOVERED,
     },
     CodeDesc {
+        field: "Fault.code",
+        name: "fault_code::CONTROLLER_SWITCHED",
+        value: fault_code::CONTROLLER_SWITCHED,
+    },
+    CodeDesc {
+        field: "Fault.code",
+        name: "fault_code::SWITCH_REFUSED",
+        value: fault_code::SWITCH_REFUSED,
+    },
+    CodeDesc {
+        field: "Fault.code",
+        name: "fault_code::CONTROLLER_REJOINED",
+        value: fault_code::CONTROLLER_REJOINED,
+    },
+    CodeDesc {
         field: "role",
         name: "role::PLANT",
         value: role::PLANT,
@@ -167,6 +246,11 @@ pub const CODES: &[CodeDesc] = &[
         field: "role",
         name: "role::SUPERVISOR",
         value: role::SUPERVISOR,
+    },
+    CodeDesc {
+        field: "role",
+        name: "role::CONTROLLER_BACKUP",
+        value: role::CONTROLLER_BACKUP,
     },
     CodeDesc {
         field: "Measurement.flags",
@@ -257,6 +341,96 @@ pub const CODES: &[CodeDesc] = &[
         field: "Fault.severity",
         name: "severity::FATAL",
         value: severity::FATAL,
+    },
+    CodeDesc {
+        field: "Arbitration.active_slot, Measurement.active_slot, SwitchRequest.target_slot",
+        name: "arbitration::PRIMARY",
+        value: arbitration::PRIMARY,
+    },
+    CodeDesc {
+        field: "Arbitration.active_slot, Measurement.active_slot, SwitchRequest.target_slot",
+        name: "arbitration::BACKUP",
+        value: arbitration::BACKUP,
+    },
+    CodeDesc {
+        field: "Arbitration.active_slot, Measurement.active_slot, SwitchRequest.target_slot",
+        name: "arbitration::NONE",
+        value: arbitration::NONE,
+    },
+    CodeDesc {
+        field: "Arbitration.reason",
+        name: "arbitration::REASON_START",
+        value: arbitration::REASON_START,
+    },
+    CodeDesc {
+        field: "Arbitration.reason",
+        name: "arbitration::REASON_LOST",
+        value: arbitration::REASON_LOST,
+    },
+    CodeDesc {
+        field: "Arbitration.reason",
+        name: "arbitration::REASON_FAILED",
+        value: arbitration::REASON_FAILED,
+    },
+    CodeDesc {
+        field: "Arbitration.reason",
+        name: "arbitration::REASON_CLAMPED",
+        value: arbitration::REASON_CLAMPED,
+    },
+    CodeDesc {
+        field: "Arbitration.reason",
+        name: "arbitration::REASON_SATURATED",
+        value: arbitration::REASON_SATURATED,
+    },
+    CodeDesc {
+        field: "Arbitration.reason",
+        name: "arbitration::REASON_SCHEDULED",
+        value: arbitration::REASON_SCHEDULED,
+    },
+    CodeDesc {
+        field: "Arbitration.reason",
+        name: "arbitration::REASON_OPERATOR",
+        value: arbitration::REASON_OPERATOR,
+    },
+    CodeDesc {
+        field: "Arbitration.primary_state, Arbitration.backup_state",
+        name: "arbitration::STATE_OK",
+        value: arbitration::STATE_OK,
+    },
+    CodeDesc {
+        field: "Arbitration.primary_state, Arbitration.backup_state",
+        name: "arbitration::STATE_DEGRADED",
+        value: arbitration::STATE_DEGRADED,
+    },
+    CodeDesc {
+        field: "Arbitration.primary_state, Arbitration.backup_state",
+        name: "arbitration::STATE_LOST",
+        value: arbitration::STATE_LOST,
+    },
+    CodeDesc {
+        field: "Arbitration.primary_state, Arbitration.backup_state",
+        name: "arbitration::STATE_ABSENT",
+        value: arbitration::STATE_ABSENT,
+    },
+    CodeDesc {
+        field: "Arbitration.request_result",
+        name: "arbitration::RESULT_NONE",
+        value: arbitration::RESULT_NONE,
+    },
+    CodeDesc {
+        field: "Arbitration.request_result",
+        name: "arbitration::RESULT_DONE",
+        value: arbitration::RESULT_DONE,
+    },
+    CodeDesc {
+        field: "Arbitration.request_result",
+        name: "arbitration::RESULT_REFUSED",
+        value: arbitration::RESULT_REFUSED,
+    },
+    CodeDesc {
+        field: "Arbitration.request_result",
+        name: "arbitration::RESULT_ALREADY_ACTIVE",
+        value: arbitration::RESULT_ALREADY_ACTIVE,
     },
 ];
 
@@ -417,6 +591,18 @@ bus_payload! {
         pub qbar_psf: f64 => "lbf/ft^2",
         /// Measured true airspeed.
         pub vt_fps: f64 => "ft/s",
+        /// Aileron the plant applied over the last period (after limits): what a standby
+        /// controller conditions on.
+        pub applied_aileron_deg: f64 => "deg",
+        /// Elevator applied over the last period.
+        pub applied_elevator_deg: f64 => "deg",
+        /// Rudder applied over the last period.
+        pub applied_rudder_deg: f64 => "deg",
+        /// Equivalence ratio applied over the last period.
+        pub applied_equivalence_ratio: f64 => "-",
+        /// The controller slot whose command was applied (`arbitration::PRIMARY`, `BACKUP`,
+        /// `NONE`): a controller that is not it stands by and tracks the applied command.
+        pub active_slot: u64 => "-",
     }
 }
 
@@ -467,7 +653,59 @@ impl Measurement {
             gamma_rad: x.gamma_rad,
             qbar_psf: x.qbar_psf,
             vt_fps: x.vt_fps,
+            applied_aileron_deg: x.applied_aileron_deg,
+            applied_elevator_deg: x.applied_elevator_deg,
+            applied_rudder_deg: x.applied_rudder_deg,
+            applied_equivalence_ratio: x.applied_equivalence_ratio,
+            active_slot: crate::arbitration::PRIMARY,
         }
+    }
+
+    /// The input the plant applied over the last period, `[aileron, elevator, rudder, ER]`.
+    pub fn applied(&self) -> [f64; 4] {
+        [
+            self.applied_aileron_deg,
+            self.applied_elevator_deg,
+            self.applied_rudder_deg,
+            self.applied_equivalence_ratio,
+        ]
+    }
+}
+
+bus_payload! {
+    /// Which controller flies and why: published by the plant every tick of a flight with a
+    /// standby (`[backup_controller]`), after it decided the tick's command.
+    pub struct Arbitration as "Arbitration", version SCHEMA_VERSION, service services::ARBITRATION;
+    {
+        /// The slot whose command was applied this tick (`arbitration::*`).
+        pub active_slot: u64 => "-",
+        /// Why the last switch happened (`arbitration::REASON_*`; `REASON_START` before any).
+        pub reason: u64 => "-",
+        /// Switches so far.
+        pub switches: u64 => "-",
+        /// State of the primary (`arbitration::STATE_*`).
+        pub primary_state: u64 => "-",
+        /// State of the standby (`arbitration::STATE_*`).
+        pub backup_state: u64 => "-",
+        /// Tick of the last switch.
+        pub last_switch_seq: u64 => "-",
+        /// Elevator command jump at the last switch, deg.
+        pub last_elevator_jump_deg: f64 => "deg",
+        /// `request_id` of the last operator request handled (0: none).
+        pub request_id: u64 => "-",
+        /// What became of it (`arbitration::RESULT_*`).
+        pub request_result: u64 => "-",
+    }
+}
+
+bus_payload! {
+    /// An operator's request to switch controllers (`ghv ctl switch`).
+    pub struct SwitchRequest as "SwitchRequest", version SCHEMA_VERSION, service services::SWITCH_REQUEST;
+    {
+        /// Chosen by the requester, echoed in `Arbitration.request_id` (non-zero).
+        pub request_id: u64 => "-",
+        /// The slot to switch to (`arbitration::PRIMARY` or `BACKUP`).
+        pub target_slot: u64 => "-",
     }
 }
 

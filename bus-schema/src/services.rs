@@ -151,6 +151,42 @@ pub const SURFACE_CMD: ServiceSpec = ServiceSpec {
     history: 0,
 };
 
+/// Surface and throttle commands of the standby controller (`[backup_controller]` →
+/// plant): its own service, so every command service keeps one writer.
+pub const SURFACE_CMD_BACKUP: ServiceSpec = ServiceSpec {
+    topic: "surface_cmd_backup",
+    ..SURFACE_CMD
+};
+
+/// Status of the standby controller.
+pub const CONTROLLER_STATUS_BACKUP: ServiceSpec = ServiceSpec {
+    topic: "controller_status_backup",
+    ..CONTROLLER_STATUS
+};
+
+/// Which controller flies and why (plant → controllers, recorder, `ghv ctl`), every tick
+/// of a flight with a standby.
+pub const ARBITRATION: ServiceSpec = ServiceSpec {
+    topic: "arbitration",
+    kind: ServiceKind::Telemetry,
+    rate_hz: BUS_RATE_HZ,
+    max_publishers: 1,
+    max_subscribers: 8,
+    subscriber_buffer: 4,
+    history: 1,
+};
+
+/// Operator requests to switch controllers (`ghv ctl switch` → plant).
+pub const SWITCH_REQUEST: ServiceSpec = ServiceSpec {
+    topic: "switch_request",
+    kind: ServiceKind::Broadcast,
+    rate_hz: 0,
+    max_publishers: 8,
+    max_subscribers: 8,
+    subscriber_buffer: 16,
+    history: 0,
+};
+
 /// Controller status (controller → recorder, supervisor).
 pub const CONTROLLER_STATUS: ServiceSpec = ServiceSpec {
     topic: "controller_status",
@@ -217,6 +253,12 @@ pub const RECORDER_MAX_LAG_TICKS: u64 = 4096;
 /// [`RECORDER_MAX_LAG_TICKS`].
 pub const RECORDER_POLL: core::time::Duration = core::time::Duration::from_millis(5);
 
+/// The topic of `spec`'s primary service when `spec` is a standby's (`<topic>_backup`):
+/// both carry the same payload.
+pub fn primary_topic(spec: &ServiceSpec) -> &'static str {
+    spec.topic.strip_suffix("_backup").unwrap_or(spec.topic)
+}
+
 /// Every service, in README order.
 pub const ALL: &[ServiceSpec] = &[
     PLANT_STATE,
@@ -225,6 +267,10 @@ pub const ALL: &[ServiceSpec] = &[
     INNER_REF,
     SURFACE_CMD,
     CONTROLLER_STATUS,
+    SURFACE_CMD_BACKUP,
+    CONTROLLER_STATUS_BACKUP,
+    ARBITRATION,
+    SWITCH_REQUEST,
     HEARTBEAT,
     FAULT,
     LOG,

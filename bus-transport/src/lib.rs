@@ -339,8 +339,11 @@ impl Bus {
         })
     }
 
-    fn open_pubsub<T: BusPayload>(&self) -> Result<(PubSubFactory<T>, String), BusError> {
-        let spec = T::SERVICE;
+    fn open_pubsub<T: BusPayload>(
+        &self,
+        spec: &ServiceSpec,
+    ) -> Result<(PubSubFactory<T>, String), BusError> {
+        let spec = *spec;
         let full = spec.service_name(&self.prefix);
         let name = self.service_name(&full)?;
         let attrs =
@@ -524,8 +527,17 @@ impl Bus {
     ///
     /// Command services refuse a second publisher with [`BusError::PublisherLimit`].
     pub fn publisher<T: BusPayload>(&self) -> Result<BusPublisher<T>, BusError> {
-        let spec = T::SERVICE;
-        let (ps, full) = self.open_pubsub::<T>()?;
+        self.publisher_on::<T>(&T::SERVICE)
+    }
+
+    /// Opens a publisher of `T` on the service `spec` (one carrying `T` under another
+    /// topic, e.g. the standby controller's `surface_cmd_backup`).
+    pub fn publisher_on<T: BusPayload>(
+        &self,
+        spec: &ServiceSpec,
+    ) -> Result<BusPublisher<T>, BusError> {
+        let spec = *spec;
+        let (ps, full) = self.open_pubsub::<T>(&spec)?;
         let publisher = ps.publisher_builder().create().map_err(|e| match e {
             PublisherCreateError::ExceedsMaxSupportedPublishers => BusError::PublisherLimit {
                 service: full.clone(),
@@ -553,14 +565,31 @@ impl Bus {
         self.subscriber_with_buffer::<T>(T::SERVICE.subscriber_buffer)
     }
 
+    /// Opens a subscriber of `T` on the service `spec` (see [`Self::publisher_on`]).
+    pub fn subscriber_on<T: BusPayload>(
+        &self,
+        spec: &ServiceSpec,
+    ) -> Result<BusSubscriber<T>, BusError> {
+        self.subscriber_on_with_buffer::<T>(spec, spec.subscriber_buffer)
+    }
+
     /// Opens a subscriber that queues up to `buffer` samples (at most [`RECORDER_BUFFER`]):
     /// the recorder's, which must absorb bursts without losing a sample.
     pub fn subscriber_with_buffer<T: BusPayload>(
         &self,
         buffer: usize,
     ) -> Result<BusSubscriber<T>, BusError> {
-        let spec = T::SERVICE;
-        let (ps, full) = self.open_pubsub::<T>()?;
+        self.subscriber_on_with_buffer::<T>(&T::SERVICE, buffer)
+    }
+
+    /// [`Self::subscriber_with_buffer`] on the service `spec`.
+    pub fn subscriber_on_with_buffer<T: BusPayload>(
+        &self,
+        spec: &ServiceSpec,
+        buffer: usize,
+    ) -> Result<BusSubscriber<T>, BusError> {
+        let spec = *spec;
+        let (ps, full) = self.open_pubsub::<T>(&spec)?;
         // Listener first: a sample published between the two creations then still wakes us
         // (the subscriber's history delivers the sample, the listener the wake-up).
         let ev = self.open_event(&spec, &full)?;
@@ -589,8 +618,17 @@ impl Bus {
         &self,
         buffer: usize,
     ) -> Result<PolledSubscriber<T>, BusError> {
-        let spec = T::SERVICE;
-        let (ps, full) = self.open_pubsub::<T>()?;
+        self.polled_subscriber_on::<T>(&T::SERVICE, buffer)
+    }
+
+    /// [`Self::polled_subscriber`] on the service `spec`.
+    pub fn polled_subscriber_on<T: BusPayload>(
+        &self,
+        spec: &ServiceSpec,
+        buffer: usize,
+    ) -> Result<PolledSubscriber<T>, BusError> {
+        let spec = *spec;
+        let (ps, full) = self.open_pubsub::<T>(&spec)?;
         let subscriber = create_subscriber(&ps, &full, &spec, buffer)?;
         Ok(PolledSubscriber {
             subscriber,

@@ -40,6 +40,9 @@ enum Command {
     Report(cmd::report::ReportArgs),
     /// Flights side by side: criteria, figures and their differences, overlay plots.
     Compare(cmd::compare::CompareArgs),
+    /// Commands to a running flight (switch controllers).
+    #[command(subcommand)]
+    Ctl(cmd::ctl::CtlCommand),
     /// Republish a recorded flight's measurements and guidance on the bus (open-loop re-run).
     Replay(cmd::replay::ReplayArgs),
     /// Synthesize an H-infinity mixed-sensitivity controller for a case file.
@@ -62,6 +65,7 @@ fn main() -> ExitCode {
         Command::Replay(a) => cmd::replay::run(a),
         Command::Report(a) => cmd::report::run(a),
         Command::Compare(a) => cmd::compare::run(a),
+        Command::Ctl(a) => cmd::ctl::run(a),
         Command::Hinfsyn(args) => cmd::hinfsyn::run(args),
     };
     match result {

@@ -19,6 +19,26 @@ pub trait Controller: Send {
     fn step(&mut self, m: &Measurement, r: &InnerLoopRef, dt_s: f64) -> SurfaceCommand;
     /// Status of the last step.
     fn status(&self) -> ControllerStatus;
+    /// Standing by: conditions the controller on `applied`, the command the plant applied
+    /// over the last period (another controller's), before this tick's `step`, so that it
+    /// can take over without a jump. A static law (the LQR point) needs nothing: its
+    /// command depends on the measurement alone. Called only while the controller does
+    /// not fly; `applied` is finite and inside the limits.
+    fn track(&mut self, _applied: &Input) {}
+}
+
+/// Whether `u` may condition a standby: finite and inside the position limits (a command
+/// from a failing controller must not be inherited).
+pub fn trackable(u: &Input, l: &Limits) -> bool {
+    let ranges = [
+        l.aileron_deg,
+        l.elevator_deg,
+        l.rudder_deg,
+        l.equivalence_ratio,
+    ];
+    u.iter()
+        .zip(ranges)
+        .all(|(v, r)| v.is_finite() && *v >= r[0] && *v <= r[1])
 }
 
 /// Design states of the baseline: `[alt, u, v, w, phi, theta, p, q, r]` (position, heading

@@ -75,11 +75,15 @@ class LqrLaw:
         self.x_trim = np.array(design["x_trim"], dtype=float)
         self.u_trim = np.array(design["u_trim"], dtype=float)
         limits = design["limits"]
-        self.lo = np.array([limits[n][0] for n in self.input_names], dtype=float)
-        self.hi = np.array([limits[n][1] for n in self.input_names], dtype=float)
+        self.lo = [float(limits[n][0]) for n in self.input_names]
+        self.hi = [float(limits[n][1]) for n in self.input_names]
         self.elevon = limits.get("elevon_deg")
         self.law = design.get("law", "")
         self.design = design
+        self._design_fields = [(self.state_names[i], float(self.x_trim[i]))
+                               for i in self.design_states]
+        self._gain_rows = self.gain.tolist()
+        self._u_trim = self.u_trim.tolist()
         expected = (len(self.input_names), len(self.design_states))
         if self.gain.shape != expected:
             fail(f"gain is {self.gain.shape}, expected {expected}")
@@ -90,9 +94,16 @@ class LqrLaw:
             fail(f"unexpected input order {self.input_names}")
 
     def step(self, measurement, _reference):
-        x = np.array([getattr(measurement, n) for n in self.state_names])
-        ds = self.design_states
-        u = self.u_trim - self.gain @ (x[ds] - self.x_trim[ds])
+        # Plain floats, each gain row summed left to right in design-state order: this
+        # reproduces the built-in controller bit for bit on hold_m6 (numpy's `gain @ dx`
+        # rounds differently, ~1e-16 relative per step).
+        dx = [getattr(measurement, n) - t for n, t in self._design_fields]
+        u = []
+        for row, trim in zip(self._gain_rows, self._u_trim):
+            acc = 0.0
+            for g, d in zip(row, dx):
+                acc += g * d
+            u.append(trim - acc)
         sat = 0
         bits = (messages.sat.AILERON, messages.sat.ELEVATOR, messages.sat.RUDDER,
                 messages.sat.EQUIVALENCE_RATIO)
@@ -102,7 +113,7 @@ class LqrLaw:
             elif u[i] < self.lo[i] or u[i] > self.hi[i]:
                 u[i] = min(max(u[i], self.lo[i]), self.hi[i])
                 sat |= bits[i]
-        ail, ele, rud, er = (float(v) for v in u)
+        ail, ele, rud, er = u
         if self.elevon is not None:  # reported only: the law does not clamp the elevons
             lo, hi = self.elevon
             if not lo <= ail + ele <= hi:

@@ -384,20 +384,45 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
 
 /// A collection of one payload type filled while a log is read (see [`read_payload_sets`]).
 pub trait PayloadSink {
-    /// Channel schema this sink takes (`ghv.<Payload>`).
-    fn schema(&self) -> String;
+    /// The MCAP topic and channel schema (`ghv.<Payload>`) this sink takes.
+    fn channel(&self) -> (String, String);
     /// Decodes one message's data and keeps it.
     fn push(&mut self, data: &[u8]) -> Result<(), String>;
 }
 
+fn decode<T: bus_schema::BusPayload>(data: &[u8]) -> Result<T, String> {
+    let vals = proto::decode_fields(T::FIELDS, data).map_err(|e| e.to_string())?;
+    Ok(proto::payload_from_values::<T>(&vals))
+}
+
+/// A payload's own service topic: `Vec<T>` collects `/<T's topic>`.
 impl<T: bus_schema::BusPayload> PayloadSink for Vec<T> {
-    fn schema(&self) -> String {
-        proto::schema_name::<T>()
+    fn channel(&self) -> (String, String) {
+        (format!("/{}", T::SERVICE.topic), proto::schema_name::<T>())
     }
 
     fn push(&mut self, data: &[u8]) -> Result<(), String> {
-        let vals = proto::decode_fields(T::FIELDS, data).map_err(|e| e.to_string())?;
-        Vec::push(self, proto::payload_from_values::<T>(&vals));
+        Vec::push(self, decode::<T>(data)?);
+        Ok(())
+    }
+}
+
+/// The samples of payload `T` recorded on another service topic (the standby's
+/// `surface_cmd_backup`).
+pub struct OnTopic<'a, T> {
+    /// The service topic, without the leading `/`.
+    pub topic: &'static str,
+    /// Where the samples go.
+    pub into: &'a mut Vec<T>,
+}
+
+impl<T: bus_schema::BusPayload> PayloadSink for OnTopic<'_, T> {
+    fn channel(&self) -> (String, String) {
+        (format!("/{}", self.topic), proto::schema_name::<T>())
+    }
+
+    fn push(&mut self, data: &[u8]) -> Result<(), String> {
+        self.into.push(decode::<T>(data)?);
         Ok(())
     }
 }
@@ -406,7 +431,7 @@ impl<T: bus_schema::BusPayload> PayloadSink for Vec<T> {
 /// one decompression however many types are wanted), each into its sink in log order.
 pub fn read_payload_sets(path: &Path, sinks: &mut [&mut dyn PayloadSink]) -> Result<(), LogError> {
     let buf = read(path)?;
-    let schemas: Vec<String> = sinks.iter().map(|s| s.schema()).collect();
+    let channels: Vec<(String, String)> = sinks.iter().map(|s| s.channel()).collect();
     let mut bad = None;
     for_each_message(path, &buf, false, |m| {
         if bad.is_some() {
@@ -415,7 +440,10 @@ pub fn read_payload_sets(path: &Path, sinks: &mut [&mut dyn PayloadSink]) -> Res
         let Some(name) = m.channel.schema.as_ref().map(|s| s.name.as_str()) else {
             return;
         };
-        if let Some(k) = schemas.iter().position(|s| s == name) {
+        if let Some(k) = channels
+            .iter()
+            .position(|(t, s)| *t == m.channel.topic && s == name)
+        {
             if let Err(e) = sinks[k].push(&m.data) {
                 bad = Some(format!("topic {}: {e}", m.channel.topic));
             }
@@ -427,8 +455,9 @@ pub fn read_payload_sets(path: &Path, sinks: &mut [&mut dyn PayloadSink]) -> Res
     }
 }
 
-/// Every recorded sample of payload `T` in `path` (channel schema `ghv.<T>`), in log order,
-/// decoded back into the bus payload. `ghv replay` republishes these.
+/// Every recorded sample of payload `T` on its own topic in `path` (channel schema
+/// `ghv.<T>`), in log order, decoded back into the bus payload. `ghv replay` republishes
+/// these.
 pub fn read_payloads<T: bus_schema::BusPayload>(path: &Path) -> Result<Vec<T>, LogError> {
     let mut out = Vec::<T>::new();
     read_payload_sets(path, &mut [&mut out])?;

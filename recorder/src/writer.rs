@@ -226,14 +226,24 @@ impl McapRecorder {
 
     /// Records one bus sample on its topic (`/` + the service topic).
     pub fn record<T: BusPayload>(&mut self, p: &T) -> Result<(), RecordError> {
-        let key = T::SERVICE.topic;
+        self.record_on(T::SERVICE.topic, p)
+    }
+
+    /// Records one bus sample that travelled on the service `topic` (e.g. the standby
+    /// controller's `surface_cmd_backup`), on the MCAP topic `/<topic>`.
+    pub fn record_on<T: BusPayload>(
+        &mut self,
+        topic: &'static str,
+        p: &T,
+    ) -> Result<(), RecordError> {
+        let key = topic;
         let cid = match self.channels.get(key) {
             Some((c, _)) => *c,
             None => {
                 let d = proto::descriptor_set::<T>();
                 self.channel(
                     key,
-                    topic_of::<T>(),
+                    format!("/{topic}"),
                     &proto::schema_name::<T>(),
                     "protobuf",
                     &d,
@@ -325,9 +335,4 @@ impl McapRecorder {
         })?;
         Ok(self.counts)
     }
-}
-
-/// MCAP topic of payload `T`: `/` + its service topic.
-pub fn topic_of<T: BusPayload>() -> String {
-    format!("/{}", T::SERVICE.topic)
 }

@@ -41,9 +41,10 @@ impl Run {
             ));
         }
         let data = FlightData::from_mcap(&log)?;
-        let name = dir
-            .file_name()
-            .map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into_owned());
+        let name = dir.file_name().map_or_else(
+            || dir.display().to_string(),
+            |n| n.to_string_lossy().into_owned(),
+        );
         let controller = summary["controller_detail"]
             .as_str()
             .or(summary["controller"].as_str())
@@ -229,7 +230,10 @@ fn markdown(c: &Comparison, runs: &[Run]) -> String {
     }
     let cols: String = (1..=runs.len()).map(|i| format!(" run {i} |")).collect();
     let rule: String = (0..runs.len()).map(|_| "---:|").collect();
-    let _ = writeln!(o, "\n## Pass criteria\n\n| check | limit |{cols}\n|---|---:|{rule}");
+    let _ = writeln!(
+        o,
+        "\n## Pass criteria\n\n| check | limit |{cols}\n|---|---:|{rule}"
+    );
     for row in &c.checks {
         let cells: String = row
             .values
@@ -292,10 +296,18 @@ const INNER: &[Overlay] = &[
     ("alpha (deg)", |a| a.col(|x| x.alpha_rad.to_degrees())),
 ];
 const SURFACES: &[Overlay] = &[
-    ("elevator (deg)", |a| a.commands.iter().map(|c| c.elevator_deg).collect()),
-    ("aileron (deg)", |a| a.commands.iter().map(|c| c.aileron_deg).collect()),
-    ("rudder (deg)", |a| a.commands.iter().map(|c| c.rudder_deg).collect()),
-    ("equivalence ratio", |a| a.commands.iter().map(|c| c.equivalence_ratio).collect()),
+    ("elevator (deg)", |a| {
+        a.commands.iter().map(|c| c.elevator_deg).collect()
+    }),
+    ("aileron (deg)", |a| {
+        a.commands.iter().map(|c| c.aileron_deg).collect()
+    }),
+    ("rudder (deg)", |a| {
+        a.commands.iter().map(|c| c.rudder_deg).collect()
+    }),
+    ("equivalence ratio", |a| {
+        a.commands.iter().map(|c| c.equivalence_ratio).collect()
+    }),
 ];
 
 fn overlays(runs: &[Run], out: &Path) -> Result<Vec<String>, String> {
@@ -314,7 +326,12 @@ fn overlays(runs: &[Run], out: &Path) -> Result<Vec<String>, String> {
     ] {
         let cols: Vec<Vec<Vec<f64>>> = set
             .iter()
-            .map(|(_, f)| aligned.iter().map(|a| pad(f(a), longest.t_s.len())).collect())
+            .map(|(_, f)| {
+                aligned
+                    .iter()
+                    .map(|a| pad(f(a), longest.t_s.len()))
+                    .collect()
+            })
             .collect();
         let panels: Vec<Panel> = set
             .iter()
@@ -335,7 +352,13 @@ fn overlays(runs: &[Run], out: &Path) -> Result<Vec<String>, String> {
             })
             .collect();
         let p = out.join(file);
-        time_panels(&p, &format!("comparison — {title}"), &longest.t_s, &panels)?;
+        time_panels(
+            &p,
+            &format!("comparison — {title}"),
+            &longest.t_s,
+            &panels,
+            &[],
+        )?;
         files.push(file.to_string());
     }
     Ok(files)
@@ -365,7 +388,11 @@ mod tests {
         assert_eq!(rows.len(), 2);
         assert_eq!(rows[0].values, [Some(0.0), Some(1.0)]);
         assert_eq!(rows[0].pass, [Some(true), Some(false)]);
-        assert_eq!(rows[1].values, [None, Some(3.0)], "not evaluated stays empty");
+        assert_eq!(
+            rows[1].values,
+            [None, Some(3.0)],
+            "not evaluated stays empty"
+        );
         let m = metric_rows(&[&a, &b]);
         assert_eq!(m.len(), 1, "scalar figures only");
         assert_eq!(m[0].minus_first, [0.0, -0.5]);

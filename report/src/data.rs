@@ -2,7 +2,7 @@
 //! sampled-and-held onto the truth's ticks.
 
 use bus_schema::{
-    ControllerStatus, Fault, GuidanceCommand, InnerLoopRef, PlantState, SurfaceCommand,
+    Arbitration, ControllerStatus, Fault, GuidanceCommand, InnerLoopRef, PlantState, SurfaceCommand,
 };
 use controller::schedule::Grid;
 use ghv_runtime::runner::RunOutput;
@@ -24,6 +24,8 @@ pub struct FlightData {
     pub status: Vec<ControllerStatus>,
     /// Faults the processes raised (failsafe engaged, peer lost or recovered).
     pub faults: Vec<Fault>,
+    /// With a standby: the arbiter's verdict of every tick.
+    pub arbitration: Vec<Arbitration>,
     /// The log's `ghv.flight` metadata (empty for an in-process run).
     pub metadata: BTreeMap<String, String>,
 }
@@ -38,6 +40,7 @@ impl FlightData {
             commands: out.commands,
             status: out.status,
             faults: Vec::new(),
+            arbitration: out.arbitration,
             metadata: BTreeMap::new(),
         }
     }
@@ -54,6 +57,7 @@ impl FlightData {
                 &mut d.commands,
                 &mut d.status,
                 &mut d.faults,
+                &mut d.arbitration,
             ],
         )
         .map_err(|e| e.to_string())?;
@@ -62,6 +66,7 @@ impl FlightData {
         d.refs.sort_by_key(|x| x.sim_time_ns);
         d.commands.sort_by_key(|x| x.sim_time_ns);
         d.status.sort_by_key(|x| x.sim_time_ns);
+        d.arbitration.sort_by_key(|x| x.seq);
         if d.truth.is_empty() {
             return Err(format!("{}: no PlantState messages", path.display()));
         }
@@ -72,12 +77,51 @@ impl FlightData {
         Ok(d)
     }
 
+    /// The controller switches of the flight, from the arbiter's verdicts.
+    pub fn switches(&self) -> Vec<SwitchEvent> {
+        let mut out = Vec::new();
+        let mut prev: Option<&Arbitration> = None;
+        for a in &self.arbitration {
+            if let Some(p) = prev {
+                if a.switches > p.switches {
+                    out.push(SwitchEvent {
+                        tick: a.seq,
+                        t_s: a.sim_time_ns as f64 * 1e-9,
+                        from: p.active_slot,
+                        to: a.active_slot,
+                        reason: a.reason,
+                        elevator_jump_deg: a.last_elevator_jump_deg,
+                    });
+                }
+            }
+            prev = Some(a);
+        }
+        out
+    }
+
     /// The grid of the gain schedule the flight flew, as its log recorded it.
     pub fn schedule_grid(&self) -> Option<Grid> {
         self.metadata
             .get(controller::registry::SCHEDULE_GRID_KEY)
             .and_then(|j| serde_json::from_str(j).ok())
     }
+}
+
+/// One controller switch, as the arbiter published it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwitchEvent {
+    /// Tick of the switch.
+    pub tick: u64,
+    /// Simulated time, s.
+    pub t_s: f64,
+    /// From and to (`arbitration::PRIMARY`, `BACKUP`, `NONE`).
+    pub from: u64,
+    /// To.
+    pub to: u64,
+    /// Why (`arbitration::REASON_*`).
+    pub reason: u64,
+    /// Elevator command jump at the switch, deg.
+    pub elevator_jump_deg: f64,
 }
 
 /// The other series sampled-and-held onto the truth's ticks.

@@ -242,8 +242,14 @@ const TIME_FIGURES: &[Figure] = &[
     ),
 ];
 
-/// Draws one time-history figure to `path`.
-fn time_figure(path: &Path, title: &str, a: &Aligned, panels: &[PanelSpec]) -> Result<(), String> {
+/// Draws one time-history figure to `path`, a marker at each time of `markers`.
+fn time_figure(
+    path: &Path,
+    title: &str,
+    a: &Aligned,
+    panels: &[PanelSpec],
+    markers: &[f64],
+) -> Result<(), String> {
     let cols: Vec<Vec<Vec<f64>>> = panels
         .iter()
         .map(|(_, lines)| lines.iter().map(|l| l.1.values(a)).collect())
@@ -265,7 +271,7 @@ fn time_figure(path: &Path, title: &str, a: &Aligned, panels: &[PanelSpec]) -> R
                 .collect(),
         })
         .collect();
-    time_panels(path, title, &a.t_s, &drawn)
+    time_panels(path, title, &a.t_s, &drawn, markers)
 }
 
 /// Every figure of the run into `dir`; returns the file names written. `grid` is the gain
@@ -276,6 +282,7 @@ pub(crate) fn draw_all(
     a: &Aligned,
     grid: Option<&Grid>,
     spectra: (&[SpecRow], &[SpecRow]),
+    markers: &[f64],
 ) -> Result<Vec<String>, String> {
     crate::plot::register_font(None)?;
     let mut files = Vec::new();
@@ -285,7 +292,7 @@ pub(crate) fn draw_all(
     };
     let title = |what: &str| format!("{scenario_name} — {what}");
     for (file, what, panels) in TIME_FIGURES {
-        time_figure(&emit(file), &title(what), a, panels)?;
+        time_figure(&emit(file), &title(what), a, panels, markers)?;
     }
     if let Some(grid) = grid {
         if a.status.iter().any(|x| x.sched_mach != 0.0) {

@@ -44,7 +44,8 @@ pub fn write_report(
     let an = nominal.map(Aligned::new);
     let (bands, out, sur) = spectra::spectra(&a, an.as_ref());
     summary.spectra = bands;
-    summary.plots = figures::draw_all(dir, &summary.scenario, &a, grid, (&out, &sur))?;
+    let markers: Vec<f64> = summary.switches.iter().map(|s| s.t_s).collect();
+    summary.plots = figures::draw_all(dir, &summary.scenario, &a, grid, (&out, &sur), &markers)?;
     let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     let jp = dir.join("summary.json");
     std::fs::write(&jp, json + "\n").map_err(|e| format!("{}: {e}", jp.display()))?;

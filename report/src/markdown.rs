@@ -75,6 +75,27 @@ pub(crate) fn markdown(s: &Summary) -> String {
     ] {
         let _ = writeln!(o, "| {k} | {} |", fmt_num(v));
     }
+    if !s.switches.is_empty() {
+        let _ = writeln!(
+            o,
+            "\n## Controller switches\n\n| t (s) | tick | from | to | cause | elevator jump (deg) | max altitude error next {0} s (ft) | max theta error next {0} s (deg) |\n|---:|---:|---|---|---|---:|---:|---:|",
+            crate::summary::SWITCH_WINDOW_S
+        );
+        for w in &s.switches {
+            let _ = writeln!(
+                o,
+                "| {:.2} | {} | {} | {} | {} | {:+.4} | {:.1} | {:.4} |",
+                w.t_s,
+                w.tick,
+                w.from,
+                w.to,
+                w.cause,
+                w.elevator_jump_deg,
+                w.alt_error_after_ft,
+                w.theta_error_after_deg
+            );
+        }
+    }
     if !s.faults.is_empty() {
         let _ = writeln!(o, "\n## Faults\n");
         for f in &s.faults {

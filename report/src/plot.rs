@@ -146,13 +146,26 @@ fn tick(v: f64, span: f64) -> String {
     format!("{v:.decimals$}")
 }
 
-/// Stacked time-series panels sharing the time axis `t_s`, written to `path` (PNG).
-pub fn time_panels(path: &Path, title: &str, t_s: &[f64], panels: &[Panel]) -> Result<(), String> {
-    draw_time_panels(path, title, t_s, panels)
+/// Stacked time-series panels sharing the time axis `t_s`, written to `path` (PNG), with a
+/// vertical marker at each time of `markers` (e.g. controller switches).
+pub fn time_panels(
+    path: &Path,
+    title: &str,
+    t_s: &[f64],
+    panels: &[Panel],
+    markers: &[f64],
+) -> Result<(), String> {
+    draw_time_panels(path, title, t_s, panels, markers)
         .map_err(|e| format!("cannot draw {}: {e}", path.display()))
 }
 
-fn draw_time_panels(path: &Path, title: &str, t_s: &[f64], panels: &[Panel]) -> DrawResult {
+fn draw_time_panels(
+    path: &Path,
+    title: &str,
+    t_s: &[f64],
+    panels: &[Panel],
+    markers: &[f64],
+) -> DrawResult {
     let h = 70 + 230 * panels.len() as u32;
     let root = BitMapBackend::new(path, (1400, h)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -196,6 +209,14 @@ fn draw_time_panels(path: &Path, title: &str, t_s: &[f64], panels: &[Panel]) -> 
                     .label(s.label)
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
             }
+        }
+        for &m in markers.iter().filter(|m| **m >= t0 && **m <= t1) {
+            chart.draw_series(DashedLineSeries::new(
+                [(m, lo), (m, hi)],
+                4,
+                4,
+                BLACK.mix(0.6).stroke_width(1),
+            ))?;
         }
         draw_legend(&mut chart)?;
     }

@@ -47,6 +47,68 @@ pub struct Summary {
     pub plots: Vec<String>,
     /// Faults raised during the run, as `t = ... s, tick ...: text`.
     pub faults: Vec<String>,
+    /// Controller switches of a flight with a standby.
+    pub switches: Vec<SwitchRow>,
+}
+
+/// One row of the switch table.
+#[derive(Debug, Clone, Serialize)]
+pub struct SwitchRow {
+    /// Simulated time of the switch, s.
+    pub t_s: f64,
+    /// Tick.
+    pub tick: u64,
+    /// From (`primary`, `backup`, `none`).
+    pub from: String,
+    /// To.
+    pub to: String,
+    /// Why.
+    pub cause: String,
+    /// Elevator command jump at the switch, deg.
+    pub elevator_jump_deg: f64,
+    /// Largest |altitude command - altitude| over the 10 s after, ft.
+    pub alt_error_after_ft: f64,
+    /// Largest |theta reference - theta| over the 10 s after, deg.
+    pub theta_error_after_deg: f64,
+}
+
+/// How long after a switch its deviation is measured, s.
+pub const SWITCH_WINDOW_S: f64 = 10.0;
+
+fn slot_name(code: u64) -> String {
+    match code {
+        bus_schema::arbitration::PRIMARY => "primary".into(),
+        bus_schema::arbitration::BACKUP => "backup".into(),
+        _ => "none".into(),
+    }
+}
+
+fn switch_rows(d: &FlightData, a: &Aligned) -> Vec<SwitchRow> {
+    d.switches()
+        .iter()
+        .map(|s| {
+            let window = |f: &dyn Fn(usize) -> f64| {
+                a.t_s
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, t)| **t >= s.t_s && **t <= s.t_s + SWITCH_WINDOW_S)
+                    .map(|(i, _)| f(i).abs())
+                    .fold(0.0f64, f64::max)
+            };
+            SwitchRow {
+                t_s: s.t_s,
+                tick: s.tick,
+                from: slot_name(s.from),
+                to: slot_name(s.to),
+                cause: bus_schema::arbitration::reason_name(s.reason).into(),
+                elevator_jump_deg: s.elevator_jump_deg,
+                alt_error_after_ft: window(&|i| a.guidance[i].alt_cmd_ft - a.truth[i].alt_ft),
+                theta_error_after_deg: window(&|i| {
+                    (a.refs[i].theta_ref_rad - a.truth[i].theta_rad).to_degrees()
+                }),
+            }
+        })
+        .collect()
 }
 
 /// Computes the summary of a run (plots and spectra are added by
@@ -79,6 +141,7 @@ pub fn summarize(scn: &Scenario, d: &FlightData, grid: Option<&Grid>) -> Summary
         speedup: None,
         realtime: None,
         plots: Vec::new(),
+        switches: switch_rows(d, &a),
         faults: d
             .faults
             .iter()

@@ -187,13 +187,19 @@ enum BusCmd {
 }
 
 /// The processes of a run, in start order: the recorder first, so it is subscribed to
-/// everything before anyone publishes.
-const ROLES: [(&str, u64); 4] = [
-    ("recorder", role::RECORDER),
-    ("guidance", role::GUIDANCE),
-    ("controller", role::CONTROLLER),
-    ("plant", role::PLANT),
-];
+/// everything before anyone publishes; the standby (`backup`) when the scenario has one.
+fn roles(scn: &Scenario) -> Vec<(&'static str, u64)> {
+    let mut r = vec![
+        ("recorder", role::RECORDER),
+        ("guidance", role::GUIDANCE),
+        ("controller", role::CONTROLLER),
+    ];
+    if scn.backup().is_some() {
+        r.push(("backup", role::CONTROLLER_BACKUP));
+    }
+    r.push(("plant", role::PLANT));
+    r
+}
 
 /// Launches the process set and supervises it to the end.
 pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
@@ -339,6 +345,7 @@ async fn stream<R: AsyncRead + Unpin>(
 /// One child process; only [`Proc::reap`] collects its status.
 struct Proc {
     role: &'static str,
+    role_id: u64,
     pid: u32,
     child: tokio::process::Child,
     status: Option<ExitStatus>,
@@ -439,11 +446,17 @@ fn node_command(
     scenario: &Path,
 ) -> (tokio::process::Command, String) {
     let scn = &opts.scenario;
+    fn process(
+        slot: Option<&crate::scenario::ControllerSlot>,
+    ) -> Option<&crate::scenario::ProcessSpec> {
+        match slot {
+            Some(crate::scenario::ControllerSlot::Process(p)) => Some(p),
+            _ => None,
+        }
+    }
     let external = match role_name {
-        "controller" => match scn.controller() {
-            crate::scenario::ControllerSlot::Process(p) => Some(p),
-            crate::scenario::ControllerSlot::Builtin(_) => None,
-        },
+        "controller" => process(Some(scn.controller())),
+        "backup" => process(scn.backup()),
         "guidance" => scn.guidance_process(),
         _ => None,
     };
@@ -463,7 +476,11 @@ fn node_command(
         }
         None => {
             let mut cmd = tokio::process::Command::new(&opts.node_exe);
-            cmd.arg(role_name).arg("--config").arg(scenario);
+            match role_name {
+                "backup" => cmd.args(["controller", "--slot", "backup"]),
+                r => cmd.arg(r),
+            };
+            cmd.arg("--config").arg(scenario);
             cmd.args(["--prefix", &opts.prefix, "--mode", mode_name(scn.mode)]);
             if let Some(c) = &opts.controller_override {
                 cmd.args(["--controller", c]);
@@ -476,7 +493,10 @@ fn node_command(
             if role_name == "plant" {
                 cmd.args(["--wait-start", "--recorder"]);
             }
-            (cmd, format!("{role_name} ({})", opts.node_exe.display()))
+            (
+                cmd,
+                format!("{} ({})", role_label(role_name), opts.node_exe.display()),
+            )
         }
     };
     cmd.stdin(Stdio::null())
@@ -487,6 +507,15 @@ fn node_command(
         .process_group(0)
         .kill_on_drop(true);
     (cmd, what)
+}
+
+/// How messages name a role: the standby is the `backup controller`.
+fn role_label(role_name: &str) -> &str {
+    if role_name == "backup" {
+        "backup controller"
+    } else {
+        role_name
+    }
 }
 
 fn mode_name(m: Mode) -> &'static str {
@@ -509,34 +538,56 @@ fn spawn_all(
         Err(e) => return (Vec::new(), Some(e)),
     };
     let mut procs: Vec<Proc> = Vec::new();
-    for (name, role_id) in ROLES {
-        let (mut cmd, what) = node_command(opts, name, &scenario);
-        let mut child = match cmd.spawn() {
-            Ok(c) => c,
-            Err(err) => return (procs, Some(LaunchError::Spawn { bin: what, err })),
-        };
-        let pid = child.id().unwrap_or(0);
-        say(&format!("started {name} (pid {pid})"));
-        if let Some(o) = child.stdout.take() {
-            streams.push(tokio::spawn(stream(name, role_id, o, log.clone())));
+    for (name, role_id) in roles(&opts.scenario) {
+        match spawn_one(opts, name, role_id, &scenario, log, streams) {
+            Ok(p) => procs.push(p),
+            Err(e) => return (procs, Some(e)),
         }
-        if let Some(e) = child.stderr.take() {
-            streams.push(tokio::spawn(stream(name, role_id, e, log.clone())));
-        }
-        procs.push(Proc {
-            role: name,
-            pid,
-            child,
-            status: None,
-        });
     }
     (procs, None)
+}
+
+/// Starts one role and streams its output.
+fn spawn_one(
+    opts: &LaunchOptions,
+    name: &'static str,
+    role_id: u64,
+    scenario: &Path,
+    log: &std_mpsc::Sender<BusCmd>,
+    streams: &mut Vec<tokio::task::JoinHandle<()>>,
+) -> Result<Proc, LaunchError> {
+    let (mut cmd, what) = node_command(opts, name, scenario);
+    let mut child = cmd
+        .spawn()
+        .map_err(|err| LaunchError::Spawn { bin: what, err })?;
+    let pid = child.id().unwrap_or(0);
+    say(&format!("started {name} (pid {pid})"));
+    if let Some(o) = child.stdout.take() {
+        streams.push(tokio::spawn(stream(name, role_id, o, log.clone())));
+    }
+    if let Some(e) = child.stderr.take() {
+        streams.push(tokio::spawn(stream(name, role_id, e, log.clone())));
+    }
+    Ok(Proc {
+        role: name,
+        role_id,
+        pid,
+        child,
+        status: None,
+    })
 }
 
 /// The supervisor's state over one run.
 struct Supervisor<'a> {
     opts: &'a LaunchOptions,
+    roles: Vec<(&'static str, u64)>,
     procs: Vec<Proc>,
+    /// Output streams of every child, restarted ones included.
+    streams: Vec<tokio::task::JoinHandle<()>>,
+    /// Restarts done per role.
+    restarts: BTreeMap<&'static str, u32>,
+    /// Processes that were replaced by a restart (reaped), for the report.
+    retired: Vec<Proc>,
     cmd_tx: std_mpsc::Sender<BusCmd>,
     ready: usize,
     ready_roles: Vec<u64>,
@@ -604,18 +655,18 @@ impl Supervisor<'_> {
                     ));
                     return;
                 }
-                if ROLES.iter().any(|(_, x)| *x == r) {
+                if self.roles.iter().any(|(_, x)| *x == r) {
                     self.ready += 1;
                     self.ready_roles.push(r);
                     say(&format!("{} connected", role::name(r)));
                 }
-                if self.ready == ROLES.len() && self.started_at.is_none() {
+                if self.ready == self.roles.len() && self.started_at.is_none() {
                     let _ = self.cmd_tx.send(BusCmd::Start);
                     self.started_at = Some(Instant::now());
                     self.ready_deadline = None;
                     say(&format!(
                         "all {} nodes connected; clock started ({}, prefix {})",
-                        ROLES.len(),
+                        self.roles.len(),
                         mode_name(self.opts.scenario.mode),
                         self.opts.prefix
                     ));
@@ -674,6 +725,9 @@ impl Supervisor<'_> {
                 }
             }
             let stopping = self.int_deadline.is_some() || self.kill_deadline.is_some();
+            if self.restart(i, st, stopping) {
+                continue;
+            }
             if self.started_at.is_none() && !stopping {
                 // A node died before the start: the others would wait for it in vain.
                 self.start_error = Some(format!("{} before every node connected", o.describe()));
@@ -685,11 +739,75 @@ impl Supervisor<'_> {
         }
     }
 
+    /// Restarts the crashed controller of `procs[i]` under the scenario's policy; true if
+    /// it did. The new process rejoins as the standby (the plant switched away from it).
+    fn restart(&mut self, i: usize, st: ExitStatus, stopping: bool) -> bool {
+        let role_name = self.procs[i].role;
+        let sw = &self.opts.scenario.switching;
+        let plant_flies = self
+            .procs
+            .iter()
+            .any(|p| p.role == "plant" && p.status.is_none());
+        if !matches!(role_name, "controller" | "backup")
+            || sw.restart != crate::scenario::RestartPolicy::OnFailure
+            || st.success()
+            || self.started_at.is_none()
+            || stopping
+            || self.interrupted
+            || !plant_flies
+        {
+            return false;
+        }
+        let n = self.restarts.entry(role_name).or_insert(0);
+        if *n >= sw.restart_limit {
+            say(&format!(
+                "{} crashed again; restart limit {} reached, it stays down",
+                role_label(role_name),
+                sw.restart_limit
+            ));
+            return false;
+        }
+        *n += 1;
+        let n = *n;
+        let scenario = match scenario_path(self.opts) {
+            Ok(p) => p,
+            Err(e) => {
+                say(&format!("cannot restart {}: {e}", role_label(role_name)));
+                return false;
+            }
+        };
+        let role_id = self.procs[i].role_id;
+        match spawn_one(
+            self.opts,
+            role_name,
+            role_id,
+            &scenario,
+            &self.cmd_tx,
+            &mut self.streams,
+        ) {
+            Ok(p) => {
+                say(&format!(
+                    "restarted {} (restart {n} of {}); it rejoins as the standby",
+                    role_label(role_name),
+                    sw.restart_limit
+                ));
+                let old = std::mem::replace(&mut self.procs[i], p);
+                self.retired.push(old);
+                true
+            }
+            Err(e) => {
+                say(&format!("cannot restart {}: {e}", role_label(role_name)));
+                false
+            }
+        }
+    }
+
     fn on_deadline(&mut self) {
         let now = Instant::now();
         if self.ready_deadline.is_some_and(|d| now >= d) {
             self.ready_deadline = None;
-            let missing: Vec<&str> = ROLES
+            let missing: Vec<&str> = self
+                .roles
                 .iter()
                 .filter(|(_, r)| !self.ready_roles.contains(r))
                 .map(|(n, _)| *n)
@@ -698,7 +816,7 @@ impl Supervisor<'_> {
                 "not every node connected within {:.0} s ({} of {}): no RUNNING heartbeat from {}",
                 self.opts.ready_timeout.as_secs_f64(),
                 self.ready,
-                ROLES.len(),
+                self.roles.len(),
                 missing.join(", ")
             );
             say(&e);
@@ -766,6 +884,10 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
     let (procs, spawn_error) = spawn_all(opts, &cmd_tx, &mut streams);
     let mut sup = Supervisor {
         opts,
+        roles: roles(&opts.scenario),
+        streams,
+        restarts: BTreeMap::new(),
+        retired: Vec::new(),
         procs,
         cmd_tx: cmd_tx.clone(),
         ready: 0,
@@ -802,7 +924,7 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
             _ = tokio::time::sleep_until(next) => sup.on_deadline(),
         }
     }
-    for s in streams {
+    for s in std::mem::take(&mut sup.streams) {
         let _ = s.await;
     }
     if sup.any_killed {
@@ -821,12 +943,23 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
         return Err(e);
     }
     let realtime = if opts.scenario.mode == Mode::Realtime {
-        collect_realtime(&opts.out, &ROLES.map(|r| r.0))
+        collect_realtime(
+            &opts.out,
+            &roles(&opts.scenario)
+                .iter()
+                .map(|r| r.0)
+                .collect::<Vec<_>>(),
+        )
     } else {
         BTreeMap::new()
     };
     Ok(LaunchReport {
-        children: sup.procs.iter().filter_map(Proc::outcome).collect(),
+        children: sup
+            .retired
+            .iter()
+            .chain(&sup.procs)
+            .filter_map(Proc::outcome)
+            .collect(),
         faults: sup.faults,
         interrupted: sup.interrupted,
         start_error: sup.start_error,

@@ -9,6 +9,7 @@
 //! * [`nodes`] – plant, controller, guidance and recorder: each its step plus its wiring.
 //! * [`launcher`] – starts the set as `ghv-node ROLE` processes and supervises them.
 
+pub mod arbiter;
 pub mod launcher;
 pub mod node;
 pub mod nodes;

@@ -1,8 +1,12 @@
 //! The in-process runner: the same plant, controller and guidance steps as the processes,
 //! called in one loop without IPC. The baseline for determinism and overhead.
 
+use crate::arbiter::{Answer, Arbiter, Slot};
 use crate::scenario::Scenario;
-use bus_schema::{ControllerStatus, GuidanceCommand, InnerLoopRef, PlantState, SurfaceCommand};
+use bus_schema::{
+    Arbitration, ControllerStatus, GuidanceCommand, InnerLoopRef, Measurement, PlantState,
+    SurfaceCommand,
+};
 use controller::law::Controller;
 use guidance::{Guidance, HoldGuidance, InitialTrim, OuterLoops};
 use plant::sensors::Sensors;
@@ -16,10 +20,23 @@ pub struct RunSetup {
     pub plant: PlantStepper,
     /// The inner-loop controller.
     pub controller: Box<dyn Controller>,
+    /// The hot standby and the arbiter between the two, if the scenario names one.
+    pub standby: Option<Standby>,
     /// The guidance law.
     pub guidance: Box<dyn Guidance>,
     /// The sensor model between the plant's truth and the measurements.
     pub sensors: Sensors,
+}
+
+/// A hot standby: the backup controller, the arbiter, and the failsafe input when no
+/// controller is healthy.
+pub struct Standby {
+    /// The `[backup_controller]`.
+    pub backup: Box<dyn Controller>,
+    /// Which of the two flies.
+    pub arbiter: Arbiter,
+    /// The failsafe policy of the scenario.
+    pub policy: crate::scenario::FailsafePolicy,
 }
 
 /// The plant side of a run: what the plant process needs, and what the others derive
@@ -86,10 +103,23 @@ pub fn setup(scn: &Scenario) -> Result<RunSetup, String> {
     let p = setup_plant(scn)?;
     spec.prepare(p.plant.plant()).map_err(|e| e.to_string())?;
     let controller = spec.build(p.plant.plant()).map_err(|e| e.to_string())?;
+    let standby = match scn.backup() {
+        None => None,
+        Some(b) => {
+            let spec = b.builtin().map_err(|e| format!("backup_controller: {e}"))?;
+            spec.prepare(p.plant.plant()).map_err(|e| e.to_string())?;
+            Some(Standby {
+                backup: spec.build(p.plant.plant()).map_err(|e| e.to_string())?,
+                arbiter: Arbiter::new(scn.switching.health(), scn.rates.bus_hz, scn.events.clone()),
+                policy: scn.failsafe.policy,
+            })
+        }
+    };
     let guidance = build_guidance(scn, &p.plant);
     Ok(RunSetup {
         plant: p.plant,
         controller,
+        standby,
         guidance,
         sensors: p.sensors,
     })
@@ -106,8 +136,10 @@ pub struct RunOutput {
     pub guidance: Vec<GuidanceCommand>,
     /// Inner-loop references of every tick.
     pub refs: Vec<InnerLoopRef>,
-    /// Controller status of every tick.
+    /// Controller status of every tick (the active controller's).
     pub status: Vec<ControllerStatus>,
+    /// With a standby: the arbiter's verdict of every tick.
+    pub arbitration: Vec<Arbitration>,
 }
 
 /// Runs `ticks` bus periods in one process.
@@ -120,18 +152,81 @@ pub fn run_in_process(s: &mut RunSetup, ticks: u64) -> RunOutput {
         guidance: Vec::with_capacity(n),
         refs: Vec::with_capacity(n),
         status: Vec::with_capacity(n),
+        arbitration: Vec::new(),
     };
+    if s.standby.is_some() {
+        out.arbitration.reserve(n);
+    }
+    let mut active = Slot::Primary;
     for _ in 0..ticks {
         let truth = s.plant.truth();
-        let meas = s.sensors.measure(&truth);
+        let mut meas = s.sensors.measure(&truth);
+        meas.active_slot = active.code();
         let (cmd, refs) = s.guidance.step(&meas, dt_s);
-        let c = s.controller.step(&meas, &refs, dt_s);
+        let Some(sb) = s.standby.as_mut() else {
+            let c = s.controller.step(&meas, &refs, dt_s);
+            s.plant.advance(&c);
+            out.history.push(truth);
+            out.commands.push(c);
+            out.guidance.push(cmd);
+            out.refs.push(refs);
+            out.status.push(s.controller.status());
+            continue;
+        };
+        // Both controllers on the same inputs; the one that does not fly tracks what did.
+        let applied = meas.applied();
+        let limits = &s.plant.plant().vehicle.limits;
+        let trackable = controller::law::trackable(&applied, limits);
+        let c1 = step_slot(
+            &mut *s.controller,
+            active != Slot::Primary && trackable,
+            &meas,
+            &refs,
+            dt_s,
+            &applied,
+        );
+        let c2 = step_slot(
+            &mut *sb.backup,
+            active != Slot::Backup && trackable,
+            &meas,
+            &refs,
+            dt_s,
+            &applied,
+        );
+        let d = sb.arbiter.decide(
+            truth.seq,
+            truth.sim_time_ns,
+            Answer::Command(c1.0, c1.1),
+            Answer::Command(c2.0, c2.1),
+            None,
+        );
+        active = d.active;
+        let (c, st) = match (d.command, d.active) {
+            (Some(c), Slot::Primary) => (c, c1.1),
+            (Some(c), Slot::Backup) => (c, c2.1),
+            (None, _) => {
+                let u = match sb.policy {
+                    crate::scenario::FailsafePolicy::HoldLast => *s.plant.applied(),
+                    crate::scenario::FailsafePolicy::HoldTrim => *s.controller.trim().1,
+                };
+                let mut f = SurfaceCommand::mixed(truth.seq, u[0], u[1], u[2], u[3]);
+                f.seq = truth.seq;
+                f.sim_time_ns = truth.sim_time_ns;
+                (f, c1.1)
+            }
+        };
         s.plant.advance(&c);
+        out.arbitration.push(arbitration_of(
+            &sb.arbiter,
+            &d,
+            truth.seq,
+            truth.sim_time_ns,
+        ));
         out.history.push(truth);
         out.commands.push(c);
         out.guidance.push(cmd);
         out.refs.push(refs);
-        out.status.push(s.controller.status());
+        out.status.push(st);
     }
     out.history.push(s.plant.truth());
     out
@@ -165,4 +260,46 @@ pub fn history_csv(history: &[PlantState]) -> String {
         s.push('\n');
     }
     s
+}
+
+/// One slot's tick: track the applied command when standing by, then step.
+fn step_slot(
+    c: &mut dyn Controller,
+    standing_by: bool,
+    m: &Measurement,
+    r: &InnerLoopRef,
+    dt_s: f64,
+    applied: &plant::eom::Input,
+) -> (SurfaceCommand, ControllerStatus) {
+    if standing_by {
+        c.track(applied);
+    }
+    let cmd = c.step(m, r, dt_s);
+    (cmd, c.status())
+}
+
+/// The bus form of the arbiter's verdict for tick `seq`.
+pub fn arbitration_of(
+    a: &Arbiter,
+    d: &crate::arbiter::Decision,
+    seq: u64,
+    sim_time_ns: u64,
+) -> Arbitration {
+    let last = a.switches().last();
+    Arbitration {
+        seq,
+        sim_time_ns,
+        active_slot: if d.command.is_some() {
+            d.active.code()
+        } else {
+            bus_schema::arbitration::NONE
+        },
+        reason: last.map_or(bus_schema::arbitration::REASON_START, |s| s.reason),
+        switches: a.switches().len() as u64,
+        primary_state: a.state_of(Slot::Primary),
+        backup_state: a.state_of(Slot::Backup),
+        last_switch_seq: last.map_or(0, |s| s.tick),
+        last_elevator_jump_deg: last.map_or(0.0, |s| s.elevator_jump_deg),
+        ..Default::default()
+    }
 }

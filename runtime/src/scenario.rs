@@ -279,18 +279,67 @@ fn controller_slot(
             t
         }
         toml::Value::Table(t) => t.clone(),
-        other => return Err(ctx.err(
-            "",
-            format!(
+        other => {
+            return Err(ctx.err(
+                "",
+                format!(
                 "must be a table with a `kind` (e.g. [{}] kind = \"hinf-schedule\"), got {other}",
                 ctx.section
             ),
-        )),
+            ))
+        }
     };
     if t.get("kind").and_then(|k| k.as_str()) == Some("process") {
         return Ok(ControllerSlot::Process(process_spec(&t, ctx)?));
     }
     reg.configure(&t, ctx).map(ControllerSlot::Builtin)
+}
+
+/// Whether the launcher restarts a controller process that crashed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RestartPolicy {
+    /// A crashed controller stays down.
+    #[default]
+    Never,
+    /// A controller that exits with a failure or a signal during the flight is started
+    /// again (up to `restart_limit` times); it rejoins as the standby.
+    OnFailure,
+}
+
+/// The `[switching]` section: what makes a controller unhealthy, and restarts.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Switching {
+    /// A clamped gain schedule (the flight left its envelope) is unhealthy.
+    pub schedule_clamped: bool,
+    /// Saturation for longer than this is unhealthy, s (0: never).
+    pub saturation_s: f64,
+    /// Restart policy of crashed controller processes.
+    pub restart: RestartPolicy,
+    /// Restarts allowed per controller slot.
+    pub restart_limit: u32,
+}
+
+impl Default for Switching {
+    fn default() -> Self {
+        Self {
+            schedule_clamped: false,
+            saturation_s: 0.0,
+            restart: RestartPolicy::Never,
+            restart_limit: 1,
+        }
+    }
+}
+
+impl Switching {
+    /// The arbiter's health policy.
+    pub fn health(&self) -> crate::arbiter::HealthPolicy {
+        crate::arbiter::HealthPolicy {
+            schedule_clamped: self.schedule_clamped,
+            saturation_s: self.saturation_s,
+        }
+    }
 }
 
 /// Pass criteria of the report (issue 7 defaults), overridable per scenario.
@@ -346,6 +395,18 @@ pub struct Scenario {
     /// The configured controller slot (from `controller_table`, or `--controller`).
     #[serde(skip)]
     slot: Option<ControllerSlot>,
+    /// The `[backup_controller]` table: the hot standby (any kind of the slot).
+    #[serde(default, rename = "backup_controller")]
+    backup_table: Option<toml::Value>,
+    /// The configured standby slot.
+    #[serde(skip)]
+    backup: Option<ControllerSlot>,
+    /// When the arbiter switches, and whether crashed controllers are restarted.
+    #[serde(default)]
+    pub switching: Switching,
+    /// Scheduled switches (`[[events]] t_s, switch_to`).
+    #[serde(default)]
+    pub events: Vec<crate::arbiter::Event>,
     /// Rates.
     pub rates: Rates,
     /// Initial condition.
@@ -403,6 +464,15 @@ impl Scenario {
             section: "controller",
         };
         s.slot = Some(controller_slot(&s.controller_table, &ctx, reg)?);
+        if let Some(t) = &s.backup_table {
+            let ctx = ParamCtx {
+                file,
+                base,
+                section: "backup_controller",
+            };
+            s.backup = Some(controller_slot(t, &ctx, reg)?);
+        }
+        s.validate_switching(file)?;
         s.guidance_process = s.guidance_process_spec(file, base)?;
         s.outer_loops = Some(match &s.guidance.gains {
             Some(g) => {
@@ -434,6 +504,49 @@ impl Scenario {
     /// The controller kind's name.
     pub fn controller_name(&self) -> &str {
         self.controller().kind()
+    }
+
+    /// The hot standby, if the scenario names one.
+    pub fn backup(&self) -> Option<&ControllerSlot> {
+        self.backup.as_ref()
+    }
+
+    fn validate_switching(&self, file: &str) -> Result<(), String> {
+        let bad = |field: &str, msg: String| Err(format!("{file}: {field}: {msg}"));
+        let sw = &self.switching;
+        if !(sw.saturation_s.is_finite() && sw.saturation_s >= 0.0) {
+            return bad(
+                "switching.saturation_s",
+                format!(
+                    "must be zero (off) or a positive number of seconds, got {}",
+                    sw.saturation_s
+                ),
+            );
+        }
+        if sw.restart_limit > 100 {
+            return bad(
+                "switching.restart_limit",
+                format!("must be at most 100, got {}", sw.restart_limit),
+            );
+        }
+        for (i, e) in self.events.iter().enumerate() {
+            if self.backup.is_none() {
+                return bad(
+                    &format!("events[{i}]"),
+                    "a switch needs a [backup_controller]".into(),
+                );
+            }
+            if !(e.t_s.is_finite() && e.t_s >= 0.0 && e.t_s <= self.duration_s) {
+                return bad(
+                    &format!("events[{i}].t_s"),
+                    format!(
+                        "must be within the flight, 0..={} s, got {}",
+                        self.duration_s, e.t_s
+                    ),
+                );
+            }
+        }
+        Ok(())
     }
 
     /// The guidance as an external process, if `[guidance] kind = "process"`.

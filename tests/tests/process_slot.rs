@@ -49,7 +49,10 @@ fn assert_nothing_left(pfx: &str) {
 #[test]
 fn a_command_that_does_not_exist_is_named_with_the_role() {
     let d = tmp("proc-missing");
-    let scn = scenario_with(&d, "kind = \"process\"\ncommand = [\"/no/such/ghv-peer\", \"--fast\"]");
+    let scn = scenario_with(
+        &d,
+        "kind = \"process\"\ncommand = [\"/no/such/ghv-peer\", \"--fast\"]",
+    );
     let pfx = prefix("pmiss");
     let (o, all) = run(&scn, &pfx, &d.join("out"), &[]);
     assert!(!o.status.success(), "{all}");
@@ -91,7 +94,9 @@ fn a_peer_that_never_reports_running_is_named_at_the_ready_timeout() {
     assert!(t0.elapsed() < Duration::from_secs(20), "{:?}", t0.elapsed());
     let e = error_line(&all);
     assert!(
-        e.contains("not every node connected within 3 s (3 of 4): no RUNNING heartbeat from controller"),
+        e.contains(
+            "not every node connected within 3 s (3 of 4): no RUNNING heartbeat from controller"
+        ),
         "{e}"
     );
     assert_nothing_left(&pfx);
@@ -135,13 +140,22 @@ fn bad_controller_tables_are_one_line_errors_naming_the_field() {
     let d = tmp("proc-bad");
     for (table, needle) in [
         ("kind = \"process\"", "controller: missing field `command`"),
-        ("kind = \"process\"\ncommand = []", "controller.command: must name a program"),
+        (
+            "kind = \"process\"\ncommand = []",
+            "controller.command: must name a program",
+        ),
         (
             "kind = \"process\"\ncommand = [\"x\"]\nenv = { GHV_PREFIX = \"p\" }",
             "controller.env: `GHV_PREFIX`: GHV_* variables are set by the launcher",
         ),
-        ("kind = \"process\"\ncommand = [\"x\"]\nrestart = true", "controller: unknown field `restart`"),
-        ("kind = \"lqr-point\"\nmach = 40.0", "controller.mach: must be within"),
+        (
+            "kind = \"process\"\ncommand = [\"x\"]\nrestart = true",
+            "controller: unknown field `restart`",
+        ),
+        (
+            "kind = \"lqr-point\"\nmach = 40.0",
+            "controller.mach: must be within",
+        ),
         ("mach = 6.0", "controller.kind: missing"),
     ] {
         let scn = scenario_with(&d, table);
@@ -166,8 +180,9 @@ fn a_second_flight_on_a_busy_prefix_is_refused_up_front() {
     assert!(!o.status.success(), "{all}");
     let e = error_line(&all);
     assert!(
-        e.starts_with(&format!("error: prefix `{pfx}` is in use by a running flight ("))
-            && e.contains(&format!("ghv-plant@{pfx} pid ")),
+        e.starts_with(&format!(
+            "error: prefix `{pfx}` is in use by a running flight ("
+        )) && e.contains(&format!("ghv-plant@{pfx} pid ")),
         "{e}"
     );
     // The first flight is untouched by the attempt.

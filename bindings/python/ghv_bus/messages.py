@@ -1,10 +1,10 @@
 # Generated from the bus-schema field tables by `cargo test -p bus-schema --test bindings` (BLESS=1 rewrites it). Do not edit.
-"""GHV bus messages (schema version 1) as ctypes structures for PyPI `iceoryx2`."""
+"""GHV bus messages (schema version 2) as ctypes structures for PyPI `iceoryx2`."""
 
 import ctypes
 from typing import NamedTuple
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 
 # Event ids of every event service.
 EVENT_SAMPLE = 1
@@ -72,7 +72,7 @@ class PlantState(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name (with size and alignment, what peers are matched by)."""
-        return "ghv.PlantState.v1.95b1c34537f09ac4"
+        return "ghv.PlantState.v2.95b1c34537f09ac4"
 
 
 class Measurement(ctypes.Structure):
@@ -103,8 +103,13 @@ class Measurement(ctypes.Structure):
         ("gamma_rad", ctypes.c_double),  # rad
         ("qbar_psf", ctypes.c_double),  # lbf/ft^2
         ("vt_fps", ctypes.c_double),  # ft/s
+        ("applied_aileron_deg", ctypes.c_double),  # deg
+        ("applied_elevator_deg", ctypes.c_double),  # deg
+        ("applied_rudder_deg", ctypes.c_double),  # deg
+        ("applied_equivalence_ratio", ctypes.c_double),  # -
+        ("active_slot", ctypes.c_uint64),  # -
     ]
-    SIZE = 192
+    SIZE = 232
     SERVICE = Service(topic="measurement", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1)
     SERVICES = (
         Service(topic="measurement", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1),
@@ -113,7 +118,7 @@ class Measurement(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name (with size and alignment, what peers are matched by)."""
-        return "ghv.Measurement.v1.de2fca960988f627"
+        return "ghv.Measurement.v2.dd825f8726b3b131"
 
 
 class GuidanceCommand(ctypes.Structure):
@@ -137,7 +142,7 @@ class GuidanceCommand(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name (with size and alignment, what peers are matched by)."""
-        return "ghv.GuidanceCommand.v1.d1a0bd065b1894d1"
+        return "ghv.GuidanceCommand.v2.d1a0bd065b1894d1"
 
 
 class InnerLoopRef(ctypes.Structure):
@@ -162,7 +167,7 @@ class InnerLoopRef(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name (with size and alignment, what peers are matched by)."""
-        return "ghv.InnerLoopRef.v1.cec1720efc6b0a09"
+        return "ghv.InnerLoopRef.v2.cec1720efc6b0a09"
 
 
 class SurfaceCommand(ctypes.Structure):
@@ -184,12 +189,13 @@ class SurfaceCommand(ctypes.Structure):
     SERVICE = Service(topic="surface_cmd", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=0)
     SERVICES = (
         Service(topic="surface_cmd", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=0),
+        Service(topic="surface_cmd_backup", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=0),
     )
 
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name (with size and alignment, what peers are matched by)."""
-        return "ghv.SurfaceCommand.v1.964ced85b5265662"
+        return "ghv.SurfaceCommand.v2.964ced85b5265662"
 
 
 class ControllerStatus(ctypes.Structure):
@@ -215,12 +221,64 @@ class ControllerStatus(ctypes.Structure):
     SERVICE = Service(topic="controller_status", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1)
     SERVICES = (
         Service(topic="controller_status", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1),
+        Service(topic="controller_status_backup", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1),
     )
 
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name (with size and alignment, what peers are matched by)."""
-        return "ghv.ControllerStatus.v1.8e719b68c4b85cf8"
+        return "ghv.ControllerStatus.v2.8e719b68c4b85cf8"
+
+
+class Arbitration(ctypes.Structure):
+    """Which controller flies and why: published by the plant every tick of a flight with a standby (`[backup_controller]`), after it decided the tick's command."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),  # -
+        ("sim_time_ns", ctypes.c_uint64),  # ns
+        ("mono_ns", ctypes.c_uint64),  # ns
+        ("active_slot", ctypes.c_uint64),  # -
+        ("reason", ctypes.c_uint64),  # -
+        ("switches", ctypes.c_uint64),  # -
+        ("primary_state", ctypes.c_uint64),  # -
+        ("backup_state", ctypes.c_uint64),  # -
+        ("last_switch_seq", ctypes.c_uint64),  # -
+        ("last_elevator_jump_deg", ctypes.c_double),  # deg
+        ("request_id", ctypes.c_uint64),  # -
+        ("request_result", ctypes.c_uint64),  # -
+    ]
+    SIZE = 96
+    SERVICE = Service(topic="arbitration", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1)
+    SERVICES = (
+        Service(topic="arbitration", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1),
+    )
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name (with size and alignment, what peers are matched by)."""
+        return "ghv.Arbitration.v2.e890ecb02e02d86b"
+
+
+class SwitchRequest(ctypes.Structure):
+    """An operator's request to switch controllers (`ghv ctl switch`)."""
+
+    _fields_ = [
+        ("seq", ctypes.c_uint64),  # -
+        ("sim_time_ns", ctypes.c_uint64),  # ns
+        ("mono_ns", ctypes.c_uint64),  # ns
+        ("request_id", ctypes.c_uint64),  # -
+        ("target_slot", ctypes.c_uint64),  # -
+    ]
+    SIZE = 40
+    SERVICE = Service(topic="switch_request", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=16, history_size=0)
+    SERVICES = (
+        Service(topic="switch_request", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=16, history_size=0),
+    )
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name (with size and alignment, what peers are matched by)."""
+        return "ghv.SwitchRequest.v2.05823578d5144dc6"
 
 
 class Heartbeat(ctypes.Structure):
@@ -244,7 +302,7 @@ class Heartbeat(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name (with size and alignment, what peers are matched by)."""
-        return "ghv.Heartbeat.v1.78ab742f4cb18a75"
+        return "ghv.Heartbeat.v2.78ab742f4cb18a75"
 
 
 class Fault(ctypes.Structure):
@@ -269,7 +327,7 @@ class Fault(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name (with size and alignment, what peers are matched by)."""
-        return "ghv.Fault.v1.2a9da5829baea5b3"
+        return "ghv.Fault.v2.2a9da5829baea5b3"
 
 
 class LogLine(ctypes.Structure):
@@ -292,7 +350,7 @@ class LogLine(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name (with size and alignment, what peers are matched by)."""
-        return "ghv.LogLine.v1.edbef21a48ba5164"
+        return "ghv.LogLine.v2.edbef21a48ba5164"
 
 
 class RecorderProgress(ctypes.Structure):
@@ -314,7 +372,7 @@ class RecorderProgress(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name (with size and alignment, what peers are matched by)."""
-        return "ghv.RecorderProgress.v1.d210c3350c8e5222"
+        return "ghv.RecorderProgress.v2.d210c3350c8e5222"
 
 
 class fault_code:
@@ -325,6 +383,9 @@ class fault_code:
     RECORDER_LOST = 3
     CONTROLLER_RECOVERED = 4
     GUIDANCE_RECOVERED = 5
+    CONTROLLER_SWITCHED = 6
+    SWITCH_REFUSED = 7
+    CONTROLLER_REJOINED = 8
 
 class role:
     """Values of `role`."""
@@ -334,6 +395,7 @@ class role:
     GUIDANCE = 3
     RECORDER = 4
     SUPERVISOR = 5
+    CONTROLLER_BACKUP = 6
 
 class meas_flags:
     """Values of `Measurement.flags`."""
@@ -372,3 +434,25 @@ class severity:
     WARNING = 1
     ERROR = 2
     FATAL = 3
+
+class arbitration:
+    """Values of `Arbitration.active_slot, Measurement.active_slot, SwitchRequest.target_slot`."""
+
+    PRIMARY = 0
+    BACKUP = 1
+    NONE = 2
+    REASON_START = 0
+    REASON_LOST = 1
+    REASON_FAILED = 2
+    REASON_CLAMPED = 3
+    REASON_SATURATED = 4
+    REASON_SCHEDULED = 5
+    REASON_OPERATOR = 6
+    STATE_OK = 0
+    STATE_DEGRADED = 1
+    STATE_LOST = 2
+    STATE_ABSENT = 3
+    RESULT_NONE = 0
+    RESULT_DONE = 1
+    RESULT_REFUSED = 2
+    RESULT_ALREADY_ACTIVE = 3

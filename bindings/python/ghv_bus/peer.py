@@ -24,7 +24,9 @@ A controller is one function::
 The helper fills the headers (``seq``, ``sim_time_ns``, ``mono_ns`` from
 ``time.monotonic_ns()``, i.e. CLOCK_MONOTONIC), ``plant_seq``, and publishes a
 ``ControllerStatus`` after every command (scheduling point = the measurement's Mach,
-weight and altitude, ``sched_index = u64::MAX``, health OK, loop time, deadline misses).
+weight and altitude, ``sched_index = u64::MAX``, health OK (DEGRADED while a lost
+guidance's reference is held), the step's wall time, deadline misses; pass
+``publish_status=False`` to publish none).
 
 What it implements, in the README's order:
 
@@ -43,7 +45,8 @@ What it implements, in the README's order:
   ``GUIDANCE_LOST`` fault (once);
 * real time: wake at ``epoch + k / bus_hz + period / 2`` (``clock_nanosleep`` with
   ``TIMER_ABSTIME`` on CLOCK_MONOTONIC), ``epoch = mono_ns - sim_time_ns`` of the first
-  measurement, answer the newest measurement;
+  measurement, answer the newest measurement; the process asks for SCHED_FIFO 40 (best
+  effort, ``GHV_PY_SCHED=other`` to skip) and logs its loop statistics at the end;
 * shutdown: after tick ``GHV_TICKS - 1`` a STOPPING heartbeat, ports dropped, exit 0;
   SIGINT/SIGTERM -> STOPPING and exit 130 at the next tick; the plant's ``measurement``
   publisher gone (event 2/3 and no publisher left) -> one line on stderr, exit 1.
@@ -284,6 +287,12 @@ class Peer:
                 .open_or_create()
             )
         except Exception as e:  # noqa: BLE001
+            theirs = self._existing_type(name)
+            if theirs:
+                raise BusError(
+                    f"service '{name}' carries {theirs} but this peer speaks "
+                    f"{payload_type.type_name()} ({ctypes.sizeof(payload_type)} bytes): {e}"
+                ) from None
             raise BusError(
                 f"cannot open service '{name}' as {payload_type.type_name()} "
                 f"({ctypes.sizeof(payload_type)} bytes): {type(e).__name__} {e}"
@@ -303,9 +312,23 @@ class Peer:
             raise BusError(f"cannot open event service '{name}': {type(e).__name__} {e}") from None
         return pubsub, event
 
+    def _existing_type(self, name):
+        """What an existing service says it carries (the informational ``ghv.*``
+        attributes of services created by the Rust transport), or None."""
+        try:
+            for details in iox2.Service.list(iox2.config.default(), iox2.ServiceType.Ipc):
+                if (details.name().to_string() == name
+                        and details.messaging_pattern() == iox2.MessagingPattern.PublishSubscribe):
+                    attrs = {a.key.to_string(): a.value.to_string()
+                             for a in details.attributes().values}
+                    if "ghv.type_name" in attrs:
+                        return attrs["ghv.type_name"]
+        except Exception:  # noqa: BLE001 - only a better error message is at stake
+            pass
+        return None
+
     def subscriber(self, payload_type):
-        port = self._port(Subscriber, payload_type)
-        return port
+        return self._port(Subscriber, payload_type)
 
     def publisher(self, payload_type):
         return self._port(Publisher, payload_type)
@@ -429,7 +452,6 @@ class _Controller:
         self.peer = peer
         self.env = peer.env
         self.step = step
-        self.publish_status = publish_status
         # Ports first (start barrier, step 1); the heartbeat comes after.
         self.meas = peer.subscriber(m.Measurement)
         self.ref_sub = peer.subscriber(m.InnerLoopRef)
@@ -442,7 +464,9 @@ class _Controller:
         self.seen_measurement = False
         self.guidance_lost = False
         self.deadline_misses = 0
-        self.answered = -1
+        self.longest_step_ns = 0
+        self.answered = -1  # newest tick answered
+        self.answers = 0  # ticks answered (fewer than GHV_TICKS if some were skipped)
 
     # -- receiving
 
@@ -469,16 +493,14 @@ class _Controller:
                     f"left (last answered tick {self.answered} of {self.env.ticks})"
                 )
 
-    def _wait_measurement(self, deadline_ns=None):
-        """Wait until a measurement is pending (or ``deadline_ns`` passes): True if one is."""
+    def _wait_measurement(self):
+        """Block until a measurement is pending (no time-out: the launcher ends a start that
+        never comes, and a lost plant raises)."""
         while True:
             self._take_measurements()
             if self.pending_meas:
-                return True
-            if deadline_ns is not None and time.monotonic_ns() >= deadline_ns:
-                return False
-            far = time.monotonic_ns() + _WAIT_SLICE_NS
-            self.meas.wait(far if deadline_ns is None else min(far, deadline_ns))
+                return
+            self.meas.wait(time.monotonic_ns() + _WAIT_SLICE_NS)
 
     # -- answering
 
@@ -487,8 +509,10 @@ class _Controller:
         t0 = time.monotonic_ns()
         cmd, status, sat = _command(self.step(measurement, reference), measurement, k)
         loop_ns = time.monotonic_ns() - t0
+        self.longest_step_ns = max(self.longest_step_ns, loop_ns)
         self.cmd_pub.send(cmd)
         self.answered = k
+        self.answers += 1
         if self.status_pub is not None:
             if status is None:
                 status = m.ControllerStatus(
@@ -497,6 +521,7 @@ class _Controller:
                     sched_alt_ft=measurement.alt_ft,
                     sched_index=U64_MAX,
                     saturation_flags=sat,
+                    # DEGRADED while the reference is held (guidance lost), else OK.
                     health=m.health.DEGRADED if self.guidance_lost else m.health.OK,
                     loop_time_ns=loop_ns,
                     deadline_misses=self.deadline_misses,
@@ -580,16 +605,30 @@ class _Controller:
             self._take_measurements()  # the plant may be gone meanwhile (raises)
 
     def _realtime(self):
-        period = self.env.period_ns
-        half = period // 2
         # The first measurement fixes the epoch (README "Real time").
         self._wait_measurement()
         first = self.pending_meas[0]
         epoch = first.mono_ns - first.sim_time_ns
         k = first.source_seq
+        lateness = []  # wake-up lateness, ns (the loop's jitter)
+        try:
+            self._realtime_loop(epoch, k, lateness)
+        finally:
+            if lateness:
+                lateness.sort()
+                us = [lateness[int(q * (len(lateness) - 1))] / 1e3 for q in (0.5, 0.99, 1.0)]
+                log(f"INFO realtime: controller loop at {self.env.bus_hz} Hz: {len(lateness)} "
+                    f"wake-ups, jitter p50 {us[0]:.1f} us, p99 {us[1]:.1f} us, max {us[2]:.1f} us, "
+                    f"{self.deadline_misses} deadline misses, longest step "
+                    f"{self.longest_step_ns / 1e3:.1f} us")
+
+    def _realtime_loop(self, epoch, k, lateness):
+        period = self.env.period_ns
+        half = period // 2
         while self.answered < self.env.ticks - 1:
             deadline = epoch + k * period + half
             _sleep_until(deadline, self.peer)
+            lateness.append(time.monotonic_ns() - deadline)
             self._take_measurements()
             self._take_refs()
             if self.pending_meas:
@@ -632,6 +671,20 @@ except (OSError, AttributeError):  # not Linux: fall back to a sleep computed fr
     _clock_nanosleep = None
 
 
+def _realtime_priority(priority=40):
+    """Best effort: SCHED_FIFO for the real-time loop (not part of the contract). 40 stays
+    below the 50 the Rust nodes log, so a slow Python step never delays the plant on a
+    shared core. ``GHV_PY_SCHED=other`` keeps the default policy."""
+    if os.environ.get("GHV_PY_SCHED") == "other" or not hasattr(os, "sched_setscheduler"):
+        return
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+        log(f"INFO real-time scheduling: SCHED_FIFO priority {priority}")
+    except OSError as e:
+        log(f"WARN no real-time scheduling (SCHED_FIFO {priority}: {e.strerror}); "
+            "deadlines may be missed under load")
+
+
 # ------------------------------------------------------------------------------- entry point
 
 
@@ -650,11 +703,13 @@ def run_controller(step, publish_status=True, environ=None):
         peer = Peer(env)
         peer.install_signal_handlers()
         controller = _Controller(peer, step, publish_status)
+        if env.mode == "realtime":
+            _realtime_priority()  # before the heartbeat thread, which inherits it
         peer.start_heartbeat()
         log(f"INFO python controller pid {os.getpid()} RUNNING on '{env.prefix}', {env.mode}, "
             f"{env.ticks} ticks at {env.bus_hz} Hz")
         controller.run()
-        log(f"INFO answered {controller.answered + 1} ticks, "
+        log(f"INFO answered {controller.answers} of {env.ticks} ticks, "
             f"{controller.deadline_misses} deadline misses")
     except Stop:
         log("INFO stopped on request")

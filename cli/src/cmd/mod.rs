@@ -2,6 +2,7 @@
 
 pub mod analyze;
 pub mod compare;
+pub mod ctl;
 pub mod design;
 pub mod hinfsyn;
 pub mod log;

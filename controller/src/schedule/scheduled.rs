@@ -148,6 +148,11 @@ pub struct HinfSchedule {
     limits: Limits,
     rate_limit: Option<[f64; 4]>,
     last_u: Option<Input>,
+    /// The last step's output side, for conditioning a standby: `C_k` of its scheduling
+    /// point, its own (unlimited) scaled output `C_k z`, and its trim command.
+    last_c: SMatrix<f64, NIO, NK>,
+    last_du: SVector<f64, NIO>,
+    last_trim: Input,
     node_gamma: Vec<f64>,
     gamma: f64,
     point: SchedulePoint,
@@ -177,6 +182,9 @@ impl HinfSchedule {
             limits: plant.vehicle.limits,
             rate_limit: None,
             last_u: None,
+            last_c: SMatrix::zeros(),
+            last_du: SVector::zeros(),
+            last_trim: [0.0; 4],
             node_gamma: s.nodes.iter().map(|n| n.gamma).collect(),
             gamma: s.gamma,
             point: SchedulePoint {
@@ -285,10 +293,13 @@ impl Controller for HinfSchedule {
         };
         let out = Self::tustin_step(&self.m.a, &self.m.b, &self.m.c, &mut self.x, &e, dt);
         let mut raw = self.m.trim_u;
+        self.last_c = self.m.c;
+        self.last_trim = self.m.trim_u;
         match out {
             Some(du)
                 if du.iter().all(|v| v.is_finite()) && self.x.iter().all(|v| v.is_finite()) =>
             {
+                self.last_du = du;
                 for i in 0..4 {
                     raw[i] += self.input_scale[i] * du[i];
                 }
@@ -335,5 +346,32 @@ impl Controller for HinfSchedule {
 
     fn status(&self) -> ControllerStatus {
         self.status
+    }
+
+    /// Conditioning on the applied command (bumpless transfer, the observer form with a
+    /// one-tick gain): the last step computed `z` and output `C z`; had `z` been
+    /// `z + dz` with `dz = C^+ (u_applied - C z)` (the smallest change whose output is the
+    /// applied command, in scaled units about the trim of that point), the state now would
+    /// be `x + 2 dz` (Tustin's `x <- 2 z - x`). So each tick the standby's state is the
+    /// nearest one consistent with what actually flew; when it takes over, its first
+    /// command differs from the last applied one only by one tick of dynamics. Uses the
+    /// matrices of the point the last step was scheduled at; allocation-free.
+    fn track(&mut self, applied: &Input) {
+        let target = SVector::<f64, NIO>::from_fn(|i, _| {
+            (applied[i] - self.last_trim[i]) / self.input_scale[i]
+        });
+        let c = &self.last_c;
+        let cct = c * c.transpose();
+        let Some(inv) = cct.try_inverse() else {
+            // No step yet (C = 0), or a degenerate point: nothing to condition on.
+            return;
+        };
+        let dz = c.transpose() * (inv * (target - self.last_du));
+        if dz.iter().all(|v| v.is_finite()) {
+            self.x += dz * 2.0;
+            self.last_du = target;
+        }
+        // A rate limit continues from what flew, not from the standby's own command.
+        self.last_u = Some(*applied);
     }
 }

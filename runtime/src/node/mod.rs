@@ -57,6 +57,10 @@ pub struct NodeArgs {
     /// Seconds to wait for the peers (or the start signal) before giving up.
     #[arg(long, default_value_t = 30.0)]
     pub start_timeout_s: f64,
+    /// Controller only: which slot it fills, `primary` (`[controller]`) or `backup`
+    /// (`[backup_controller]`, the hot standby).
+    #[arg(long, default_value = "primary")]
+    pub slot: crate::arbiter::Slot,
 }
 
 impl NodeArgs {

@@ -6,11 +6,15 @@
 //! `deadline_periods` bus periods); the controller then holds the last references and
 //! raises a fault.
 
+use crate::arbiter::Slot;
 use crate::node::{
     check_plant, next_measurement, Cadence, Flow, Node, NodeArgs, NodeError, Step, Tick,
     Transition, Watch,
 };
 use crate::runner::setup_plant;
+use bus_schema::services::{
+    CONTROLLER_STATUS, CONTROLLER_STATUS_BACKUP, SURFACE_CMD, SURFACE_CMD_BACKUP,
+};
 use bus_schema::{fault_code, role, ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
 use bus_transport::{BusError, BusPublisher, BusSubscriber};
 use controller::law::Controller;
@@ -20,6 +24,9 @@ use std::time::Duration;
 
 struct ControllerNode {
     ctrl: Box<dyn Controller>,
+    /// This controller's slot code (`arbitration::PRIMARY` or `BACKUP`).
+    slot: u64,
+    limits: plant::vehicle::Limits,
     cmd_pub: BusPublisher<SurfaceCommand>,
     status_pub: BusPublisher<ControllerStatus>,
     meas: BusSubscriber<Measurement>,
@@ -91,6 +98,11 @@ impl ControllerNode {
         deadline_ns: Option<u64>,
     ) -> Result<(), BusError> {
         let t = monotonic_ns();
+        // Standing by: condition on what flew before computing this tick's answer.
+        let applied = self.m.applied();
+        if self.m.active_slot != self.slot && controller::law::trackable(&applied, &self.limits) {
+            self.ctrl.track(&applied);
+        }
         let c = self.ctrl.step(&self.m, &self.refs, self.dt_s);
         let mut st = self.ctrl.status();
         let end = monotonic_ns();
@@ -225,21 +237,34 @@ impl Step for ControllerNode {
     }
 }
 
-/// Runs the controller node.
+/// Runs the controller node (of the slot `args.slot`).
 pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
-    let mut node = Node::open(role::CONTROLLER, args)?;
+    let (role_code, cmd_spec, status_spec) = match args.slot {
+        Slot::Primary => (role::CONTROLLER, SURFACE_CMD, CONTROLLER_STATUS),
+        Slot::Backup => (
+            role::CONTROLLER_BACKUP,
+            SURFACE_CMD_BACKUP,
+            CONTROLLER_STATUS_BACKUP,
+        ),
+    };
+    let mut node = Node::open(role_code, args)?;
     let scn = node.scn.clone();
     let s = setup_plant(&scn).map_err(NodeError::Setup)?;
-    let ctrl = scn
-        .controller()
+    let slot = match args.slot {
+        Slot::Primary => scn.controller(),
+        Slot::Backup => scn.backup().ok_or_else(|| {
+            NodeError::Config("--slot backup: the scenario has no [backup_controller]".into())
+        })?,
+    };
+    let ctrl = slot
         .builtin()
         .map_err(NodeError::Config)?
         .build(s.plant.plant())
         .map_err(|e| NodeError::Setup(e.to_string()))?;
     // The command publisher first: a second controller must be refused before it does
     // anything else.
-    let cmd_pub = node.bus.publisher::<SurfaceCommand>()?;
-    let status_pub = node.bus.publisher::<ControllerStatus>()?;
+    let cmd_pub = node.bus.publisher_on::<SurfaceCommand>(&cmd_spec)?;
+    let status_pub = node.bus.publisher_on::<ControllerStatus>(&status_spec)?;
     let meas = node.bus.subscriber::<Measurement>()?;
     let refs_sub = node.bus.subscriber::<InnerLoopRef>()?;
     node.ready()?;
@@ -263,6 +288,8 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     };
     let mut c = ControllerNode {
         ctrl,
+        slot: args.slot.code(),
+        limits: s.plant.plant().vehicle.limits,
         cmd_pub,
         status_pub,
         meas,

@@ -6,6 +6,7 @@ pub mod guidance;
 pub mod plant;
 pub mod record_loop;
 pub mod recorder;
+mod standby;
 
 use crate::node::{node_main, NodeArgs};
 use std::process::ExitCode;

@@ -7,6 +7,8 @@
 //! Realtime: a 1 kHz (configurable) integration loop on absolute deadlines that samples and
 //! holds the newest command and publishes every `integration_hz / bus_hz` steps.
 
+use super::standby::Slots;
+use crate::arbiter::Arbiter;
 use crate::node::{
     write_output, Cadence, Flow, Node, NodeArgs, NodeError, Step, Tick, Transition, Watch,
 };
@@ -25,7 +27,10 @@ struct PlantNode {
     s: PlantSetup,
     state_pub: BusPublisher<PlantState>,
     meas_pub: BusPublisher<Measurement>,
-    cmd: BusSubscriber<SurfaceCommand>,
+    /// The controller's commands (without a standby).
+    cmd: Option<BusSubscriber<SurfaceCommand>>,
+    /// With a standby: both controllers and the arbiter.
+    standby: Option<Slots>,
     gate: Option<RecorderGate>,
     policy: FailsafePolicy,
     timeout: Duration,
@@ -70,8 +75,13 @@ fn input_of(c: &SurfaceCommand) -> Input {
 
 impl PlantNode {
     fn publish_tick(&mut self, truth: &PlantState) -> Result<(), BusError> {
+        let mut m = self.s.sensors.measure(truth);
+        if let Some(sb) = &self.standby {
+            // The standby learns from it that it does not fly, and what did.
+            m.active_slot = sb.arbiter.active().code();
+        }
         // Measurement first: it is what the peers wait for.
-        self.meas_pub.publish(&self.s.sensors.measure(truth))?;
+        self.meas_pub.publish(&m)?;
         self.state_pub.publish(truth)?;
         Ok(())
     }
@@ -128,10 +138,32 @@ impl Step for PlantNode {
         self.publish_tick(&truth)?;
         self.history.push(truth);
         node.heart.beat(truth.sim_time_ns)?;
+        if let Some(sb) = self.standby.as_mut() {
+            match sb.lockstep(node, k, truth.sim_time_ns, self.timeout)? {
+                Some(c) => self.s.plant.advance(&c),
+                None => {
+                    if self.lost_at.is_none() {
+                        self.lost_at = Some(k);
+                        self.failsafe_u = self.failsafe_input(self.s.plant.applied());
+                        node.fault(
+                            k,
+                            truth.sim_time_ns,
+                            fault_code::CONTROLLER_LOST,
+                            &format!("no healthy controller: {}", policy_name(self.policy)),
+                        );
+                    }
+                    let u = self.failsafe_u;
+                    self.s.plant.advance_input(&u);
+                }
+            }
+            return Ok(Flow::Continue);
+        }
+        let cmd = self
+            .cmd
+            .as_ref()
+            .expect("a plant without a standby subscribes its controller");
         if self.lost_at.is_none() {
-            let why = match node.wait(&self.cmd, truth.sim_time_ns, self.timeout, |c| {
-                c.plant_seq == k
-            }) {
+            let why = match node.wait(cmd, truth.sim_time_ns, self.timeout, |c| c.plant_seq == k) {
                 Ok(Some(c)) => {
                     let t = monotonic_ns();
                     self.s.plant.advance(&c);
@@ -183,9 +215,46 @@ impl Step for PlantNode {
             self.history.push(truth);
             node.heart.beat(truth.sim_time_ns)?;
         }
+        if let Some(sb) = self.standby.as_mut() {
+            sb.poll(now)?;
+            let r = self.rt.as_mut().expect("real-time state");
+            let sim_ns = r.st.sim_time_ns();
+            let decided = if tick_start {
+                sb.realtime(node, k, sim_ns, now)?
+            } else {
+                sb.active_latest()
+            };
+            match decided {
+                Some(c) => {
+                    r.held = input_of(&c);
+                    r.in_failsafe = false;
+                }
+                None if tick_start && !r.in_failsafe => {
+                    r.in_failsafe = true;
+                    self.lost_at.get_or_insert(k);
+                    let held = r.held;
+                    self.failsafe_u = match self.policy {
+                        FailsafePolicy::HoldTrim => self.trim_u,
+                        FailsafePolicy::HoldLast => held,
+                    };
+                }
+                None => {}
+            }
+            let u = if r.in_failsafe {
+                self.failsafe_u
+            } else {
+                r.held
+            };
+            r.st.advance_input(&u);
+            return Ok(Flow::Continue);
+        }
         let r = self.rt.as_mut().expect("real-time state");
-        if let Some(c) = self.cmd.latest()? {
-            self.cmd.drain_events()?;
+        let cmd = self
+            .cmd
+            .as_ref()
+            .expect("a plant without a standby subscribes its controller");
+        if let Some(c) = cmd.latest()? {
+            cmd.drain_events()?;
             r.held = input_of(&c);
             r.controller.fresh(now);
         }
@@ -239,7 +308,21 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     let s = setup_plant(&scn).map_err(NodeError::Setup)?;
     let state_pub = node.bus.publisher::<PlantState>()?;
     let meas_pub = node.bus.publisher::<Measurement>()?;
-    let cmd = node.bus.subscriber::<SurfaceCommand>()?;
+    let watch = Watch::new(
+        s.plant.bus_period_ns(),
+        scn.failsafe.deadline_periods,
+        scn.failsafe.recover_periods,
+        monotonic_ns() + 2_000_000,
+    );
+    let (cmd, standby) = match scn.backup() {
+        None => (Some(node.bus.subscriber::<SurfaceCommand>()?), None),
+        Some(_) => {
+            let arbiter =
+                Arbiter::new(scn.switching.health(), scn.rates.bus_hz, scn.events.clone());
+            let rejoin = scn.failsafe.recover_periods.max(1);
+            (None, Some(Slots::open(&node.bus, arbiter, watch, rejoin)?))
+        }
+    };
     // Subscribed before the RUNNING heartbeat, like every other port.
     let gate = if args.recorder {
         Some(RecorderGate::new(&node.bus)?)
@@ -260,6 +343,9 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
             args.prefix
         );
         let mut need = vec![role::CONTROLLER, role::GUIDANCE];
+        if standby.is_some() {
+            need.push(role::CONTROLLER_BACKUP);
+        }
         if args.wait_start {
             need.push(role::SUPERVISOR);
         }
@@ -294,6 +380,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
         state_pub,
         meas_pub,
         cmd,
+        standby,
         gate,
         policy: scn.failsafe.policy,
         timeout: Duration::from_millis(scn.failsafe.lockstep_timeout_ms),

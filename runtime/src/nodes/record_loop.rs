@@ -2,10 +2,13 @@
 //! wake on any of them (iceoryx2 WaitSet), drain everything into the MCAP file, count any
 //! sample lost to a full queue (sequence gaps), and finalize on request.
 
-use bus_schema::services::RECORDER_POLL;
+use bus_schema::services::{
+    ServiceSpec, CONTROLLER_STATUS_BACKUP, RECORDER_POLL, SURFACE_CMD_BACKUP,
+};
 use bus_schema::{
-    severity, BusPayload, ControllerStatus, Fault, GuidanceCommand, Heartbeat, InnerLoopRef,
-    LogLine, Measurement, PlantState, RecorderProgress, SurfaceCommand,
+    severity, Arbitration, BusPayload, ControllerStatus, Fault, GuidanceCommand, Heartbeat,
+    InnerLoopRef, LogLine, Measurement, PlantState, RecorderProgress, SurfaceCommand,
+    SwitchRequest,
 };
 use bus_transport::iceoryx2::prelude::*;
 use bus_transport::{Bus, BusError, BusSubscriber, PolledSubscriber, RECORDER_BUFFER};
@@ -59,8 +62,12 @@ struct Tap<T: BusPayload> {
 
 impl<T: BusPayload> Tap<T> {
     fn polled(bus: &Bus, dense: bool) -> Result<Self, BusError> {
+        Self::polled_on(bus, &T::SERVICE, dense)
+    }
+
+    fn polled_on(bus: &Bus, spec: &ServiceSpec, dense: bool) -> Result<Self, BusError> {
         Ok(Self::with(
-            Port::Polled(bus.polled_subscriber::<T>(RECORDER_BUFFER)?),
+            Port::Polled(bus.polled_subscriber_on::<T>(spec, RECORDER_BUFFER)?),
             dense,
         ))
     }
@@ -133,6 +140,12 @@ pub fn record(
     let iref = Tap::<InnerLoopRef>::polled(bus, false)?;
     let scmd = Tap::<SurfaceCommand>::polled(bus, false)?;
     let stat = Tap::<ControllerStatus>::polled(bus, false)?;
+    // The standby's ports and the arbiter's verdicts exist in every run; a flight without
+    // a standby just never publishes on them.
+    let scmd_b = Tap::<SurfaceCommand>::polled_on(bus, &SURFACE_CMD_BACKUP, false)?;
+    let stat_b = Tap::<ControllerStatus>::polled_on(bus, &CONTROLLER_STATUS_BACKUP, false)?;
+    let arb = Tap::<Arbitration>::polled(bus, false)?;
+    let req = Tap::<SwitchRequest>::woken(bus)?;
     let hb = Tap::<Heartbeat>::woken(bus)?;
     let fault = Tap::<Fault>::woken(bus)?;
     let lines = Tap::<LogLine>::woken(bus)?;
@@ -141,9 +154,14 @@ pub fn record(
         .create::<ipc::Service>()
         .map_err(|e| NodeError::Wait(format!("{e:?}")))?;
     let mut guards = Vec::new();
-    for l in [hb.listener(), fault.listener(), lines.listener()]
-        .into_iter()
-        .flatten()
+    for l in [
+        hb.listener(),
+        fault.listener(),
+        lines.listener(),
+        req.listener(),
+    ]
+    .into_iter()
+    .flatten()
     {
         guards.push(
             ws.attach_notification(l)
@@ -165,6 +183,10 @@ pub fn record(
         n += iref.drain(|s| rec.record(s))?;
         n += scmd.drain(|s| rec.record(s))?;
         n += stat.drain(|s| rec.record(s))?;
+        n += scmd_b.drain(|s| rec.record_on(SURFACE_CMD_BACKUP.topic, s))?;
+        n += stat_b.drain(|s| rec.record_on(CONTROLLER_STATUS_BACKUP.topic, s))?;
+        n += arb.drain(|s| rec.record(s))?;
+        n += req.drain(|s| rec.record(s))?;
         n += hb.drain(|s| {
             rec.record(s)?;
             // Lifecycle changes go to the Log panel too.
