@@ -112,6 +112,20 @@ pub mod fault_code {
     pub const SWITCH_REFUSED: u64 = 7;
     /// A lost controller answers again and stands by (plant).
     pub const CONTROLLER_REJOINED: u64 = 8;
+    /// The plant ended before the flight's last tick (raised by the launcher).
+    pub const PLANT_DIED: u64 = 9;
+    /// The recorder died; the flight goes on unrecorded (raised by the launcher).
+    pub const RECORDER_DIED: u64 = 10;
+
+    /// The severity a fault of `code` carries: losses and deaths are errors, a peer
+    /// coming back, a switch or a refused request a warning.
+    pub fn severity(code: u64) -> u64 {
+        match code {
+            CONTROLLER_RECOVERED | GUIDANCE_RECOVERED | CONTROLLER_SWITCHED | SWITCH_REFUSED
+            | CONTROLLER_REJOINED => crate::severity::WARNING,
+            _ => crate::severity::ERROR,
+        }
+    }
 }
 
 /// Values of [`Arbitration`](crate::Arbitration) and
@@ -221,6 +235,16 @@ pub const CODES: &[CodeDesc] = &[
         field: "Fault.code",
         name: "fault_code::CONTROLLER_REJOINED",
         value: fault_code::CONTROLLER_REJOINED,
+    },
+    CodeDesc {
+        field: "Fault.code",
+        name: "fault_code::PLANT_DIED",
+        value: fault_code::PLANT_DIED,
+    },
+    CodeDesc {
+        field: "Fault.code",
+        name: "fault_code::RECORDER_DIED",
+        value: fault_code::RECORDER_DIED,
     },
     CodeDesc {
         field: "role",
@@ -897,7 +921,7 @@ bus_payload! {
 }
 
 /// Capacity of [`Fault::text`] in bytes.
-pub const FAULT_TEXT_LEN: usize = 48;
+pub const FAULT_TEXT_LEN: usize = 160;
 
 bus_payload! {
     /// A fault raised by any process, with a short NUL-padded ASCII description.

@@ -79,6 +79,29 @@ pub(crate) fn evaluate(
     let fuel_ok = m.weight_increase_ticks == 0
         && m.fuel_mismatch_pct.is_finite()
         && m.fuel_mismatch_pct < 1.0;
+    let cr = &scn.criteria;
+    c.add(
+        "faults",
+        m.error_faults as f64,
+        f64::from(cr.max_faults),
+        true,
+        m.error_faults <= u64::from(cr.max_faults),
+        format!(
+            "{} faults of severity error or worse (allowed {}); see the fault list",
+            m.error_faults, cr.max_faults
+        ),
+    );
+    c.add(
+        "failsafe_s",
+        m.failsafe_s,
+        cr.max_failsafe_s,
+        true,
+        m.failsafe_s <= cr.max_failsafe_s + 1e-9,
+        format!(
+            "{:.2} s flown on the failsafe (allowed {} s)",
+            m.failsafe_s, cr.max_failsafe_s
+        ),
+    );
     c.add(
         "weight_vs_fuel_flow",
         m.fuel_mismatch_pct,

@@ -1,6 +1,6 @@
 //! The figures of a flight: what the run did, in numbers, computed from the aligned series.
 
-use crate::data::Aligned;
+use crate::data::{Aligned, FlightData};
 use bus_schema::PlantState;
 use ghv_runtime::scenario::Scenario;
 use serde::Serialize;
@@ -66,6 +66,10 @@ pub struct Metrics {
     pub alpha_range_deg: [f64; 2],
     /// Ticks on which the gain schedule clamped its point to the grid.
     pub schedule_clamped_ticks: u64,
+    /// Faults of severity error or worse.
+    pub error_faults: u64,
+    /// Seconds flown on the failsafe (no controller's command applied).
+    pub failsafe_s: f64,
 }
 
 pub(crate) fn minmax(v: impl Iterator<Item = f64>) -> [f64; 2] {
@@ -101,13 +105,50 @@ pub(crate) fn command_window(scn: &Scenario) -> (f64, f64) {
 }
 
 /// Every figure of the run.
-pub(crate) fn measure(scn: &Scenario, a: &Aligned) -> Metrics {
+pub(crate) fn measure(scn: &Scenario, a: &Aligned, d: &FlightData) -> Metrics {
     let mut m = Metrics::default();
     tracking(scn, a, &mut m);
     surfaces(a, &mut m);
     fuel(a, &mut m);
     track(a, &mut m);
+    faults(scn, d, &mut m);
     m
+}
+
+/// Faults and the time flown on the failsafe. With a standby the arbiter says, tick by
+/// tick, whether any controller flew; without one a controller lost at `t1` and taken back
+/// at `t2` (or never) means the failsafe flew in between.
+fn faults(scn: &Scenario, d: &FlightData, m: &mut Metrics) {
+    use bus_schema::{arbitration, fault_code, role, severity};
+    m.error_faults = d
+        .faults
+        .iter()
+        .filter(|f| f.severity >= severity::ERROR)
+        .count() as u64;
+    let end_s = d.truth.last().map_or(0.0, |x| x.sim_time_ns as f64 * 1e-9);
+    m.failsafe_s = if !d.arbitration.is_empty() {
+        d.arbitration
+            .iter()
+            .filter(|a| a.active_slot == arbitration::NONE)
+            .count() as f64
+            / f64::from(scn.rates.bus_hz)
+    } else {
+        let mut total = 0.0;
+        let mut since: Option<f64> = None;
+        for f in d.faults.iter().filter(|f| f.role == role::PLANT) {
+            let t = f.sim_time_ns as f64 * 1e-9;
+            match f.code {
+                fault_code::CONTROLLER_LOST if since.is_none() => since = Some(t),
+                fault_code::CONTROLLER_RECOVERED => {
+                    if let Some(t0) = since.take() {
+                        total += t - t0;
+                    }
+                }
+                _ => {}
+            }
+        }
+        total + since.map_or(0.0, |t0| end_s - t0)
+    };
 }
 
 /// Overshoots, settling and attitude excursions: how well the commands were followed.

@@ -116,7 +116,7 @@ fn switch_rows(d: &FlightData, a: &Aligned) -> Vec<SwitchRow> {
 pub fn summarize(scn: &Scenario, d: &FlightData, grid: Option<&Grid>) -> Summary {
     let a = Aligned::new(d);
     let t = &a.t_s;
-    let m = measure(scn, &a);
+    let m = measure(scn, &a, d);
     let checks = evaluate(scn, &a, &m, grid);
     let t_last = t.last().copied().unwrap_or(0.0);
     let (t_start, t_end) = command_window(scn);

@@ -115,8 +115,11 @@ fn signal_name(s: i32) -> &'static str {
 pub struct LaunchReport {
     /// Every process, in start order.
     pub children: Vec<ChildOutcome>,
-    /// Faults published on the bus during the run (role, text).
-    pub faults: Vec<(String, String)>,
+    /// Faults published on the bus during the run, the launcher's own included.
+    pub faults: Vec<Fault>,
+    /// Simulated time the plant reached, s (its STOPPING heartbeat, or the newest
+    /// heartbeat of any process when the plant died).
+    pub flown_s: f64,
     /// Ctrl-C (or SIGTERM) stopped the run.
     pub interrupted: bool,
     /// Why the run could not start (a node never connected), if so.
@@ -171,8 +174,8 @@ enum BusEvent {
     Cleaned(CleanupReport),
     /// A node's first RUNNING heartbeat: its role, pid and schema version.
     Ready(Heartbeat),
-    /// A node beat STOPPING: its loop is over.
-    Stopping(u64),
+    /// A node beat STOPPING: its loop is over (role, simulated time of the beat).
+    Stopping(u64, u64),
     Fault(Fault),
     Failed(String),
 }
@@ -184,6 +187,8 @@ enum BusCmd {
     Stop,
     /// A child's output line, forwarded to the recorder: (role, foxglove level, text).
     Log(u64, u64, String),
+    /// A fault the launcher itself raises (code, text), on the bus as the supervisor's.
+    Fault(u64, String),
 }
 
 /// The processes of a run, in start order: the recorder first, so it is subscribed to
@@ -213,7 +218,7 @@ pub fn launch(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
 }
 
 fn say(msg: &str) {
-    eprintln!("[ghv] {msg}");
+    ghv_sys::eprint_line(&format!("[ghv] {msg}"));
 }
 
 /// The supervisor's bus side: cleans dead nodes, forwards RUNNING/STOPPING heartbeats and
@@ -230,6 +235,7 @@ fn bus_thread(
         let fault_sub = bus.subscriber::<Fault>()?;
         let hb_pub = bus.publisher::<Heartbeat>()?;
         let log_pub = bus.publisher::<LogLine>()?;
+        let fault_pub = bus.publisher::<Fault>()?;
         // Log lines carry the newest simulated time any heartbeat reported.
         let mut sim_ns = 0u64;
         let mut started = false;
@@ -256,6 +262,19 @@ fn bus_thread(
                     };
                     l.set_text(&text);
                     log_pub.publish(&l)?;
+                    continue;
+                }
+                Ok(BusCmd::Fault(code, text)) => {
+                    let mut f = Fault {
+                        sim_time_ns: sim_ns,
+                        role: role::SUPERVISOR,
+                        pid: u64::from(std::process::id()),
+                        code,
+                        severity: bus_schema::fault_code::severity(code),
+                        ..Default::default()
+                    };
+                    f.set_text(&text);
+                    fault_pub.publish(&f)?;
                     continue;
                 }
                 Ok(BusCmd::Start) => {
@@ -288,7 +307,7 @@ fn bus_thread(
                 if h.state == hb_state::STOPPING && h.role != role::SUPERVISOR && stopped & bit == 0
                 {
                     stopped |= bit;
-                    let _ = events.send(BusEvent::Stopping(h.role));
+                    let _ = events.send(BusEvent::Stopping(h.role, h.sim_time_ns));
                 }
             }
             fault_sub.drain_events()?;
@@ -332,7 +351,7 @@ async fn stream<R: AsyncRead + Unpin>(
             Ok(_) => {
                 let text = String::from_utf8_lossy(&line);
                 let text = text.trim_end();
-                eprintln!("[{role_name}] {text}");
+                ghv_sys::eprint_line(&format!("[{role_name}] {text}"));
                 // The recorder's own lines would only echo what it is writing.
                 if role_id != role::RECORDER && !text.is_empty() {
                     let _ = log.send(BusCmd::Log(role_id, level_of(text), text.to_string()));
@@ -506,6 +525,13 @@ fn node_command(
         // stops the children in order.
         .process_group(0)
         .kill_on_drop(true);
+    // SAFETY: the closure runs in the child between fork and exec and makes one system
+    // call (prctl), which is async-signal-safe; it allocates nothing and takes no lock.
+    // A child whose launcher dies gets SIGTERM and stops cleanly: nodes and external
+    // processes alike (the setting survives the exec).
+    unsafe {
+        cmd.pre_exec(|| ghv_sys::terminate_with_parent());
+    }
     (cmd, what)
 }
 
@@ -594,7 +620,9 @@ struct Supervisor<'a> {
     started_at: Option<Instant>,
     wall_s: f64,
     flight_s: Option<f64>,
-    faults: Vec<(String, String)>,
+    faults: Vec<Fault>,
+    /// Newest simulated time heard from the plant, ns.
+    flown_ns: u64,
     interrupted: bool,
     start_error: Option<String>,
     any_killed: bool,
@@ -680,12 +708,13 @@ impl Supervisor<'_> {
                     f.seq,
                     f.text()
                 ));
-                self.faults.push((who, f.text()));
+                self.faults.push(f);
             }
-            BusEvent::Stopping(r) if r == role::PLANT && self.flight_s.is_none() => {
+            BusEvent::Stopping(r, sim_ns) if r == role::PLANT && self.flight_s.is_none() => {
                 self.flight_s = self.started_at.map(|t| t.elapsed().as_secs_f64());
+                self.flown_ns = self.flown_ns.max(sim_ns);
             }
-            BusEvent::Stopping(_) => {}
+            BusEvent::Stopping(..) => {}
             BusEvent::Cleaned(r) => report_cleanup(&r, "after a process died"),
             BusEvent::Failed(e) => say(&format!("supervisor bus failed: {e}")),
         }
@@ -712,6 +741,7 @@ impl Supervisor<'_> {
                     self.wall_s = t.elapsed().as_secs_f64();
                 }
             }
+            self.death_fault(i, st);
             // Once plant, controller and guidance are gone, nothing more will be
             // published: let the recorder drain its queues and finalize the log.
             let flying = self
@@ -737,6 +767,35 @@ impl Supervisor<'_> {
                 self.int_deadline = Some(Instant::now() + Duration::from_secs(3));
             }
         }
+    }
+
+    /// A plant or recorder that died during the flight is a fault of the flight, which the
+    /// launcher raises (on the bus, so the log has it when the recorder lives).
+    fn death_fault(&mut self, i: usize, st: ExitStatus) {
+        let p = &self.procs[i];
+        let during_flight = self.started_at.is_some() && !self.interrupted;
+        let stopping = self.int_deadline.is_some() || self.kill_deadline.is_some();
+        if st.success()
+            || !during_flight
+            || stopping
+            || st.code() == Some(i32::from(EXIT_INTERRUPTED))
+        {
+            return;
+        }
+        let how = p.outcome().map_or_else(String::new, |o| o.describe());
+        let (code, text) = match p.role {
+            "plant" => (
+                bus_schema::fault_code::PLANT_DIED,
+                format!("{how}; the flight ended early"),
+            ),
+            "recorder" => (
+                bus_schema::fault_code::RECORDER_DIED,
+                format!("{how}; the flight goes on unrecorded"),
+            ),
+            _ => return,
+        };
+        say(&format!("fault: {text}"));
+        let _ = self.cmd_tx.send(BusCmd::Fault(code, text));
     }
 
     /// Restarts the crashed controller of `procs[i]` under the scenario's policy; true if
@@ -896,6 +955,7 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
         wall_s: 0.0,
         flight_s: None,
         faults: Vec::new(),
+        flown_ns: 0,
         interrupted: false,
         start_error: None,
         any_killed: false,
@@ -961,6 +1021,7 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
             .filter_map(Proc::outcome)
             .collect(),
         faults: sup.faults,
+        flown_s: sup.flown_ns as f64 * 1e-9,
         interrupted: sup.interrupted,
         start_error: sup.start_error,
         realtime,

@@ -362,6 +362,10 @@ pub struct Criteria {
     pub phi_deg: f64,
     /// Whether any actuator saturation fails the run.
     pub no_saturation: bool,
+    /// Faults (severity error or worse: a peer lost, a process died) the run may raise.
+    pub max_faults: u32,
+    /// Seconds the run may fly on the failsafe (no controller's command applied).
+    pub max_failsafe_s: f64,
 }
 
 impl Default for Criteria {
@@ -375,6 +379,8 @@ impl Default for Criteria {
             beta_deg: 0.1,
             phi_deg: 1.0,
             no_saturation: true,
+            max_faults: 0,
+            max_failsafe_s: 0.0,
         }
     }
 }
@@ -725,6 +731,7 @@ impl Scenario {
             ("criteria.alt_error_ft", c.alt_error_ft),
             ("criteria.beta_deg", c.beta_deg),
             ("criteria.phi_deg", c.phi_deg),
+            ("criteria.max_failsafe_s", c.max_failsafe_s),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(f, format!("must be zero or positive, got {v}"));

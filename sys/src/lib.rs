@@ -158,16 +158,13 @@ pub fn send_signal(pid: u32, sig: Sig) -> std::io::Result<()> {
     Ok(())
 }
 
-/// Asks the kernel to send this process SIGTERM when its parent dies, so a node whose
-/// launcher was killed stops cleanly instead of running on unsupervised. Returns false
-/// when the parent is already gone (the caller should stop now).
-pub fn terminate_with_parent(expected_parent: u32) -> std::io::Result<bool> {
+/// Asks the kernel to send this process SIGTERM when its parent dies, so a process whose
+/// launcher was killed stops cleanly (finalizes its log, writes its history) instead of
+/// running on unsupervised. Async-signal-safe (one system call): the launcher calls it in
+/// each child between fork and exec, where it survives the exec.
+pub fn terminate_with_parent() -> std::io::Result<()> {
     rustix::process::set_parent_process_death_signal(Some(rustix::process::Signal::TERM))?;
-    // The parent may have died before the call: then the signal will never come.
-    Ok(
-        rustix::process::getppid().map(|p| p.as_raw_nonzero().get() as u32)
-            == Some(expected_parent),
-    )
+    Ok(())
 }
 
 /// The process group of `pid` (`None` when the process is gone).
@@ -193,6 +190,15 @@ pub fn default_sigpipe() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+}
+
+/// Writes one line to stderr and ignores a failure: a process whose stderr is gone (its
+/// launcher died) must not panic on its next log line.
+pub fn eprint_line(line: &str) {
+    use std::io::Write as _;
+    let mut e = std::io::stderr().lock();
+    let _ = e.write_all(line.as_bytes());
+    let _ = e.write_all(b"\n");
 }
 
 static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();

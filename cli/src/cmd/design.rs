@@ -76,8 +76,6 @@ pub enum DesignCommand {
         #[arg(long, default_value_t = 80_000.0)]
         alt: f64,
     },
-    /// Write one node's design model and weights as a case file (configs/hinf-cases format,
-    /// plus the generalized plant under "P"), e.g. for scripts/slycot_baseline.py.
     /// The LQR point design (`lqr-point`) as JSON: trim, gain on the design states, limits:
     /// everything an external controller needs to apply the same law.
     Lqr {
@@ -90,7 +88,12 @@ pub enum DesignCommand {
         /// Design weight, lb.
         #[arg(long, default_value_t = controller::lqr_point::LQR_POINT.2)]
         weight_lb: f64,
+        /// JSON on stdout (the only output; accepted for symmetry with the other exports).
+        #[arg(long)]
+        json: bool,
     },
+    /// Write one node's design model and weights as a case file (configs/hinf-cases format,
+    /// plus the generalized plant under "P"), e.g. for scripts/slycot_baseline.py.
     ExportCase {
         /// Weights file (default: the embedded default).
         #[arg(long)]
@@ -290,6 +293,7 @@ pub fn run(c: &DesignCommand) -> anyhow::Result<()> {
             mach,
             alt_ft,
             weight_lb,
+            json: _,
         } => lqr_json(*mach, *alt_ft, *weight_lb),
         DesignCommand::ExportCase {
             weights,
@@ -393,7 +397,7 @@ fn lqr_json(mach: f64, alt_ft: f64, weight_lb: f64) -> anyhow::Result<()> {
         "u_trim": u,
         "input_names": ["aileron_deg", "elevator_deg", "rudder_deg", "equivalence_ratio"],
         "gain": (0..4).map(|i| (0..9).map(|jj| k[(i, jj)]).collect::<Vec<f64>>()).collect::<Vec<_>>(),
-        "law": "u = u_trim - gain * (x[design_states] - x_trim[design_states]), then each input clamped to its limits (NaN: mid-range); elevons = (aileron + elevator, -aileron + elevator)",
+        "law": "u = u_trim - gain * (x[design_states] - x_trim[design_states]) (each row summed left to right), then each of the four inputs clamped to its limits (NaN: mid-range); elevons = (aileron + elevator, -aileron + elevator), not clamped (an elevon past elevon_deg only sets its saturation bit)",
         "limits": {
             "aileron_deg": l.aileron_deg,
             "elevator_deg": l.elevator_deg,

@@ -180,6 +180,24 @@ pub fn run(a: &RunArgs) -> Result<()> {
     finish(a, Some(&sum))
 }
 
+/// The log to report from: `run.mcap`, or when its recorder died before finalizing it,
+/// what `ghv log recover` makes of it (`run.recovered.mcap`).
+fn readable_log(log: &Path) -> Result<PathBuf> {
+    if recorder::tools::info(log).is_ok() {
+        return Ok(log.to_path_buf());
+    }
+    let fixed = log.with_file_name("run.recovered.mcap");
+    let r = recorder::tools::recover(log, &fixed).map_err(|e| anyhow!(e))?;
+    println!(
+        "  log: {} was not finalized; recovered {} messages up to {:.3} s into {}",
+        log.display(),
+        r.messages,
+        r.last_ns as f64 * 1e-9,
+        fixed.display()
+    );
+    Ok(fixed)
+}
+
 /// Runs the process set through the launcher and reports how it went.
 fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("{}", a.out.display()))?;
@@ -194,11 +212,13 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
     ] {
         let _ = std::fs::remove_file(a.out.join(f));
     }
-    if let ControllerSlot::Builtin(spec) = scn.controller() {
-        // Once here, with a progress bar (e.g. building a missing schedule), so the
-        // controller process only loads and the start barrier is not spent synthesizing.
-        let plant = plant::build_plant(plant::AeroKind::Ghv, None).map_err(|e| anyhow!("{e}"))?;
-        spec.prepare(&plant).map_err(|e| anyhow!("{e}"))?;
+    // Once here, with a progress bar (e.g. building a missing schedule), so the controller
+    // processes only load and the start barrier is not spent synthesizing.
+    let plant = plant::build_plant(plant::AeroKind::Ghv, None).map_err(|e| anyhow!("{e}"))?;
+    for slot in std::iter::once(scn.controller()).chain(scn.backup()) {
+        if let ControllerSlot::Builtin(spec) = slot {
+            spec.prepare(&plant).map_err(|e| anyhow!("{e}"))?;
+        }
     }
     let prefix = a
         .prefix
@@ -218,7 +238,13 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
         Mode::Lockstep => "lockstep",
         Mode::Realtime => "realtime",
     };
-    if r.interrupted {
+    if let Some(e) = &r.start_error {
+        println!(
+            "{}: {mode}, {} processes, did not start: {e}",
+            scn.name,
+            r.children.len()
+        );
+    } else if r.interrupted {
         println!(
             "{}: {mode}, {} processes, interrupted after {:.3} s wall",
             scn.name,
@@ -226,21 +252,32 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
             r.wall_s
         );
     } else {
+        // What was flown, not what was asked for: a plant that died ended the flight early.
+        let flown_s = if r.flown_s > 0.0 {
+            r.flown_s
+        } else {
+            scn.duration_s
+        };
         println!(
-            "{}: {} ticks, {mode}, {} processes, {:.1} s simulated in {:.3} s wall ({:.1}x real time)",
+            "{}: {} ticks, {mode}, {} processes: {:.1} s of {:.1} s simulated in {:.3} s wall ({:.1}x real time)",
             scn.name,
             scn.ticks(),
             r.children.len(),
+            flown_s,
             scn.duration_s,
             r.wall_s,
-            scn.duration_s / r.wall_s.max(1e-9)
+            flown_s / r.wall_s.max(1e-9)
         );
     }
     for c in &r.children {
         println!("  {}", c.describe());
     }
-    for (who, text) in &r.faults {
-        println!("  fault from {who}: {text}");
+    for f in &r.faults {
+        println!(
+            "  fault from {}: {}",
+            bus_schema::role::name(f.role),
+            f.text()
+        );
     }
     for (role, loops) in &r.realtime {
         for l in loops {
@@ -266,7 +303,22 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
     }
     let mut sum = None;
     if !a.no_report && log.exists() && r.start_error.is_none() && !r.interrupted {
-        let data = FlightData::from_mcap(&log).map_err(|e| anyhow!(e))?;
+        let log = readable_log(&log)?;
+        let mut data = FlightData::from_mcap(&log).map_err(|e| anyhow!(e))?;
+        // The launcher's own faults (a dead recorder) may not be in the log.
+        for f in r
+            .faults
+            .iter()
+            .filter(|f| f.role == bus_schema::role::SUPERVISOR)
+        {
+            if !data
+                .faults
+                .iter()
+                .any(|g| g.code == f.code && g.role == f.role)
+            {
+                data.faults.push(*f);
+            }
+        }
         let rt = std::fs::read_to_string(a.out.join("realtime.json"))
             .ok()
             .and_then(|t| serde_json::from_str(&t).ok());

@@ -360,6 +360,19 @@ impl Controller for HinfSchedule {
         let target = SVector::<f64, NIO>::from_fn(|i, _| {
             (applied[i] - self.last_trim[i]) / self.input_scale[i]
         });
+        // Already consistent (a standby running the same law as the one that flies
+        // computes the same command): leave the state alone. Injecting the rounding of
+        // `(applied - trim) / scale` every tick would seed the controller's own slow or
+        // unstable modes, which a standby that does not fly cannot hold down.
+        let err = target - self.last_du;
+        if err
+            .iter()
+            .zip(target.iter())
+            .all(|(d, t)| d.abs() <= 1e-9 * t.abs().max(1.0))
+        {
+            self.last_u = Some(*applied);
+            return;
+        }
         let c = &self.last_c;
         let cct = c * c.transpose();
         let Some(inv) = cct.try_inverse() else {

@@ -17,7 +17,7 @@ pub mod rt;
 
 use crate::scenario::{CpuAffinity, Mode, Scenario};
 use bus_schema::services::{DEFAULT_PREFIX, HEARTBEAT_RATE_HZ};
-use bus_schema::{hb_state, role, severity, BusPayload, Fault, Heartbeat, SCHEMA_VERSION};
+use bus_schema::{hb_state, role, BusPayload, Fault, Heartbeat, SCHEMA_VERSION};
 use bus_transport::{Bus, BusError, BusPublisher, BusSubscriber};
 use ghv_sys::monotonic_ns;
 use rt::{LoopStats, LoopSummary};
@@ -132,7 +132,7 @@ pub fn init_tracing() {
 pub fn node_main(run: impl FnOnce() -> Result<(), NodeError>) -> ExitCode {
     init_tracing();
     if let Err(e) = ghv_sys::install_stop_signals() {
-        eprintln!("error: installing signal handlers: {e}");
+        ghv_sys::eprint_line(&format!("error: installing signal handlers: {e}"));
         return ExitCode::FAILURE;
     }
     match run() {
@@ -142,7 +142,7 @@ pub fn node_main(run: impl FnOnce() -> Result<(), NodeError>) -> ExitCode {
             ExitCode::from(EXIT_INTERRUPTED)
         }
         Err(e) => {
-            eprintln!("error: {e}");
+            ghv_sys::eprint_line(&format!("error: {e}"));
             ExitCode::FAILURE
         }
     }
@@ -618,7 +618,7 @@ impl Heart {
             role: self.role,
             pid: self.pid,
             code,
-            severity: severity::ERROR,
+            severity: bus_schema::fault_code::severity(code),
             ..Default::default()
         };
         f.set_text(text);

@@ -38,7 +38,7 @@ pub struct RecorderArgs {
 pub fn main(a: &RecorderArgs) -> ExitCode {
     crate::node::init_tracing();
     let fail = |m: String| {
-        eprintln!("error: {m}");
+        ghv_sys::eprint_line(&format!("error: {m}"));
         ExitCode::FAILURE
     };
     // The scenario (checked, for its CPU placement and the log's metadata; the embedded
@@ -79,11 +79,11 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
         ..Default::default()
     };
     // Readiness line: tests and the launcher wait for it before publishing.
-    eprintln!(
+    ghv_sys::eprint_line(&format!(
         "recorder ready: prefix {}, writing {}",
         a.prefix,
         a.out.display()
-    );
+    ));
     let t0 = std::time::Instant::now();
     match record_loop::record(&bus, &a.out, cfg, &metadata, ghv_sys::stop_flag()) {
         Ok(s) => {
@@ -92,17 +92,17 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
             let wall = t0.elapsed().as_secs_f64();
             let cpu = ghv_sys::cpu_seconds();
             let bytes = std::fs::metadata(&a.out).map(|m| m.len()).unwrap_or(0);
-            eprintln!(
+            ghv_sys::eprint_line(&format!(
                 "recorder: cpu {cpu:.3} s over {wall:.3} s wall ({:.1} % of one core), {bytes} bytes",
                 100.0 * cpu / wall.max(1e-9)
-            );
-            eprintln!(
+            ));
+            ghv_sys::eprint_line(&format!(
                 "recorder: {total} messages on {} channels to {}, {missed} samples missed",
                 s.counts.len(),
                 a.out.display()
-            );
+            ));
             for (t, n) in &s.counts {
-                eprintln!("  {t}: {n}");
+                ghv_sys::eprint_line(&format!("  {t}: {n}"));
             }
             if missed > 0 {
                 return fail(format!(
