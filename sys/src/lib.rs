@@ -201,6 +201,24 @@ pub fn eprint_line(line: &str) {
     let _ = e.write_all(b"\n");
 }
 
+/// Standard error that never fails: what cannot be written (the launcher that reads it is
+/// gone) is dropped. The writer of the nodes' log lines, so a logger's own error path
+/// (which reports a failed write with `eprintln!`, a panic on a closed pipe) never runs.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct QuietStderr;
+
+impl std::io::Write for QuietStderr {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let _ = std::io::stderr().write_all(buf);
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        let _ = std::io::stderr().flush();
+        Ok(())
+    }
+}
+
 static STOP: OnceLock<Arc<AtomicBool>> = OnceLock::new();
 
 /// The process-wide stop flag, set by SIGINT or SIGTERM once [`install_stop_signals`] ran.

@@ -162,15 +162,11 @@ fn lockstep_a_killed_plant_is_a_failed_flight_with_the_time_actually_flown() {
         .find(|l| l.contains(" of 400.0 s simulated"))
         .unwrap_or_else(|| panic!("no flown-time line: {all}"));
     let flown: f64 = line
-        .split(": ")
-        .nth(1)
-        .unwrap()
-        .split(" s of")
+        .rsplit(": ")
         .next()
-        .unwrap()
-        .trim()
-        .parse()
-        .unwrap();
+        .and_then(|t| t.split(" s of").next())
+        .and_then(|t| t.trim().parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
     assert!(
         (flown - t_kill).abs() < 5.0,
         "{line} (killed at {t_kill} s)"

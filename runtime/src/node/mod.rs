@@ -122,7 +122,7 @@ pub fn init_tracing() {
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
-        .with_writer(std::io::stderr)
+        .with_writer(|| ghv_sys::QuietStderr)
         .with_target(false)
         .with_ansi(false)
         .try_init();
