@@ -10,6 +10,7 @@
 
 pub mod foxglove;
 pub mod proto;
+pub mod scan;
 pub mod tools;
 pub mod writer;
 

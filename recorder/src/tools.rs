@@ -1,12 +1,14 @@
-//! Log tools behind `ghv log info | export | recover`: every malformed or truncated input
-//! ends in a one-line error naming the file, never a panic.
+//! Log tools behind `ghv log info | export | recover`: every malformed, truncated or
+//! corrupt input ends in a one-line error naming the file, the byte offset and the record
+//! (the verifying reader of [`crate::scan`]), never a panic, a hang or an unbounded
+//! allocation; `recover` keeps only what verifies and says what it dropped.
 
 use crate::proto::{self, Value};
+use crate::scan::{self, Event, Mode, Problem};
 use bus_schema::layout::FieldDesc;
-use mcap::read::Options;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// A problem with a log file.
 #[derive(Debug, thiserror::Error)]
@@ -26,7 +28,7 @@ fn err(file: &Path, message: impl Into<String>) -> LogError {
 }
 
 fn read(path: &Path) -> Result<Vec<u8>, LogError> {
-    std::fs::read(path).map_err(|e| err(path, e.to_string()))
+    scan::read_file(path).map_err(|e| err(path, e))
 }
 
 /// Per-channel figures of a log.
@@ -59,54 +61,32 @@ pub struct LogInfo {
     pub messages: u64,
     /// First to last log time, s.
     pub duration_s: f64,
-    /// True if the file has its summary section (finalized cleanly).
+    /// True if the file has its summary section and every CRC of the file verifies
+    /// (finalized cleanly; a corrupt file is an error, never "finalized").
     pub has_summary: bool,
     /// Metadata records by name (`ghv.flight`: wall-clock start, scenario, controller, ...).
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
 }
 
-/// Reads every message of `path` (a complete file, or with `lenient` a truncated one up to
-/// its last complete record) and hands `(topic, schema, encoding, log_time, data)` to `f`.
+/// A message handed to the tools' closures.
+type Msg<'a> = scan::Message<'a>;
+
+/// Reads every message of the complete, verified file `buf`, handing each to `f`; the
+/// first problem (or `f`'s refusal) is a one-line error naming the offset and record.
 fn for_each_message(
     path: &Path,
     buf: &[u8],
-    lenient: bool,
-    mut f: impl FnMut(&mcap::Message<'_>),
-) -> Result<(u64, bool), LogError> {
-    if !buf.starts_with(mcap::MAGIC) {
-        return Err(err(path, "not an MCAP file (no MCAP magic at the start)"));
-    }
-    let opts = if lenient {
-        enumset_ignore_end()
-    } else {
-        Default::default()
-    };
-    let stream = mcap::MessageStream::new_with_options(buf, opts)
-        .map_err(|e| err(path, format!("not an MCAP file: {e}")))?;
-    let mut n = 0;
-    for m in stream {
-        match m {
-            Ok(m) => {
-                f(&m);
-                n += 1;
-            }
-            Err(e) if lenient => {
-                let _ = e;
-                return Ok((n, false));
-            }
-            Err(e) => {
-                return Err(err(
-                    path,
-                    format!("corrupt or truncated after {n} messages ({e}); `ghv log recover` can rewrite what is readable"),
-                ))
-            }
+    mut f: impl FnMut(&Msg<'_>) -> Result<(), String>,
+    mut meta: impl FnMut(&str, &BTreeMap<String, String>),
+) -> Result<scan::Scan, LogError> {
+    let mut visit = |ev: Event<'_>| match ev {
+        Event::Message(m) => f(&m),
+        Event::Metadata { name, entries, .. } => {
+            meta(name, entries);
+            Ok(())
         }
-    }
-    Ok((n, true))
-}
-
-fn enumset_ignore_end() -> enumset::EnumSet<Options> {
-    Options::IgnoreEndMagic.into()
+    };
+    scan::scan(buf, Mode::Strict, &mut visit).map_err(|e| err(path, e.to_string()))
 }
 
 /// Name of the metadata record every `ghv run` log carries.
@@ -116,51 +96,38 @@ pub const FLIGHT_METADATA: &str = "ghv.flight";
 /// last complete record).
 pub fn metadata(path: &Path) -> Result<BTreeMap<String, BTreeMap<String, String>>, LogError> {
     let buf = read(path)?;
-    metadata_of(path, &buf)
-}
-
-fn metadata_of(
-    path: &Path,
-    buf: &[u8],
-) -> Result<BTreeMap<String, BTreeMap<String, String>>, LogError> {
-    if !buf.starts_with(mcap::MAGIC) {
-        return Err(err(path, "not an MCAP file (no MCAP magic at the start)"));
+    if !buf.starts_with(scan::MAGIC) {
+        return Err(err(
+            path,
+            "offset 0: not an MCAP file (no MCAP magic at the start)",
+        ));
     }
-    let reader = mcap::read::LinearReader::new_with_options(buf, enumset_ignore_end())
-        .map_err(|e| err(path, format!("not an MCAP file: {e}")))?;
-    let mut out = BTreeMap::new();
-    for r in reader {
-        match r {
-            Ok(mcap::records::Record::Metadata(m)) => {
-                out.insert(m.name, m.metadata);
-            }
-            Ok(_) => {}
-            Err(_) => break,
-        }
-    }
-    Ok(out)
+    Ok(scan::metadata_records(&buf))
 }
 
 /// `ghv log info`: channels, counts, duration, gaps.
 pub fn info(path: &Path) -> Result<LogInfo, LogError> {
     let buf = read(path)?;
-    let has_summary = matches!(mcap::Summary::read(&buf), Ok(Some(_)));
-    let metadata = metadata_of(path, &buf)?;
+    let mut metadata = BTreeMap::new();
     let mut per: BTreeMap<String, (String, String, Vec<u64>)> = BTreeMap::new();
-    for_each_message(path, &buf, false, |m| {
-        let e = per.entry(m.channel.topic.clone()).or_insert_with(|| {
-            (
-                m.channel
-                    .schema
-                    .as_ref()
-                    .map(|s| s.name.clone())
-                    .unwrap_or_default(),
-                m.channel.message_encoding.clone(),
-                Vec::new(),
-            )
-        });
-        e.2.push(m.log_time);
-    })?;
+    let sc = for_each_message(
+        path,
+        &buf,
+        |m| {
+            let e = per.entry(m.channel.topic.clone()).or_insert_with(|| {
+                (
+                    m.schema.map(|s| s.name.clone()).unwrap_or_default(),
+                    m.channel.message_encoding.clone(),
+                    Vec::new(),
+                )
+            });
+            e.2.push(m.log_time);
+            Ok(())
+        },
+        |name, entries| {
+            metadata.insert(name.to_string(), entries.clone());
+        },
+    )?;
     let mut channels = Vec::new();
     let (mut t0, mut t1, mut total) = (u64::MAX, 0u64, 0u64);
     for (topic, (schema, encoding, mut times)) in per {
@@ -173,7 +140,9 @@ pub fn info(path: &Path) -> Result<LogInfo, LogError> {
             .windows(2)
             .filter(|w| median > 0 && (w[1] - w[0]) as f64 > 2.5 * median as f64)
             .count() as u64;
-        let (first, last) = (times[0], *times.last().unwrap_or(&times[0]));
+        let (Some(&first), Some(&last)) = (times.first(), times.last()) else {
+            continue;
+        };
         t0 = t0.min(first);
         t1 = t1.max(last);
         total += times.len() as u64;
@@ -196,7 +165,7 @@ pub fn info(path: &Path) -> Result<LogInfo, LogError> {
         } else {
             0.0
         },
-        has_summary,
+        has_summary: sc.complete && sc.has_summary,
         metadata,
     })
 }
@@ -232,67 +201,69 @@ fn flatten(prefix: &str, v: &serde_json::Value, out: &mut Vec<(String, String)>)
     }
 }
 
+/// Whether a message's data decodes against its channel: protobuf by the bus field table
+/// of its `ghv.<Payload>` schema, JSON by parsing; other encodings are not checked.
+pub fn check_decodes(m: &Msg<'_>) -> Result<(), String> {
+    let schema = m.schema.map(|s| s.name.as_str()).unwrap_or_default();
+    match m.channel.message_encoding.as_str() {
+        "protobuf" => match fields_of(schema) {
+            Some(fields) => proto::decode_fields(fields, m.data)
+                .map(|_| ())
+                .map_err(|e| format!("does not decode as {schema}: {e}")),
+            None => Err(format!("unknown protobuf schema `{schema}`")),
+        },
+        "json" => serde_json::from_slice::<serde::de::IgnoredAny>(m.data)
+            .map(|_| ())
+            .map_err(|e| format!("invalid JSON message: {e}")),
+        _ => Ok(()),
+    }
+}
+
 /// `ghv log export --csv DIR`: one CSV per topic (`log_time_ns` then every field).
 /// Returns the files written with their row counts.
 pub fn export_csv(path: &Path, dir: &Path) -> Result<Vec<(String, u64)>, LogError> {
     let buf = read(path)?;
     let mut files: BTreeMap<String, (String, u64)> = BTreeMap::new();
-    let mut bad: Option<String> = None;
-    for_each_message(path, &buf, false, |m| {
-        if bad.is_some() {
-            return;
-        }
-        let topic = m.channel.topic.clone();
-        let schema = m
-            .channel
-            .schema
-            .as_ref()
-            .map(|s| s.name.clone())
-            .unwrap_or_default();
-        let (header, row): (Vec<String>, Vec<String>) = match m.channel.message_encoding.as_str() {
-            "protobuf" => match fields_of(&schema) {
-                Some(fields) => match proto::decode_fields(fields, &m.data) {
-                    Ok(vals) => (
-                        fields.iter().map(|f| f.name.to_string()).collect(),
-                        vals.iter().map(Value::to_string).collect(),
-                    ),
-                    Err(e) => {
-                        bad = Some(format!("topic {topic}: {e}"));
-                        return;
+    for_each_message(
+        path,
+        &buf,
+        |m| {
+            let schema = m.schema.map(|s| s.name.as_str()).unwrap_or_default();
+            let (header, row): (Vec<String>, Vec<String>) =
+                match m.channel.message_encoding.as_str() {
+                    "protobuf" => {
+                        let fields = fields_of(schema)
+                            .ok_or_else(|| format!("unknown protobuf schema `{schema}`"))?;
+                        let vals =
+                            proto::decode_fields(fields, m.data).map_err(|e| e.to_string())?;
+                        (
+                            fields.iter().map(|f| f.name.to_string()).collect(),
+                            vals.iter().map(Value::to_string).collect(),
+                        )
                     }
-                },
-                None => {
-                    bad = Some(format!("topic {topic}: unknown protobuf schema `{schema}`"));
-                    return;
-                }
-            },
-            "json" => match serde_json::from_slice::<serde_json::Value>(&m.data) {
-                Ok(v) => {
-                    let mut kv = Vec::new();
-                    flatten("", &v, &mut kv);
-                    kv.into_iter().unzip()
-                }
-                Err(e) => {
-                    bad = Some(format!("topic {topic}: invalid JSON message: {e}"));
-                    return;
-                }
-            },
-            other => {
-                bad = Some(format!(
-                    "topic {topic}: unsupported message encoding `{other}`"
-                ));
-                return;
-            }
-        };
-        let e = files
-            .entry(topic)
-            .or_insert_with(|| (format!("log_time_ns,{}\n", header.join(",")), 0));
-        let _ = writeln!(e.0, "{},{}", m.log_time, row.join(","));
-        e.1 += 1;
-    })?;
-    if let Some(b) = bad {
-        return Err(err(path, b));
-    }
+                    "json" => {
+                        let v = serde_json::from_slice::<serde_json::Value>(m.data)
+                            .map_err(|e| format!("invalid JSON message: {e}"))?;
+                        let mut kv = Vec::new();
+                        flatten("", &v, &mut kv);
+                        kv.into_iter().unzip()
+                    }
+                    other => {
+                        return Err(format!(
+                            "unsupported message encoding `{}`",
+                            other.escape_default().take(40).collect::<String>()
+                        ))
+                    }
+                };
+            let e = files
+                .entry(m.channel.topic.clone())
+                .or_insert_with(|| (format!("log_time_ns,{}\n", header.join(",")), 0));
+            let _ = writeln!(e.0, "{},{}", m.log_time, row.join(","));
+            e.1 += 1;
+            Ok(())
+        },
+        |_, _| {},
+    )?;
     std::fs::create_dir_all(dir).map_err(|e| err(dir, e.to_string()))?;
     let mut out = Vec::new();
     for (topic, (text, rows)) in files {
@@ -309,76 +280,165 @@ pub fn export_csv(path: &Path, dir: &Path) -> Result<Vec<(String, u64)>, LogErro
 pub struct Recovered {
     /// Messages rewritten.
     pub messages: u64,
-    /// True if the input was already complete.
+    /// True if the input was complete (data-end record, footer, end magic) and nothing
+    /// was dropped.
     pub input_was_complete: bool,
+    /// First log time recovered, ns.
+    pub first_ns: u64,
     /// Last log time recovered, ns.
     pub last_ns: u64,
+    /// What was dropped or could not be verified, in file order.
+    pub problems: Vec<Problem>,
+    /// Chunks (or unreadable spans) dropped.
+    pub dropped_chunks: u64,
+    /// Messages dropped one by one (in chunks that were kept).
+    pub dropped_messages: u64,
 }
 
-/// `ghv log recover IN OUT`: rewrites every readable message of a (possibly truncated)
-/// log into a complete, indexed file.
+/// Largest jump of log time, past the newest message kept, that a message no CRC covers may
+/// make before `recover` drops it as corrupt: 600 s (the recorder flushes every simulated
+/// second).
+pub const MAX_UNVERIFIED_JUMP_NS: u64 = 600_000_000_000;
+
+/// `ghv log recover IN OUT`: rewrites every message of a (possibly truncated or corrupt)
+/// log that verifies into a complete, indexed file, with its metadata records. A chunk
+/// whose sizes, decompression or CRC fail is dropped whole; a message whose channel is
+/// unknown or whose data does not decode against its channel's schema is dropped, and so is
+/// one that no CRC covers whose log time jumps more than [`MAX_UNVERIFIED_JUMP_NS`] past
+/// the newest kept. Every drop is reported; nothing usable left is an error (and no output
+/// file). The output is written beside `output` and renamed into place when complete.
 pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
     let buf = read(input)?;
-    let file = std::fs::File::create(output).map_err(|e| err(output, e.to_string()))?;
+    let mut tmp_name = output.as_os_str().to_owned();
+    tmp_name.push(".partial");
+    let tmp = PathBuf::from(tmp_name);
+    let file = std::fs::File::create(&tmp).map_err(|e| err(&tmp, e.to_string()))?;
+    let cleanup = |e: LogError| {
+        let _ = std::fs::remove_file(&tmp);
+        e
+    };
     let mut w = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
+        .compression_threads(0)
         .profile("")
         .library("ghv-log-recover")
         .create(std::io::BufWriter::new(file))
-        .map_err(|e| err(output, e.to_string()))?;
+        .map_err(|e| cleanup(err(output, e.to_string())))?;
     let mut ids: BTreeMap<u16, u16> = BTreeMap::new();
     let mut failure: Option<String> = None;
-    let mut last_ns = 0;
-    let (n, complete) = for_each_message(input, &buf, true, |m| {
+    let (mut first_ns, mut last_ns) = (u64::MAX, 0u64);
+    let mut newest: Option<u64> = None;
+    let mut visit = |ev: Event<'_>| -> scan::Verdict {
         if failure.is_some() {
-            return;
+            return Ok(());
         }
-        let cid = match ids.get(&m.channel.id) {
-            Some(c) => *c,
-            None => {
-                let sid = match &m.channel.schema {
-                    Some(s) => w.add_schema(&s.name, &s.encoding, &s.data),
-                    None => Ok(0),
+        match ev {
+            Event::Metadata { name, entries, .. } => {
+                let m = mcap::records::Metadata {
+                    name: name.to_string(),
+                    metadata: entries.clone(),
                 };
-                let c = sid.and_then(|sid| {
-                    w.add_channel(
-                        sid,
-                        &m.channel.topic,
-                        &m.channel.message_encoding,
-                        &m.channel.metadata,
-                    )
-                });
-                match c {
-                    Ok(c) => {
-                        ids.insert(m.channel.id, c);
-                        c
-                    }
-                    Err(e) => {
-                        failure = Some(e.to_string());
-                        return;
+                if let Err(e) = w.write_metadata(&m) {
+                    failure = Some(e.to_string());
+                }
+                Ok(())
+            }
+            Event::Message(m) => {
+                if !m.loc.verified {
+                    if let Some(n) = newest {
+                        if m.log_time > n.saturating_add(MAX_UNVERIFIED_JUMP_NS) {
+                            return Err(format!(
+                                "log time more than {} s after the newest message kept, and no CRC covers it",
+                                MAX_UNVERIFIED_JUMP_NS / 1_000_000_000
+                            ));
+                        }
                     }
                 }
+                check_decodes(&m)?;
+                let cid = match ids.get(&m.channel.id) {
+                    Some(c) => *c,
+                    None => {
+                        let sid = match m.schema {
+                            Some(s) => w.add_schema(&s.name, &s.encoding, &s.data),
+                            None => Ok(0),
+                        };
+                        let c = sid.and_then(|sid| {
+                            w.add_channel(
+                                sid,
+                                &m.channel.topic,
+                                &m.channel.message_encoding,
+                                &m.channel.metadata,
+                            )
+                        });
+                        match c {
+                            Ok(c) => {
+                                ids.insert(m.channel.id, c);
+                                c
+                            }
+                            Err(e) => {
+                                failure = Some(e.to_string());
+                                return Ok(());
+                            }
+                        }
+                    }
+                };
+                let h = mcap::records::MessageHeader {
+                    channel_id: cid,
+                    sequence: m.sequence,
+                    log_time: m.log_time,
+                    publish_time: m.publish_time,
+                };
+                if let Err(e) = w.write_to_known_channel(&h, m.data) {
+                    failure = Some(e.to_string());
+                }
+                first_ns = first_ns.min(m.log_time);
+                last_ns = last_ns.max(m.log_time);
+                newest = Some(newest.map_or(m.log_time, |n| n.max(m.log_time)));
+                Ok(())
             }
-        };
-        let h = mcap::records::MessageHeader {
-            channel_id: cid,
-            sequence: m.sequence,
-            log_time: m.log_time,
-            publish_time: m.publish_time,
-        };
-        if let Err(e) = w.write_to_known_channel(&h, &m.data) {
-            failure = Some(e.to_string());
         }
-        last_ns = last_ns.max(m.log_time);
-    })?;
+    };
+    let sc = match scan::scan(&buf, Mode::Lenient, &mut visit) {
+        Ok(sc) => sc,
+        Err(e) => {
+            drop(w);
+            return Err(cleanup(err(input, e.to_string())));
+        }
+    };
     if let Some(f) = failure {
-        return Err(err(output, f));
+        drop(w);
+        return Err(cleanup(err(output, f)));
     }
-    w.finish().map_err(|e| err(output, e.to_string()))?;
+    let dropped_chunks = sc.problems.iter().filter(|p| p.chunk).count() as u64;
+    let dropped_messages = sc.problems.iter().map(|p| p.messages).sum();
+    if sc.messages == 0 {
+        drop(w);
+        let why = sc
+            .problems
+            .first()
+            .map(|p| format!(": {p}"))
+            .unwrap_or_else(|| ": the log holds no messages".into());
+        let more = match sc.problems.len() {
+            0 | 1 => String::new(),
+            n => format!(" (and {} more problems)", n - 1),
+        };
+        return Err(cleanup(err(
+            input,
+            format!("nothing usable to recover, no message verifies{why}{more}"),
+        )));
+    }
+    w.finish()
+        .map_err(|e| cleanup(err(output, e.to_string())))?;
+    drop(w);
+    std::fs::rename(&tmp, output).map_err(|e| cleanup(err(output, e.to_string())))?;
     Ok(Recovered {
-        messages: n,
-        input_was_complete: complete,
+        messages: sc.messages,
+        input_was_complete: sc.complete && sc.problems.is_empty(),
+        first_ns,
         last_ns,
+        problems: sc.problems,
+        dropped_chunks,
+        dropped_messages,
     })
 }
 
@@ -428,31 +488,29 @@ impl<T: bus_schema::BusPayload> PayloadSink for OnTopic<'_, T> {
 }
 
 /// Every recorded sample of several payload types in one pass over `path` (one read and
-/// one decompression however many types are wanted), each into its sink in log order.
+/// one decompression however many types are wanted), each into its sink in log order. The
+/// file must be complete and verify; the first problem is a one-line error.
 pub fn read_payload_sets(path: &Path, sinks: &mut [&mut dyn PayloadSink]) -> Result<(), LogError> {
     let buf = read(path)?;
     let channels: Vec<(String, String)> = sinks.iter().map(|s| s.channel()).collect();
-    let mut bad = None;
-    for_each_message(path, &buf, false, |m| {
-        if bad.is_some() {
-            return;
-        }
-        let Some(name) = m.channel.schema.as_ref().map(|s| s.name.as_str()) else {
-            return;
-        };
-        if let Some(k) = channels
-            .iter()
-            .position(|(t, s)| *t == m.channel.topic && s == name)
-        {
-            if let Err(e) = sinks[k].push(&m.data) {
-                bad = Some(format!("topic {}: {e}", m.channel.topic));
+    for_each_message(
+        path,
+        &buf,
+        |m| {
+            let Some(name) = m.schema.map(|s| s.name.as_str()) else {
+                return Ok(());
+            };
+            match channels
+                .iter()
+                .position(|(t, s)| *t == m.channel.topic && s == name)
+            {
+                Some(k) => sinks[k].push(m.data),
+                None => Ok(()),
             }
-        }
-    })?;
-    match bad {
-        Some(b) => Err(err(path, b)),
-        None => Ok(()),
-    }
+        },
+        |_, _| {},
+    )?;
+    Ok(())
 }
 
 /// Every recorded sample of payload `T` on its own topic in `path` (channel schema

@@ -22,7 +22,8 @@ pub enum LogCommand {
         #[arg(long = "csv")]
         csv: PathBuf,
     },
-    /// Rewrite a truncated log (e.g. from a killed recorder) into a complete, indexed file.
+    /// Rewrite a truncated or corrupt log (e.g. from a killed recorder) into a complete,
+    /// indexed file of what verifies; reports what was dropped, fails if nothing is usable.
     Recover {
         /// Possibly truncated MCAP log.
         input: PathBuf,
@@ -84,9 +85,10 @@ pub fn run(c: &LogCommand) -> Result<()> {
         LogCommand::Recover { input, output } => {
             let r = recorder::tools::recover(input, output).map_err(|e| anyhow!(e))?;
             println!(
-                "{}: {} messages up to {:.3} s rewritten to {}{}",
+                "{}: {} messages from {:.3} s to {:.3} s rewritten to {}{}",
                 input.display(),
                 r.messages,
+                r.first_ns as f64 * 1e-9,
                 r.last_ns as f64 * 1e-9,
                 output.display(),
                 if r.input_was_complete {
@@ -95,6 +97,21 @@ pub fn run(c: &LogCommand) -> Result<()> {
                     ""
                 }
             );
+            if !r.problems.is_empty() {
+                println!(
+                    "  dropped {} chunk(s) or unreadable span(s) and {} message(s) that did not verify; {} problem(s):",
+                    r.dropped_chunks,
+                    r.dropped_messages,
+                    r.problems.len()
+                );
+                const SHOWN: usize = 20;
+                for p in r.problems.iter().take(SHOWN) {
+                    println!("  {p}");
+                }
+                if r.problems.len() > SHOWN {
+                    println!("  ... and {} more", r.problems.len() - SHOWN);
+                }
+            }
             Ok(())
         }
     }

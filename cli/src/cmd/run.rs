@@ -189,11 +189,15 @@ fn readable_log(log: &Path) -> Result<PathBuf> {
     let fixed = log.with_file_name("run.recovered.mcap");
     let r = recorder::tools::recover(log, &fixed).map_err(|e| anyhow!(e))?;
     println!(
-        "  log: {} was not finalized; recovered {} messages up to {:.3} s into {}",
+        "  log: {} was not finalized; recovered {} messages up to {:.3} s into {}{}",
         log.display(),
         r.messages,
         r.last_ns as f64 * 1e-9,
-        fixed.display()
+        fixed.display(),
+        match r.problems.len() {
+            0 => String::new(),
+            n => format!(" ({n} problem(s): `ghv log recover` lists them)"),
+        }
     );
     Ok(fixed)
 }
