@@ -22,12 +22,12 @@ use std::path::Path;
 
 /// MCAP magic, at both ends of a file.
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
-/// Largest log the tools read, bytes (4 GiB; a 2,500 s climb logs about 0.3 GB).
+/// Largest log the tools read, bytes (4 GiB; the file is read whole).
 pub const MAX_LOG_BYTES: u64 = 4 << 30;
 /// Largest uncompressed chunk, bytes (the recorder writes 256 KiB chunks).
 pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
-/// Largest ratio of a zstd chunk's uncompressed to compressed size (the recorder's chunks
-/// compress 3-15x).
+/// Largest ratio of a zstd chunk's uncompressed to compressed size (the chunks of the
+/// tests' flight logs compress 2-7x).
 pub const MAX_ZSTD_RATIO: u64 = 200;
 /// Chunks whose uncompressed size is at most this are exempt from [`MAX_ZSTD_RATIO`].
 pub const RATIO_FREE_BYTES: u64 = 1 << 20;
