@@ -30,6 +30,8 @@ enum Command {
     Analyze(cmd::analyze::AnalyzeCommand),
     /// Fly a scenario: the process set on the bus (or --in-process).
     Run(cmd::run::RunArgs),
+    /// Monte Carlo dispersion campaigns: fly, rerun one run, merge shards, Slurm arrays.
+    Campaign(cmd::campaign::CampaignArgs),
     /// Gain-schedule design: weights, schedule build, verification.
     #[command(subcommand)]
     Design(cmd::design::DesignCommand),
@@ -60,6 +62,7 @@ fn main() -> ExitCode {
         Command::Vehicle(cmd::plant::VehicleCommand::Tables(a)) => cmd::plant::tables(a),
         Command::Analyze(a) => cmd::analyze::run(a),
         Command::Run(a) => cmd::run::run(a),
+        Command::Campaign(a) => cmd::campaign::run(a),
         Command::Design(a) => cmd::design::run(a),
         Command::Log(a) => cmd::log::run(a),
         Command::Replay(a) => cmd::replay::run(a),

@@ -25,6 +25,12 @@ pub trait Controller: Send {
     /// command depends on the measurement alone. Called only while the controller does
     /// not fly; `applied` is finite and inside the limits.
     fn track(&mut self, _applied: &Input) {}
+    /// A copy in the same state, if the law can be copied (a Monte Carlo campaign builds
+    /// one controller and flies a copy of it per run instead of loading its data again).
+    /// A copy of a freshly built controller must step exactly as a freshly built one.
+    fn boxed_clone(&self) -> Option<Box<dyn Controller>> {
+        None
+    }
 }
 
 /// Whether `u` may condition a standby: finite and inside the position limits (a command

@@ -188,6 +188,10 @@ impl LqrPoint {
 }
 
 impl Controller for LqrPoint {
+    fn boxed_clone(&self) -> Option<Box<dyn Controller>> {
+        Some(Box::new(self.clone()))
+    }
+
     fn name(&self) -> &'static str {
         "lqr-point"
     }

@@ -7,6 +7,7 @@
 
 use crate::aero::{AeroCoefficients, AeroInput, AeroModel};
 use crate::atmosphere::Atmosphere;
+use crate::dispersion::{ActuatorDispersion, Dispersion, PlantDispersion};
 use crate::units::{rad_to_deg, G0_FTPS2};
 use crate::vehicle::{MassProperties, Vehicle};
 use serde::Serialize;
@@ -177,6 +178,11 @@ pub struct Plant {
     pub atmosphere: Atmosphere,
     /// Physics switches.
     pub options: PlantOptions,
+    /// Dispersed aerodynamics, mass properties, propulsion and atmosphere (None: the
+    /// nominal plant, evaluated exactly as before dispersions existed).
+    pub dispersion: Option<Box<PlantDispersion>>,
+    /// Actuator errors, applied by the stepper's applied-input path (None: ideal).
+    pub actuator: Option<ActuatorDispersion>,
 }
 
 impl Plant {
@@ -187,7 +193,21 @@ impl Plant {
             aero,
             atmosphere,
             options: PlantOptions::default(),
+            dispersion: None,
+            actuator: None,
         }
+    }
+
+    /// This plant with the dispersion `d` (the identity leaves it nominal).
+    pub fn with_dispersion(mut self, d: &Dispersion) -> Self {
+        self.dispersion = d.active().map(Box::new);
+        self.actuator = (!d.actuator.is_identity()).then_some(d.actuator);
+        self
+    }
+
+    /// Whether anything is dispersed.
+    pub fn is_dispersed(&self) -> bool {
+        self.dispersion.is_some() || self.actuator.is_some()
     }
 
     /// Applies the configured position limits (eq. 2-20 elevons included).
@@ -247,7 +267,11 @@ impl Plant {
             0.0
         };
         let beta = sin_beta.asin();
-        let air = self.atmosphere.at(x[ix::ALT]);
+        let mut air = self.atmosphere.at(x[ix::ALT]);
+        let disp = self.dispersion.as_deref();
+        if let Some(d) = disp {
+            air = d.air(air);
+        }
         let mach = vt / air.sound_speed_fps;
         let qbar = 0.5 * air.rho_slugft3 * vt * vt;
         let (le, re) = mix_elevons(u[iu::AILERON], u[iu::ELEVATOR]);
@@ -272,7 +296,10 @@ impl Plant {
         let (mut xa, mut ya, mut za) = (0.0, 0.0, 0.0);
         let (mut la, mut ma, mut na) = (0.0, 0.0, 0.0);
         let fuel_exhausted = weight <= self.vehicle.empty_weight_lb;
-        let mp = self.mass_properties(weight);
+        let mut mp = self.mass_properties(weight);
+        if let Some(d) = disp {
+            d.mass(&mut mp);
+        }
         if self.options.aero {
             let inp = AeroInput {
                 mach,
@@ -287,7 +314,10 @@ impl Plant {
                 q_hat: q * geo.c_ref_ft * inv2v,
                 r_hat: r * geo.b_ref_ft * inv2v,
             };
-            let (c, ext) = self.aero.coefficients(&inp);
+            let (c, ext) = match disp {
+                None => self.aero.coefficients(&inp),
+                Some(d) => self.aero.coefficients_dispersed(&inp, d),
+            };
             coefficients = c;
             extrapolated = ext;
             let qs = qbar * geo.s_ref_ft2;
@@ -301,11 +331,15 @@ impl Plant {
             ma = qs * geo.c_ref_ft * c.cm - mp.x_cg_ft * za;
             na = qs * geo.b_ref_ft * c.cn + mp.x_cg_ft * ya;
         }
-        let prop = if self.options.propulsion && !fuel_exhausted {
+        let mut prop = if self.options.propulsion && !fuel_exhausted {
             self.vehicle.propulsion.at(mach, qbar, u[iu::ER])
         } else {
             Default::default()
         };
+        if let Some(d) = disp {
+            prop.thrust_lbf *= d.thrust_scale;
+            prop.fuel_flow_lbps *= d.fuel_flow_scale;
+        }
         let wdot = -prop.fuel_flow_lbps;
         let m = weight / g;
         let mdot = wdot / g;

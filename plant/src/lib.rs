@@ -9,6 +9,7 @@
 
 pub mod aero;
 pub mod atmosphere;
+pub mod dispersion;
 pub mod eom;
 pub mod linearize;
 pub mod model;

@@ -39,6 +39,9 @@ pub struct ChannelConfig {
     /// Corner frequency of the disturbance (first-order Gauss-Markov), Hz.
     #[serde(default = "default_corner_hz")]
     pub corner_hz: f64,
+    /// Constant sensor bias added to every measurement.
+    #[serde(default)]
+    pub bias: f64,
 }
 
 fn default_corner_hz() -> f64 {
@@ -73,6 +76,9 @@ impl SensorConfig {
                     return Err(format!("{f}.{n}: must be zero or positive, got {v}"));
                 }
             }
+            if !c.bias.is_finite() {
+                return Err(format!("{f}.bias: must be a finite number, got {}", c.bias));
+            }
             if !(c.corner_hz.is_finite() && c.corner_hz > 0.0) {
                 return Err(format!(
                     "{f}.corner_hz: must be positive, got {}",
@@ -87,7 +93,7 @@ impl SensorConfig {
     pub fn is_active(&self) -> bool {
         self.channels
             .values()
-            .any(|c| c.noise > 0.0 || c.disturbance > 0.0)
+            .any(|c| c.noise > 0.0 || c.disturbance > 0.0 || c.bias != 0.0)
     }
 }
 
@@ -97,6 +103,8 @@ struct Channel {
     /// Field scale from the configured unit to the Measurement's (deg -> rad).
     to_si: f64,
     noise: f64,
+    /// Constant bias, in the configured unit.
+    bias: f64,
     /// Gauss-Markov pole per tick and the drive that keeps the variance stationary.
     a: f64,
     drive: f64,
@@ -120,7 +128,7 @@ impl Sensors {
             let Some(c) = cfg.channels.get(*name) else {
                 continue;
             };
-            if c.noise == 0.0 && c.disturbance == 0.0 {
+            if c.noise == 0.0 && c.disturbance == 0.0 && c.bias == 0.0 {
                 continue;
             }
             if c.noise > 0.0 {
@@ -141,6 +149,7 @@ impl Sensors {
                     1.0
                 },
                 noise: c.noise,
+                bias: c.bias,
                 a,
                 drive: c.disturbance * (1.0 - a * a).sqrt(),
                 state: 0.0,
@@ -163,7 +172,10 @@ impl Sensors {
             };
             // The disturbance starts at zero (the trim is undisturbed) and is stationary
             // after a few corner periods.
-            let out = c.state + c.noise * n;
+            let mut out = c.state + c.noise * n;
+            if c.bias != 0.0 {
+                out += c.bias;
+            }
             c.state = c.a * c.state + c.drive * w;
             let field = match c.index {
                 0 => &mut m.phi_rad,

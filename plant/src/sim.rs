@@ -31,6 +31,63 @@ pub struct PlantStepper {
     substeps: u32,
     dt_s: f64,
     rejected_commands: u64,
+    /// The actuator errors of a dispersed plant (None: the applied input is the limited
+    /// command, held over the bus period).
+    actuators: Option<Box<Actuators>>,
+}
+
+/// Gain, bias, transport delay and rate limit between the command and the surfaces,
+/// stepped at the integration rate (allocation-free: the delay line is sized once).
+#[derive(Debug, Clone)]
+struct Actuators {
+    gain: [f64; 3],
+    bias: [f64; 3],
+    /// Integration steps of delay (the ring's length).
+    ring: Vec<Input>,
+    head: usize,
+    /// Largest change per integration step, deg (infinite: no rate limit).
+    rate_step_deg: f64,
+    /// The limited target the surfaces are driven to.
+    target: Input,
+}
+
+impl Actuators {
+    fn new(a: &crate::dispersion::ActuatorDispersion, u0: Input, integration_hz: u32) -> Self {
+        let steps = (a.delay_s * f64::from(integration_hz)).round() as usize;
+        Self {
+            gain: [a.aileron_gain, a.elevator_gain, a.rudder_gain],
+            bias: [a.aileron_bias_deg, a.elevator_bias_deg, a.rudder_bias_deg],
+            ring: vec![u0; steps],
+            head: 0,
+            rate_step_deg: if a.rate_limit_dps > 0.0 {
+                a.rate_limit_dps / f64::from(integration_hz)
+            } else {
+                f64::INFINITY
+            },
+            target: u0,
+        }
+    }
+
+    /// The surface position after one integration step from `pos`.
+    fn step(&mut self, plant: &Plant, pos: &Input) -> Input {
+        let delayed = if self.ring.is_empty() {
+            self.target
+        } else {
+            let out = self.ring[self.head];
+            self.ring[self.head] = self.target;
+            self.head = (self.head + 1) % self.ring.len();
+            out
+        };
+        if self.rate_step_deg.is_infinite() {
+            return delayed;
+        }
+        let mut p = delayed;
+        for i in 0..3 {
+            p[i] = pos[i] + (delayed[i] - pos[i]).clamp(-self.rate_step_deg, self.rate_step_deg);
+        }
+        // Channel-wise rate limiting may leave the elevon mix's polygon in a corner.
+        plant.apply_limits(&p).input
+    }
 }
 
 impl PlantStepper {
@@ -54,7 +111,11 @@ impl PlantStepper {
             )));
         }
         let lim = plant.apply_limits(&u0);
+        let actuators = plant
+            .actuator
+            .map(|a| Box::new(Actuators::new(&a, lim.input, integration_hz)));
         Ok(Self {
+            actuators,
             plant,
             x: x0,
             applied: lim.input,
@@ -145,6 +206,9 @@ impl PlantStepper {
 
     /// Holds the raw input `u` (after limits) and integrates one bus period.
     pub fn advance_input(&mut self, u: &Input) {
+        if self.actuators.is_some() {
+            return self.advance_actuated(u);
+        }
         // A non-finite command must never reach the integrator: hold the last good one.
         if u.iter().all(|v| v.is_finite()) {
             let lim = self.plant.apply_limits(u);
@@ -154,6 +218,31 @@ impl PlantStepper {
             self.rejected_commands += 1;
         }
         for _ in 0..self.substeps {
+            self.plant.rk4_step(&mut self.x, &self.applied, self.dt_s);
+        }
+        self.seq += 1;
+        self.sim_time_ns += self.bus_period_ns;
+    }
+
+    /// [`Self::advance_input`] through the dispersed actuators: position = limits(gain x
+    /// command + bias), delayed, rate limited, stepped at the integration rate.
+    fn advance_actuated(&mut self, u: &Input) {
+        let Some(act) = self.actuators.as_deref_mut() else {
+            return;
+        };
+        if u.iter().all(|v| v.is_finite()) {
+            let mut v = *u;
+            for i in 0..3 {
+                v[i] = act.gain[i] * u[i] + act.bias[i];
+            }
+            let lim = self.plant.apply_limits(&v);
+            act.target = lim.input;
+            self.saturated = lim.saturated;
+        } else {
+            self.rejected_commands += 1;
+        }
+        for _ in 0..self.substeps {
+            self.applied = act.step(&self.plant, &self.applied);
             self.plant.rk4_step(&mut self.x, &self.applied, self.dt_s);
         }
         self.seq += 1;

@@ -42,15 +42,26 @@ pub struct Standby {
 /// The plant side of a run: what the plant process needs, and what the others derive
 /// their trim and rates from.
 pub struct PlantSetup {
-    /// The plant stepper at the initial trim.
+    /// The plant stepper at the initial trim (the scenario's `[dispersion]` applied).
     pub plant: PlantStepper,
     /// The sensor model between the plant's truth and the measurements.
     pub sensors: Sensors,
+    /// The nominal plant model, without the dispersion: what controllers are designed and
+    /// trimmed on (a controller does not know the flown plant's errors).
+    pub nominal: plant::Plant,
 }
 
 /// Builds the plant and trims it at the scenario's initial condition.
 pub fn setup_plant(scn: &Scenario) -> Result<PlantSetup, String> {
     let plant = build_plant(AeroKind::Ghv, None).map_err(|e| e.to_string())?;
+    setup_plant_from(scn, plant)
+}
+
+/// [`setup_plant`] from an already built nominal plant (a campaign builds it once).
+pub fn setup_plant_from(scn: &Scenario, nominal: plant::Plant) -> Result<PlantSetup, String> {
+    // The flown plant carries the dispersion and is trimmed with it: the vehicle starts
+    // in equilibrium whatever its errors.
+    let plant = nominal.clone().with_dispersion(&scn.dispersion);
     let i = &scn.initial;
     let t = plant::trim::trim(&plant, i.mach, i.alt_ft, i.weight_lb, &Default::default())
         .map_err(|e| format!("scenario `{}`: initial condition: {e}", scn.name))?;
@@ -67,6 +78,7 @@ pub fn setup_plant(scn: &Scenario) -> Result<PlantSetup, String> {
     Ok(PlantSetup {
         plant: stepper,
         sensors: Sensors::new(&scn.sensors, 1.0 / f64::from(scn.rates.bus_hz)),
+        nominal,
     })
 }
 
@@ -99,30 +111,60 @@ pub fn setup(scn: &Scenario) -> Result<RunSetup, String> {
             g.describe()
         ));
     }
+    setup_with(scn, setup_plant(scn)?)
+}
+
+/// [`setup`] on an already set-up plant side (a campaign builds the nominal plant once).
+pub fn setup_with(scn: &Scenario, p: PlantSetup) -> Result<RunSetup, String> {
+    if let Some(g) = scn.guidance_process() {
+        return Err(format!(
+            "the guidance is an external {}; only the launcher (`ghv run` without --in-process) starts it",
+            g.describe()
+        ));
+    }
+    let (controller, backup) = build_controllers(scn, &p.nominal)?;
+    Ok(setup_from_parts(scn, p, controller, backup))
+}
+
+/// The slot's controller and the standby's, if any, designed on the nominal plant.
+pub type Controllers = (Box<dyn Controller>, Option<Box<dyn Controller>>);
+
+/// Prepares and builds the scenario's controllers on `nominal`.
+pub fn build_controllers(scn: &Scenario, nominal: &plant::Plant) -> Result<Controllers, String> {
     let spec = scn.controller().builtin()?;
-    let p = setup_plant(scn)?;
-    spec.prepare(p.plant.plant()).map_err(|e| e.to_string())?;
-    let controller = spec.build(p.plant.plant()).map_err(|e| e.to_string())?;
-    let standby = match scn.backup() {
+    spec.prepare(nominal).map_err(|e| e.to_string())?;
+    let controller = spec.build(nominal).map_err(|e| e.to_string())?;
+    let backup = match scn.backup() {
         None => None,
         Some(b) => {
             let spec = b.builtin().map_err(|e| format!("backup_controller: {e}"))?;
-            spec.prepare(p.plant.plant()).map_err(|e| e.to_string())?;
-            Some(Standby {
-                backup: spec.build(p.plant.plant()).map_err(|e| e.to_string())?,
-                arbiter: Arbiter::new(scn.switching.health(), scn.rates.bus_hz, scn.events.clone()),
-                policy: scn.failsafe.policy,
-            })
+            spec.prepare(nominal).map_err(|e| e.to_string())?;
+            Some(spec.build(nominal).map_err(|e| e.to_string())?)
         }
     };
+    Ok((controller, backup))
+}
+
+/// A run from its parts: the plant side and freshly built controllers.
+pub fn setup_from_parts(
+    scn: &Scenario,
+    p: PlantSetup,
+    controller: Box<dyn Controller>,
+    backup: Option<Box<dyn Controller>>,
+) -> RunSetup {
+    let standby = backup.map(|backup| Standby {
+        backup,
+        arbiter: Arbiter::new(scn.switching.health(), scn.rates.bus_hz, scn.events.clone()),
+        policy: scn.failsafe.policy,
+    });
     let guidance = build_guidance(scn, &p.plant);
-    Ok(RunSetup {
+    RunSetup {
         plant: p.plant,
         controller,
         standby,
         guidance,
         sensors: p.sensors,
-    })
+    }
 }
 
 /// What a run produced.

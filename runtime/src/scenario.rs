@@ -425,6 +425,10 @@ pub struct Scenario {
     /// Pass criteria of the report.
     #[serde(default)]
     pub criteria: Criteria,
+    /// Plant dispersions (aerodynamics, mass, propulsion, atmosphere, actuators) the plant
+    /// flies with; default: none (a Monte Carlo campaign writes one per run).
+    #[serde(default)]
+    pub dispersion: plant::dispersion::Dispersion,
     /// Process placement.
     #[serde(default)]
     pub cpu: CpuSection,
@@ -716,6 +720,9 @@ impl Scenario {
         self.sensors
             .validate("sensors")
             .map_err(|e| format!("{file}: {e}"))?;
+        self.dispersion
+            .validate("dispersion")
+            .map_err(|e| format!("{file}: {e}"))?;
         let c = &self.criteria;
         for (f, v) in [
             ("criteria.alt_overshoot_pct", c.alt_overshoot_pct),
@@ -793,6 +800,14 @@ mod tests {
             (
                 format!("{HOLD_SCENARIO}\n[cpu]\naffinity = \"fastest\"\n"),
                 "unknown variant `fastest`",
+            ),
+            (
+                format!("{HOLD_SCENARIO}\n[dispersion.aero]\nlfit = 1.1\n"),
+                "unknown field `lfit`",
+            ),
+            (
+                format!("{HOLD_SCENARIO}\n[dispersion.actuator]\ndelay_s = 2.0\n"),
+                "dispersion.actuator.delay_s: must be within",
             ),
         ];
         for (text, needle) in cases {

@@ -1,6 +1,7 @@
 //! One module per `ghv` subcommand; each parses its arguments and calls library code.
 
 pub mod analyze;
+pub mod campaign;
 pub mod compare;
 pub mod ctl;
 pub mod design;

@@ -265,6 +265,10 @@ impl HinfSchedule {
 }
 
 impl Controller for HinfSchedule {
+    fn boxed_clone(&self) -> Option<Box<dyn Controller>> {
+        Some(Box::new(self.clone()))
+    }
+
     fn name(&self) -> &'static str {
         "hinf-schedule"
     }

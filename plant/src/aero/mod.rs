@@ -268,6 +268,26 @@ impl AeroModel {
         }
     }
 
+    /// Total coefficients with the components scaled by the dispersion `d`.
+    #[inline]
+    pub fn coefficients_dispersed(
+        &self,
+        inp: &AeroInput,
+        d: &crate::dispersion::PlantDispersion,
+    ) -> (AeroCoefficients, bool) {
+        match self {
+            AeroModel::Tables(t) => t.coefficients_scaled(inp, &d.aero_scale),
+            AeroModel::Poly(p) => p.coefficients_scaled(inp, &d.aero_scale),
+            AeroModel::Stengel(s) => {
+                let mut c = s.coefficients(inp);
+                c.cl_lift *= d.total_scale[0];
+                c.cd *= d.total_scale[1];
+                c.cm *= d.total_scale[2];
+                (c, false)
+            }
+        }
+    }
+
     /// Mach range the model has data for.
     pub fn mach_range(&self) -> [f64; 2] {
         match self {

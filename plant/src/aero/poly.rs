@@ -210,7 +210,30 @@ impl AeroPolynomials {
 
     /// Totals at `inp`; the flag is true outside the fits' validity box.
     pub fn coefficients(&self, inp: &AeroInput) -> (AeroCoefficients, bool) {
-        let c = self.components(inp);
+        self.coefficients_with(inp, None)
+    }
+
+    /// As [`Self::coefficients`], with each component multiplied by its `scale`.
+    pub fn coefficients_scaled(
+        &self,
+        inp: &AeroInput,
+        scale: &[f64; 28],
+    ) -> (AeroCoefficients, bool) {
+        self.coefficients_with(inp, Some(scale))
+    }
+
+    #[inline]
+    fn coefficients_with(
+        &self,
+        inp: &AeroInput,
+        scale: Option<&[f64; 28]>,
+    ) -> (AeroCoefficients, bool) {
+        let mut c = self.components(inp);
+        if let Some(s) = scale {
+            for i in 0..28 {
+                c[i] *= s[i];
+            }
+        }
         let outside = inp.mach < MACH_VALID[0]
             || inp.mach > MACH_VALID[1]
             || inp.alpha_deg < ALPHA_VALID_DEG[0]

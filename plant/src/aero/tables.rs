@@ -339,14 +339,32 @@ impl AeroTables {
         // The shipped tables share 6 axes; zeroing the worst-case cache (3.4 KB) per call
         // cost as much as a dozen table lookups.
         if self.keys.len() <= FEW_KEYS {
-            self.coefficients_with::<FEW_KEYS>(inp)
+            self.coefficients_with::<FEW_KEYS>(inp, None)
         } else {
-            self.coefficients_with::<MAX_KEYS>(inp)
+            self.coefficients_with::<MAX_KEYS>(inp, None)
+        }
+    }
+
+    /// As [`Self::coefficients`], with each component multiplied by its `scale`.
+    #[inline]
+    pub fn coefficients_scaled(
+        &self,
+        inp: &AeroInput,
+        scale: &[f64; 28],
+    ) -> (AeroCoefficients, bool) {
+        if self.keys.len() <= FEW_KEYS {
+            self.coefficients_with::<FEW_KEYS>(inp, Some(scale))
+        } else {
+            self.coefficients_with::<MAX_KEYS>(inp, Some(scale))
         }
     }
 
     #[inline]
-    fn coefficients_with<const N: usize>(&self, inp: &AeroInput) -> (AeroCoefficients, bool) {
+    fn coefficients_with<const N: usize>(
+        &self,
+        inp: &AeroInput,
+        scale: Option<&[f64; 28]>,
+    ) -> (AeroCoefficients, bool) {
         let mut w = [crate::spline::AxisWeights::default(); N];
         let mut outside = false;
         for (k, (axis, arg)) in self.keys.iter().enumerate() {
@@ -378,6 +396,11 @@ impl AeroTables {
                 Table::MachAlpha(s) => s.eval_weights(&[w[ids[0]], w[ids[1]]]),
                 Table::MachAlphaDelta(s) => s.eval_weights(&[w[ids[0]], w[ids[1]], w[ids[2]]]),
             };
+        }
+        if let Some(s) = scale {
+            for i in 0..28 {
+                c[i] *= s[i];
+            }
         }
         (assemble(&c, inp), outside)
     }

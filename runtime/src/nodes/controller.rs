@@ -259,7 +259,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     let ctrl = slot
         .builtin()
         .map_err(NodeError::Config)?
-        .build(s.plant.plant())
+        .build(&s.nominal)
         .map_err(|e| NodeError::Setup(e.to_string()))?;
     // The command publisher first: a second controller must be refused before it does
     // anything else.
