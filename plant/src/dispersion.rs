@@ -282,6 +282,20 @@ impl Dispersion {
         Ok(())
     }
 
+    /// The dispersion a flight is trimmed with: the elevons' effectiveness set to their
+    /// mean, because straight-and-level trim solves alpha, elevator and throttle only and
+    /// cannot null the rolling and yawing moments of asymmetric elevons. The flight then
+    /// starts with that small lateral imbalance, which the controller must take out.
+    pub fn for_trim(&self) -> Self {
+        let mut d = *self;
+        let m = 0.5 * (d.aero.right_elevon + d.aero.left_elevon);
+        if d.aero.right_elevon != d.aero.left_elevon {
+            d.aero.right_elevon = m;
+            d.aero.left_elevon = m;
+        }
+        d
+    }
+
     /// Whether this is the identity (nothing dispersed).
     pub fn is_identity(&self) -> bool {
         *self == Self::default()

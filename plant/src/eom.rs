@@ -205,6 +205,16 @@ impl Plant {
         self
     }
 
+    /// Air data at `alt_ft` as this plant flies it (its atmosphere dispersion applied).
+    #[inline]
+    pub fn air_at(&self, alt_ft: f64) -> crate::atmosphere::AirData {
+        let air = self.atmosphere.at(alt_ft);
+        match self.dispersion.as_deref() {
+            None => air,
+            Some(d) => d.air(air),
+        }
+    }
+
     /// Whether anything is dispersed.
     pub fn is_dispersed(&self) -> bool {
         self.dispersion.is_some() || self.actuator.is_some()
@@ -420,7 +430,7 @@ impl Plant {
         } else {
             0.0
         };
-        let a = self.atmosphere.at(x[ix::ALT]).sound_speed_fps;
+        let a = self.air_at(x[ix::ALT]).sound_speed_fps;
         [x[ix::PHI], x[ix::THETA], beta, vt / a]
     }
 

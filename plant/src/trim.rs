@@ -100,7 +100,7 @@ impl Default for TrimOptions {
 }
 
 fn point(mach: f64, alt_ft: f64, weight_lb: f64, plant: &Plant, z: &[f64; 3]) -> (State, Input) {
-    let speed = mach * plant.atmosphere.at(alt_ft).sound_speed_fps;
+    let speed = mach * plant.air_at(alt_ft).sound_speed_fps;
     let alpha = deg_to_rad(z[0]);
     let mut x = [0.0; N_STATES];
     x[ix::ALT] = alt_ft;

@@ -60,10 +60,12 @@ pub fn setup_plant(scn: &Scenario) -> Result<PlantSetup, String> {
 /// [`setup_plant`] from an already built nominal plant (a campaign builds it once).
 pub fn setup_plant_from(scn: &Scenario, nominal: plant::Plant) -> Result<PlantSetup, String> {
     // The flown plant carries the dispersion and is trimmed with it: the vehicle starts
-    // in equilibrium whatever its errors.
+    // in longitudinal equilibrium whatever its errors (asymmetric elevons are trimmed at
+    // their mean effectiveness: `Dispersion::for_trim`).
     let plant = nominal.clone().with_dispersion(&scn.dispersion);
     let i = &scn.initial;
-    let t = plant::trim::trim(&plant, i.mach, i.alt_ft, i.weight_lb, &Default::default())
+    let trim_plant = nominal.clone().with_dispersion(&scn.dispersion.for_trim());
+    let t = plant::trim::trim(&trim_plant, i.mach, i.alt_ft, i.weight_lb, &Default::default())
         .map_err(|e| format!("scenario `{}`: initial condition: {e}", scn.name))?;
     let mut x0 = t.state;
     x0[plant::eom::ix::PSI] = i.heading_deg.to_radians();
