@@ -48,6 +48,7 @@ impl FlightData {
     /// Reads a run's MCAP log.
     pub fn from_mcap(path: &Path) -> Result<Self, String> {
         let mut d = Self::default();
+        let (mut backup_commands, mut backup_status) = (Vec::new(), Vec::new());
         recorder::tools::read_payload_sets(
             path,
             &mut [
@@ -58,9 +59,24 @@ impl FlightData {
                 &mut d.status,
                 &mut d.faults,
                 &mut d.arbitration,
+                &mut recorder::tools::OnTopic {
+                    topic: bus_schema::services::SURFACE_CMD_BACKUP.topic,
+                    into: &mut backup_commands,
+                },
+                &mut recorder::tools::OnTopic {
+                    topic: bus_schema::services::CONTROLLER_STATUS_BACKUP.topic,
+                    into: &mut backup_status,
+                },
             ],
         )
         .map_err(|e| e.to_string())?;
+        if !d.arbitration.is_empty() {
+            // With a standby the flight is what the active controller commanded.
+            d.commands = applied(&d.arbitration, &d.commands, &backup_commands, |c| {
+                c.plant_seq
+            });
+            d.status = applied(&d.arbitration, &d.status, &backup_status, |s| s.plant_seq);
+        }
         d.truth.sort_by_key(|x| x.sim_time_ns);
         d.guidance.sort_by_key(|x| x.sim_time_ns);
         d.refs.sort_by_key(|x| x.sim_time_ns);
@@ -105,6 +121,26 @@ impl FlightData {
             .get(controller::registry::SCHEDULE_GRID_KEY)
             .and_then(|j| serde_json::from_str(j).ok())
     }
+}
+
+/// The samples of the controller the arbiter made active on each tick (none on a tick the
+/// failsafe flew: the series holds its previous sample there, as the plant did).
+fn applied<T: Copy>(
+    arbitration: &[Arbitration],
+    primary: &[T],
+    backup: &[T],
+    plant_seq: impl Fn(&T) -> u64,
+) -> Vec<T> {
+    let by_seq = |v: &[T]| -> BTreeMap<u64, T> { v.iter().map(|x| (plant_seq(x), *x)).collect() };
+    let (p, b) = (by_seq(primary), by_seq(backup));
+    arbitration
+        .iter()
+        .filter_map(|a| match a.active_slot {
+            bus_schema::arbitration::PRIMARY => p.get(&a.seq).copied(),
+            bus_schema::arbitration::BACKUP => b.get(&a.seq).copied(),
+            _ => None,
+        })
+        .collect()
 }
 
 /// One controller switch, as the arbiter published it.

@@ -248,7 +248,10 @@ pub fn save(s: &Schedule, path: &Path) -> Result<(), ScheduleError> {
             std::fs::create_dir_all(d).map_err(io)?;
         }
     }
-    let tmp = path.with_extension("bin.tmp");
+    // A name of its own per writer: tests and processes may build the same artifact at once.
+    static WRITERS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = WRITERS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = path.with_extension(format!("bin.{}.{n}.tmp", std::process::id()));
     std::fs::write(&tmp, &bytes).map_err(io)?;
     std::fs::rename(&tmp, path).map_err(io)
 }

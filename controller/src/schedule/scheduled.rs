@@ -153,6 +153,7 @@ pub struct HinfSchedule {
     last_c: SMatrix<f64, NIO, NK>,
     last_du: SVector<f64, NIO>,
     last_trim: Input,
+    last_h: f64,
     node_gamma: Vec<f64>,
     gamma: f64,
     point: SchedulePoint,
@@ -185,6 +186,7 @@ impl HinfSchedule {
             last_c: SMatrix::zeros(),
             last_du: SVector::zeros(),
             last_trim: [0.0; 4],
+            last_h: 0.0,
             node_gamma: s.nodes.iter().map(|n| n.gamma).collect(),
             gamma: s.gamma,
             point: SchedulePoint {
@@ -299,6 +301,7 @@ impl Controller for HinfSchedule {
         let mut raw = self.m.trim_u;
         self.last_c = self.m.c;
         self.last_trim = self.m.trim_u;
+        self.last_h = 0.5 * dt;
         match out {
             Some(du)
                 if du.iter().all(|v| v.is_finite()) && self.x.iter().all(|v| v.is_finite()) =>
@@ -352,14 +355,22 @@ impl Controller for HinfSchedule {
         self.status
     }
 
-    /// Conditioning on the applied command (bumpless transfer, the observer form with a
-    /// one-tick gain): the last step computed `z` and output `C z`; had `z` been
-    /// `z + dz` with `dz = C^+ (u_applied - C z)` (the smallest change whose output is the
-    /// applied command, in scaled units about the trim of that point), the state now would
-    /// be `x + 2 dz` (Tustin's `x <- 2 z - x`). So each tick the standby's state is the
-    /// nearest one consistent with what actually flew; when it takes over, its first
-    /// command differs from the last applied one only by one tick of dynamics. Uses the
-    /// matrices of the point the last step was scheduled at; allocation-free.
+    /// Conditioning on the applied command (bumpless transfer by back-calculation, Hanus'
+    /// realizable reference in the discrete form): the last step computed
+    /// `z = M^-1 (x + B e h)` and output `C z`; the error `e_r` that would have produced the
+    /// applied command moves `z` by `dz = G D_d^-1 (u_applied - C z)` with `G = M^-1 B h`
+    /// and `D_d = C G`, which changes the state along the law's own input directions only
+    /// (the modes an error excites anyway, never the ones it cannot reach). The state takes
+    /// half of the implied `2 dz` (Tustin's `x <- 2 z - x`): the full step leaves the zero
+    /// at `z = -1` of a strictly proper law's Tustin form on the unit circle, and a
+    /// cold-started standby then alternates at the Nyquist rate around the applied command
+    /// instead of converging. Measured on the climb (runtime/tests/standby_track.rs): a
+    /// standby started cold mid-climb takes over 5 s later with a 0.04 deg elevator jump and
+    /// 20 s later with 0.0005 deg. Limits: a standby already consistent with what flew (the
+    /// same law from the same start) is left alone; a singular `D_d` (no step yet) skips
+    /// the tick; it corrects the command of the last step's scheduling point, so a point
+    /// moving fast across the grid leaves an error of one tick of interpolation.
+    /// Allocation-free.
     fn track(&mut self, applied: &Input) {
         let target = SVector::<f64, NIO>::from_fn(|i, _| {
             (applied[i] - self.last_trim[i]) / self.input_scale[i]
@@ -377,15 +388,23 @@ impl Controller for HinfSchedule {
             self.last_u = Some(*applied);
             return;
         }
-        let c = &self.last_c;
-        let cct = c * c.transpose();
-        let Some(inv) = cct.try_inverse() else {
+        // Back-calculation along the law's own input directions: the error e_r that would
+        // have made the last step output the applied command solves D_d (e_r - e) =
+        // target - C z, with D_d = C G and G = M^-1 B h the step's input-to-z map.
+        let h = self.last_h;
+        let m = SMatrix::<f64, NK, NK>::identity() - self.m.a * h;
+        let Some(g) = m.lu().solve(&(self.m.b * h)) else {
+            return;
+        };
+        let Some(inv) = (self.last_c * g).try_inverse() else {
             // No step yet (C = 0), or a degenerate point: nothing to condition on.
             return;
         };
-        let dz = c.transpose() * (inv * (target - self.last_du));
+        // Half of it: the whole correction leaves the Tustin form's zero at z = -1 of a
+        // strictly proper law undamped (a standby that alternates at the Nyquist rate).
+        let dz = g * (inv * err);
         if dz.iter().all(|v| v.is_finite()) {
-            self.x += dz * 2.0;
+            self.x += dz;
             self.last_du = target;
         }
         // A rate limit continues from what flew, not from the standby's own command.
