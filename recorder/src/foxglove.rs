@@ -52,14 +52,24 @@ pub fn quat_world_vehicle(phi: f64, theta: f64, psi: f64) -> [f64; 4] {
     [x, -y, -z, w]
 }
 
+/// The vehicle's position in `world` (north, west, up; m).
+pub fn world_position_m(s: &PlantState) -> [f64; 3] {
+    [
+        s.north_ft * M_PER_FT,
+        -s.east_ft * M_PER_FT,
+        s.alt_ft * M_PER_FT,
+    ]
+}
+
 /// `foxglove.FrameTransforms` for one plant state.
 pub fn frame_transforms(s: &PlantState) -> Value {
     let [qx, qy, qz, qw] = quat_world_vehicle(s.phi_rad, s.theta_rad, s.psi_rad);
+    let [x, y, z] = world_position_m(s);
     json!({"transforms": [{
         "timestamp": stamp(s.sim_time_ns),
         "parent_frame_id": "world",
         "child_frame_id": "vehicle",
-        "translation": {"x": s.north_ft * M_PER_FT, "y": -s.east_ft * M_PER_FT, "z": s.alt_ft * M_PER_FT},
+        "translation": {"x": x, "y": y, "z": z},
         "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
     }]})
 }
@@ -115,6 +125,35 @@ pub fn vehicle_scene(sim_time_ns: u64) -> Value {
                 "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
                 "size": {"x": ft(200.0), "y": ft(60.0), "z": ft(25.0)},
                 "color": {"r": 0.8, "g": 0.35, "b": 0.1, "a": 1.0}
+            }]
+        }]
+    })
+}
+
+/// `foxglove.SceneUpdate` drawing the path flown so far as a line strip in `world`.
+pub fn trail_scene<'a>(sim_time_ns: u64, points_m: impl Iterator<Item = &'a [f64; 3]>) -> Value {
+    let points: Vec<Value> = points_m
+        .map(|p| json!({"x": p[0], "y": p[1], "z": p[2]}))
+        .collect();
+    json!({
+        "deletions": [],
+        "entities": [{
+            "timestamp": stamp(sim_time_ns),
+            "frame_id": "world",
+            "id": "trail",
+            "lifetime": {"sec": 0, "nsec": 0},
+            "frame_locked": false,
+            "metadata": [],
+            "arrows": [], "spheres": [], "cylinders": [], "cubes": [], "triangles": [], "texts": [], "models": [],
+            "lines": [{
+                "type": 0,
+                "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
+                "thickness": 3.0,
+                "scale_invariant": true,
+                "points": points,
+                "color": {"r": 0.1, "g": 0.45, "b": 0.9, "a": 1.0},
+                "colors": [],
+                "indices": []
             }]
         }]
     })

@@ -20,6 +20,15 @@ pub const TOPIC_LOCATION: &str = "/location";
 pub const TOPIC_LOG: &str = "/log";
 /// Topic of the vehicle scene entity.
 pub const TOPIC_SCENE: &str = "/vehicle_model";
+/// Topic of the vehicle's trajectory trail (`foxglove.SceneUpdate`, a line strip in `world`).
+pub const TOPIC_TRAIL: &str = "/vehicle_trail";
+/// Simulated time between two points of the trail, ns.
+pub const TRAIL_POINT_PERIOD_NS: u64 = 1_000_000_000;
+/// Trail points between two trail messages.
+pub const TRAIL_POINTS_PER_MESSAGE: usize = 2;
+/// Most points a trail message carries (the last 30 min at one point a second), so a long
+/// flight's trail messages stay bounded.
+pub const TRAIL_MAX_POINTS: usize = 1800;
 
 /// Why recording failed.
 #[derive(Debug, thiserror::Error)]
@@ -81,6 +90,12 @@ pub struct McapRecorder {
     flushed_ns: BTreeMap<u16, u64>,
     dirty: bool,
     scene_written: bool,
+    /// The trail's points in `world` (m), the newest last, at most [`TRAIL_MAX_POINTS`].
+    trail_m: std::collections::VecDeque<[f64; 3]>,
+    /// Simulated time of the next trail point, ns.
+    trail_next_ns: u64,
+    /// Points added since the last trail message.
+    trail_unsent: usize,
 }
 
 impl McapRecorder {
@@ -117,6 +132,9 @@ impl McapRecorder {
             flushed_ns: BTreeMap::new(),
             dirty: false,
             scene_written: false,
+            trail_m: std::collections::VecDeque::with_capacity(TRAIL_MAX_POINTS),
+            trail_next_ns: 0,
+            trail_unsent: 0,
         })
     }
 
@@ -278,6 +296,7 @@ impl McapRecorder {
             s.sim_time_ns,
             &foxglove::frame_transforms(s),
         )?;
+        self.record_trail(s)?;
         let origin = self.cfg.origin_deg;
         self.write_json(
             TOPIC_LOCATION,
@@ -285,6 +304,33 @@ impl McapRecorder {
             foxglove::location_fix_schema,
             s.sim_time_ns,
             &foxglove::location_fix(s, origin),
+        )
+    }
+
+    /// Adds a trail point once a second of simulated time and writes the whole (bounded)
+    /// trail every few points: Foxglove 1.48's 3D panel keeps no transform history, so the
+    /// path flown is a line of its own, replaced by each message.
+    fn record_trail(&mut self, s: &PlantState) -> Result<(), RecordError> {
+        if s.sim_time_ns < self.trail_next_ns {
+            return Ok(());
+        }
+        self.trail_next_ns = s.sim_time_ns + TRAIL_POINT_PERIOD_NS;
+        if self.trail_m.len() == TRAIL_MAX_POINTS {
+            self.trail_m.pop_front();
+        }
+        self.trail_m.push_back(foxglove::world_position_m(s));
+        self.trail_unsent += 1;
+        if self.trail_unsent < TRAIL_POINTS_PER_MESSAGE && self.trail_m.len() > 1 {
+            return Ok(());
+        }
+        self.trail_unsent = 0;
+        let scene = foxglove::trail_scene(s.sim_time_ns, self.trail_m.iter());
+        self.write_json(
+            TOPIC_TRAIL,
+            "foxglove.SceneUpdate",
+            foxglove::scene_update_schema,
+            s.sim_time_ns,
+            &scene,
         )
     }
 

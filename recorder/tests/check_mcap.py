@@ -16,6 +16,7 @@ WELL_KNOWN = {
     "/location": "foxglove.LocationFix",
     "/log": "foxglove.Log",
     "/vehicle_model": "foxglove.SceneUpdate",
+    "/vehicle_trail": "foxglove.SceneUpdate",
 }
 
 
@@ -79,6 +80,10 @@ def main():
                     check_stamp(obj["timestamp"], topic)
                     if obj["level"] not in (1, 2, 3, 4, 5) or not isinstance(obj["message"], str):
                         fail(f"{topic}: bad log line {obj}")
+                elif name == "foxglove.SceneUpdate" and topic == "/vehicle_trail":
+                    e = obj["entities"][0]
+                    if e["frame_id"] != "world" or e["lines"][0]["type"] != 0 or not e["lines"][0]["points"]:
+                        fail(f"{topic}: the trail is not a line strip in world")
                 elif name == "foxglove.SceneUpdate":
                     if obj["entities"][0]["frame_id"] != "vehicle":
                         fail(f"{topic}: scene entity not attached to the vehicle")

@@ -200,3 +200,10 @@ impl Drop for Flight {
         let _ = self.child.wait();
     }
 }
+
+/// Serializes the tests of one test binary that take it: a real-time flight measures its
+/// deadlines, and two flights at once on a 2-core machine would measure each other.
+pub fn serial() -> std::sync::MutexGuard<'static, ()> {
+    static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}

@@ -85,6 +85,7 @@ fn check_named<'a>(s: &'a serde_json::Value, name: &str) -> &'a serde_json::Valu
 
 #[test]
 fn lockstep_a_killed_controller_engages_the_failsafe_at_once_and_fails_the_verdict() {
+    let _serial = ghv_e2e::serial();
     let d = tmp("f-ls-ctrl");
     let scn = hold(&d, 400.0, "lockstep");
     let pfx = prefix("flsctrl");
@@ -118,6 +119,7 @@ fn lockstep_a_killed_controller_engages_the_failsafe_at_once_and_fails_the_verdi
 
 #[test]
 fn lockstep_a_killed_guidance_is_blamed_on_the_guidance_and_the_flight_goes_on() {
+    let _serial = ghv_e2e::serial();
     let d = tmp("f-ls-guid");
     let scn = hold(&d, 400.0, "lockstep");
     let pfx = prefix("flsguid");
@@ -146,6 +148,7 @@ fn lockstep_a_killed_guidance_is_blamed_on_the_guidance_and_the_flight_goes_on()
 
 #[test]
 fn lockstep_a_killed_plant_is_a_failed_flight_with_the_time_actually_flown() {
+    let _serial = ghv_e2e::serial();
     let d = tmp("f-ls-plant");
     let scn = hold(&d, 400.0, "lockstep");
     let pfx = prefix("flsplant");
@@ -183,6 +186,7 @@ fn lockstep_a_killed_plant_is_a_failed_flight_with_the_time_actually_flown() {
 
 #[test]
 fn lockstep_a_killed_recorder_is_a_fault_and_the_flight_flies_on_unrecorded() {
+    let _serial = ghv_e2e::serial();
     let d = tmp("f-ls-rec");
     let scn = hold(&d, 400.0, "lockstep");
     let pfx = prefix("flsrec");
@@ -202,6 +206,7 @@ fn lockstep_a_killed_recorder_is_a_fault_and_the_flight_flies_on_unrecorded() {
 
 #[test]
 fn lockstep_a_killed_launcher_stops_its_children_cleanly() {
+    let _serial = ghv_e2e::serial();
     let d = tmp("f-ls-launch");
     let scn = hold(&d, 2000.0, "lockstep");
     let pfx = prefix("flslaunch");
@@ -226,6 +231,7 @@ fn lockstep_a_killed_launcher_stops_its_children_cleanly() {
 
 #[test]
 fn real_time_a_killed_guidance_is_held_through_and_a_killed_recorder_is_a_fault() {
+    let _serial = ghv_e2e::serial();
     let d = tmp("f-rt-gr");
     let scn = hold(&d, 12.0, "realtime");
     let pfx = prefix("frtgr");
@@ -255,6 +261,7 @@ fn real_time_a_killed_guidance_is_held_through_and_a_killed_recorder_is_a_fault(
 
 #[test]
 fn real_time_a_killed_plant_ends_the_peers_and_a_killed_launcher_stops_everything() {
+    let _serial = ghv_e2e::serial();
     let d = tmp("f-rt-pl");
     let scn = hold(&d, 12.0, "realtime");
     let pfx = prefix("frtplant");

@@ -120,6 +120,8 @@ fn publish_flight(prefix: &str, secs: f64) -> Vec<(&'static str, u64)> {
         ("/tf", ticks),
         ("/location", ticks),
         ("/vehicle_model", 1),
+        // A trail point each simulated second (the first at 0 s), a message every second one.
+        ("/vehicle_trail", ((ticks - 1) / 100 + 2) / 2),
     ]
 }
 
@@ -317,6 +319,8 @@ fn ghv_run_records_every_sample_of_a_700_s_lockstep_flight() {
         ("/tf", 70_001),
         ("/location", 70_001),
         ("/vehicle_model", 1),
+        // The trail: a point each simulated second, a message every second point.
+        ("/vehicle_trail", 351),
     ];
     let report = python_check(&out.join("run.mcap"), &expected);
     assert!(report.contains("\"ok\": true"), "{report}");
@@ -331,6 +335,19 @@ fn ghv_run_records_every_sample_of_a_700_s_lockstep_flight() {
         text.contains("controller") && text.contains("ready"),
         "{text}"
     );
+    // Each process stops at the end of the flight, not at its start.
+    let stopping: Vec<u64> = text
+        .lines()
+        .filter(|l| l.contains(" stopping"))
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert!(stopping.len() >= 4, "{text}");
+    for t_ns in stopping {
+        assert!(
+            t_ns >= 699_000_000_000,
+            "a STOPPING line at {t_ns} ns: {text}"
+        );
+    }
 }
 
 #[test]

@@ -126,6 +126,7 @@ fn check_takeover(out: &Path, nominal: &[Vec<f64>], killed_at_s: f64) -> f64 {
 
 #[test]
 fn killing_the_primary_mid_climb_in_lockstep_hands_over_bumplessly() {
+    let _serial = ghv_e2e::serial();
     let d = tmp("sb-lock");
     let nominal = nominal(&d);
     // The primary's loss is the one fault this flight may raise.
@@ -156,6 +157,7 @@ fn killing_the_primary_mid_climb_in_lockstep_hands_over_bumplessly() {
 
 #[test]
 fn killing_the_primary_in_real_time_hands_over_within_the_deadline() {
+    let _serial = ghv_e2e::serial();
     let d = tmp("sb-rt");
     let nominal = nominal(&d);
     let scn = scenario(
@@ -185,6 +187,7 @@ fn killing_the_primary_in_real_time_hands_over_within_the_deadline() {
 
 #[test]
 fn scheduled_switches_there_and_back_are_bumpless_and_deterministic() {
+    let _serial = ghv_e2e::serial();
     let d = tmp("sb-sched");
     let events = "\n[[events]]\nt_s = 200.0\nswitch_to = \"backup\"\n\n[[events]]\nt_s = 400.0\nswitch_to = \"primary\"\n";
     let scn = scenario(&d, "s.toml", &[], events);
@@ -248,6 +251,7 @@ fn ctl(pfx: &str, target: &str) -> (bool, String) {
 
 #[test]
 fn an_operator_switches_in_flight_and_is_refused_when_the_target_is_down() {
+    let _serial = ghv_e2e::serial();
     let d = tmp("sb-op");
     let scn = hold_pair(&d, 20.0, "");
     let pfx = prefix("sbop");
@@ -274,6 +278,7 @@ fn an_operator_switches_in_flight_and_is_refused_when_the_target_is_down() {
 
 #[test]
 fn a_restarted_primary_rejoins_as_standby_and_the_restart_limit_holds() {
+    let _serial = ghv_e2e::serial();
     let d = tmp("sb-restart");
     let scn = hold_pair(
         &d,
