@@ -180,6 +180,25 @@ pub fn run(a: &RunArgs) -> Result<()> {
     finish(a, Some(&sum))
 }
 
+/// Simulated time of the newest plant state in the log (recovering a log its recorder did
+/// not finalize into a scratch copy), s.
+fn last_recorded_state_s(log: &Path) -> Option<f64> {
+    let read = |p: &Path| recorder::tools::read_payloads::<bus_schema::PlantState>(p).ok();
+    let states = read(log).or_else(|| {
+        let scratch = log.with_file_name("run.flown.partial.mcap");
+        let r = recorder::tools::recover(log, &scratch)
+            .ok()
+            .and_then(|_| read(&scratch));
+        let _ = std::fs::remove_file(&scratch);
+        r
+    })?;
+    states
+        .iter()
+        .map(|s| s.sim_time_ns)
+        .max()
+        .map(|ns| ns as f64 * 1e-9)
+}
+
 /// The log to report from: `run.mcap`, or when its recorder died before finalizing it,
 /// what `ghv log recover` makes of it (`run.recovered.mcap`).
 fn readable_log(log: &Path) -> Result<PathBuf> {
@@ -256,22 +275,33 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
             r.wall_s
         );
     } else {
-        // What was flown, not what was asked for: a plant that died ended the flight early.
+        // What was flown, not what was asked for: a plant that died sent no STOPPING
+        // heartbeat, so its last recorded state says how far it got.
         let flown_s = if r.flown_s > 0.0 {
-            r.flown_s
+            Some(r.flown_s)
         } else {
-            scn.duration_s
+            last_recorded_state_s(&a.out.join("run.mcap"))
         };
-        println!(
-            "{}: {} ticks, {mode}, {} processes: {:.1} s of {:.1} s simulated in {:.3} s wall ({:.1}x real time)",
-            scn.name,
-            scn.ticks(),
-            r.children.len(),
-            flown_s,
-            scn.duration_s,
-            r.wall_s,
-            flown_s / r.wall_s.max(1e-9)
-        );
+        match flown_s {
+            Some(flown_s) => println!(
+                "{}: {} ticks, {mode}, {} processes: {:.1} s of {:.1} s simulated in {:.3} s wall ({:.1}x real time)",
+                scn.name,
+                scn.ticks(),
+                r.children.len(),
+                flown_s,
+                scn.duration_s,
+                r.wall_s,
+                flown_s / r.wall_s.max(1e-9)
+            ),
+            None => println!(
+                "{}: {} ticks, {mode}, {} processes: simulated time flown unknown (no plant end and no readable log) of {:.1} s, {:.3} s wall",
+                scn.name,
+                scn.ticks(),
+                r.children.len(),
+                scn.duration_s,
+                r.wall_s
+            ),
+        }
     }
     for c in &r.children {
         println!("  {}", c.describe());
