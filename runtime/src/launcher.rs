@@ -530,7 +530,7 @@ fn node_command(
     // A child whose launcher dies gets SIGTERM and stops cleanly: nodes and external
     // processes alike (the setting survives the exec).
     unsafe {
-        cmd.pre_exec(|| ghv_sys::terminate_with_parent());
+        cmd.pre_exec(ghv_sys::terminate_with_parent);
     }
     (cmd, what)
 }

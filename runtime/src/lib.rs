@@ -10,6 +10,7 @@
 //! * [`launcher`] – starts the set as `ghv-node ROLE` processes and supervises them.
 
 pub mod arbiter;
+pub mod history;
 pub mod launcher;
 pub mod node;
 pub mod nodes;

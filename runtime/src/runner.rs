@@ -12,7 +12,6 @@ use guidance::{Guidance, HoldGuidance, InitialTrim, OuterLoops};
 use plant::sensors::Sensors;
 use plant::sim::PlantStepper;
 use plant::{build_plant, AeroKind};
-use std::fmt::Write as _;
 
 /// Everything a run needs, built from a scenario.
 pub struct RunSetup {
@@ -65,8 +64,14 @@ pub fn setup_plant_from(scn: &Scenario, nominal: plant::Plant) -> Result<PlantSe
     let plant = nominal.clone().with_dispersion(&scn.dispersion);
     let i = &scn.initial;
     let trim_plant = nominal.clone().with_dispersion(&scn.dispersion.for_trim());
-    let t = plant::trim::trim(&trim_plant, i.mach, i.alt_ft, i.weight_lb, &Default::default())
-        .map_err(|e| format!("scenario `{}`: initial condition: {e}", scn.name))?;
+    let t = plant::trim::trim(
+        &trim_plant,
+        i.mach,
+        i.alt_ft,
+        i.weight_lb,
+        &Default::default(),
+    )
+    .map_err(|e| format!("scenario `{}`: initial condition: {e}", scn.name))?;
     let mut x0 = t.state;
     x0[plant::eom::ix::PSI] = i.heading_deg.to_radians();
     let stepper = PlantStepper::new(
@@ -276,34 +281,9 @@ pub fn run_in_process(s: &mut RunSetup, ticks: u64) -> RunOutput {
     out
 }
 
-/// The state-history CSV every runner writes (`{:?}` prints each f64 so that it reads back
-/// bit for bit, so two files compare equal exactly when the histories do).
+/// The state-history CSV every runner writes (see [`crate::history`]).
 pub fn history_csv(history: &[PlantState]) -> String {
-    let mut s = String::from("seq,sim_time_ns");
-    for n in plant::eom::STATE_NAMES {
-        s.push(',');
-        s.push_str(n);
-    }
-    s.push_str(",mach,alpha_rad,beta_rad,applied_aileron_deg,applied_elevator_deg,applied_rudder_deg,applied_equivalence_ratio\n");
-    for h in history {
-        let _ = write!(s, "{},{}", h.seq, h.sim_time_ns);
-        for v in h.state_vector() {
-            let _ = write!(s, ",{v:?}");
-        }
-        for v in [
-            h.mach,
-            h.alpha_rad,
-            h.beta_rad,
-            h.applied_aileron_deg,
-            h.applied_elevator_deg,
-            h.applied_rudder_deg,
-            h.applied_equivalence_ratio,
-        ] {
-            let _ = write!(s, ",{v:?}");
-        }
-        s.push('\n');
-    }
-    s
+    crate::history::csv(history)
 }
 
 /// One slot's tick: track the applied command when standing by, then step.

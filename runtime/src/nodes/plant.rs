@@ -9,10 +9,8 @@
 
 use super::standby::Slots;
 use crate::arbiter::Arbiter;
-use crate::node::{
-    write_output, Cadence, Flow, Node, NodeArgs, NodeError, Step, Tick, Transition, Watch,
-};
-use crate::runner::{history_csv, setup_plant, PlantSetup};
+use crate::node::{Cadence, Flow, Node, NodeArgs, NodeError, Step, Tick, Transition, Watch};
+use crate::runner::{setup_plant, PlantSetup};
 use crate::scenario::{FailsafePolicy, Mode};
 use bus_schema::{fault_code, role};
 use bus_schema::{Heartbeat, Measurement, PlantState, SurfaceCommand};
@@ -36,7 +34,13 @@ struct PlantNode {
     timeout: Duration,
     ticks: u64,
     trim_u: Input,
-    history: Vec<PlantState>,
+    /// `history.csv`, streamed while flying (with `--out`).
+    history: Option<crate::history::Stream>,
+    /// The newest state kept, and how many were.
+    last: Option<PlantState>,
+    kept: u64,
+    /// A state was non-finite.
+    non_finite: bool,
     /// Tick at which the controller was first lost.
     lost_at: Option<u64>,
     failsafe_u: Input,
@@ -121,8 +125,18 @@ impl PlantNode {
             None => self.s.plant.truth(),
         };
         self.state_pub.publish(&last)?;
-        self.history.push(last);
+        self.keep(last);
         Ok(())
+    }
+
+    /// One state of the history (each tick's, and the final one).
+    fn keep(&mut self, h: PlantState) {
+        self.non_finite |= h.state_vector().iter().any(|v| !v.is_finite());
+        self.last = Some(h);
+        self.kept += 1;
+        if let Some(w) = self.history.as_mut() {
+            w.push(h);
+        }
     }
 }
 
@@ -136,7 +150,7 @@ impl Step for PlantNode {
         let k = truth.seq;
         self.wait_for_recorder(node, &truth)?;
         self.publish_tick(&truth)?;
-        self.history.push(truth);
+        self.keep(truth);
         node.heart.beat(truth.sim_time_ns)?;
         if let Some(sb) = self.standby.as_mut() {
             match sb.lockstep(node, k, truth.sim_time_ns, self.timeout)? {
@@ -212,7 +226,7 @@ impl Step for PlantNode {
             let mut truth = self.rt.as_ref().expect("real-time state").st.truth();
             truth.seq = k;
             self.publish_tick(&truth)?;
-            self.history.push(truth);
+            self.keep(truth);
             node.heart.beat(truth.sim_time_ns)?;
         }
         if let Some(sb) = self.standby.as_mut() {
@@ -375,7 +389,20 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
         }),
     };
     let mut p = PlantNode {
-        history: Vec::with_capacity(scn.ticks() as usize + 1),
+        history: match &args.out {
+            Some(dir) => {
+                Some(
+                    crate::history::Stream::create(dir).map_err(|err| NodeError::Io {
+                        path: dir.join("history.csv.partial").display().to_string(),
+                        err,
+                    })?,
+                )
+            }
+            None => None,
+        },
+        last: None,
+        kept: 0,
+        non_finite: false,
         s,
         state_pub,
         meas_pub,
@@ -395,7 +422,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     let out = node.run(&mut p)?;
     p.publish_last()?;
     let wall = t0.elapsed().as_secs_f64();
-    let sim_ns = p.history.last().map_or(0, |h| h.sim_time_ns);
+    let sim_ns = p.last.map_or(0, |h| h.sim_time_ns);
     // STOPPING right after the last tick: the launcher times the flight by it.
     node.finish(sim_ns, &out)?;
     if p.lost_at.is_some() {
@@ -403,14 +430,14 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
         crate::node::cleanup(&node.bus);
     }
     summarize(&p, &node, wall);
-    if let Some(dir) = &args.out {
-        let path = write_output(dir, "history.csv", &history_csv(&p.history))?;
+    if let Some(w) = p.history.take() {
+        let path = w.finish().map_err(|err| NodeError::Io {
+            path: "history.csv".to_string(),
+            err,
+        })?;
         tracing::info!("history: {}", path.display());
     }
-    if p.history
-        .iter()
-        .any(|h| h.state_vector().iter().any(|v| !v.is_finite()))
-    {
+    if p.non_finite {
         return Err(NodeError::PeerLost(
             "the plant state became non-finite".to_string(),
         ));
@@ -423,13 +450,10 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
 
 /// The end-of-run lines: ticks, speed, the failsafe and where a lockstep tick went.
 fn summarize(p: &PlantNode, node: &Node, wall: f64) {
-    let sim_s = p
-        .history
-        .last()
-        .map_or(0.0, |h| h.sim_time_ns as f64 * 1e-9);
+    let sim_s = p.last.map_or(0.0, |h| h.sim_time_ns as f64 * 1e-9);
     tracing::info!(
         "done: {} ticks, {:.2} s simulated in {:.3} s wall ({:.1}x real time){}",
-        p.history.len().saturating_sub(1),
+        p.kept.saturating_sub(1),
         sim_s,
         wall,
         sim_s / wall.max(1e-9),
