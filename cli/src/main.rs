@@ -28,6 +28,9 @@ enum Command {
     /// Analyses of the plant (chapter 4 mode analysis).
     #[command(subcommand)]
     Analyze(cmd::analyze::AnalyzeCommand),
+    /// Scenario files: check one without flying it.
+    #[command(subcommand)]
+    Scenario(cmd::scenario::ScenarioCommand),
     /// Fly a scenario: the process set on the bus (or --in-process).
     Run(cmd::run::RunArgs),
     /// Monte Carlo dispersion campaigns: fly, rerun one run, merge shards, Slurm arrays.
@@ -61,6 +64,7 @@ fn main() -> ExitCode {
         Command::Plant(cmd::plant::PlantCommand::Derivative(a)) => cmd::plant::derivative(a),
         Command::Vehicle(cmd::plant::VehicleCommand::Tables(a)) => cmd::plant::tables(a),
         Command::Analyze(a) => cmd::analyze::run(a),
+        Command::Scenario(a) => cmd::scenario::run(a),
         Command::Run(a) => cmd::run::run(a),
         Command::Campaign(a) => cmd::campaign::run(a),
         Command::Design(a) => cmd::design::run(a),

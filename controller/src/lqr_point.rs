@@ -151,11 +151,9 @@ impl LqrPoint {
         });
         let (k, _) = crate::synthesis::lqr(&a, &b, &q, &r, None)?;
         let acl = &a - &b * &k;
-        let abscissa = acl
-            .complex_eigenvalues()
-            .iter()
-            .map(|z| z.re)
-            .fold(f64::NEG_INFINITY, f64::max);
+        let abscissa = plant::linearize::complex_eigenvalues(&acl)
+            .map(|ev| ev.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max))
+            .unwrap_or(f64::NAN);
         if abscissa.is_nan() || abscissa >= 0.0 {
             return Err(ControlError::Unstable(abscissa));
         }

@@ -77,7 +77,20 @@ impl OuterLoopConfig {
     /// Reads a gains file.
     pub fn load(path: &Path) -> Result<Self, String> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: {e}"))?;
+        // Bounded: a gains file is never more than a few kilobytes (not `/dev/zero`).
+        const LIMIT: u64 = 16 << 20;
+        let f = std::fs::File::open(path).map_err(|e| format!("{file}: {e}"))?;
+        if !f.metadata().map(|m| m.is_file()).unwrap_or(false) {
+            return Err(format!("{file}: not a regular file"));
+        }
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut std::io::Read::take(f, LIMIT + 1), &mut text)
+            .map_err(|e| format!("{file}: {e}"))?;
+        if text.len() as u64 > LIMIT {
+            return Err(format!(
+                "{file}: larger than the {LIMIT} bytes a gains file may have"
+            ));
+        }
         Self::from_toml(&text, &file)
     }
 

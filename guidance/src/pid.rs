@@ -46,9 +46,20 @@ impl PidGains {
             ("limit_deg", self.limit_deg),
             ("tracking_time_s", self.tracking_time_s),
         ] {
-            if !v.is_finite() {
-                return Err(format!("{field}.{n}: must be finite, got {v}"));
+            if !(v.is_finite() && v.abs() <= crate::MAX_GAIN) {
+                return Err(format!(
+                    "{field}.{n} = {}: must be finite and within {} in magnitude",
+                    crate::show(v),
+                    crate::MAX_GAIN
+                ));
             }
+        }
+        if self.tracking_time_s > crate::MAX_TIME_S {
+            return Err(format!(
+                "{field}.tracking_time_s = {}: must be at most {} s",
+                crate::show(self.tracking_time_s),
+                crate::MAX_TIME_S
+            ));
         }
         if self.kn <= 0.0 {
             return Err(format!("{field}.kn: must be positive, got {}", self.kn));
@@ -156,15 +167,25 @@ impl MimoPiGains {
     /// Checks the gains; `field` names the loop in the message.
     pub fn validate(&self, field: &str) -> Result<(), String> {
         let all = self.p.iter().flatten().chain(self.i.iter().flatten());
-        if let Some(v) = all.copied().find(|v| !v.is_finite()) {
-            return Err(format!("{field}: gains must be finite, got {v}"));
+        if let Some(v) = all
+            .copied()
+            .find(|v| !(v.is_finite() && v.abs() <= crate::MAX_GAIN))
+        {
+            return Err(format!(
+                "{field}: gains must be finite and within {} in magnitude, got {}",
+                crate::MAX_GAIN,
+                crate::show(v)
+            ));
         }
         for (k, l) in self.limit.iter().enumerate() {
-            if !(l.is_finite() && *l > 0.0) {
+            if !(l.is_finite() && *l > 0.0 && *l <= crate::MAX_GAIN) {
                 return Err(format!("{field}.limit[{k}]: must be positive, got {l}"));
             }
         }
-        if !(self.tracking_time_s.is_finite() && self.tracking_time_s > 0.0) {
+        if !(self.tracking_time_s.is_finite()
+            && self.tracking_time_s > 0.0
+            && self.tracking_time_s <= crate::MAX_TIME_S)
+        {
             return Err(format!(
                 "{field}.tracking_time_s: must be positive, got {}",
                 self.tracking_time_s

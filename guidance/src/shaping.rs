@@ -21,20 +21,27 @@ pub struct ShaperConfig {
 impl ShaperConfig {
     /// Checks the settings; `field` names the reference in the message.
     pub fn validate(&self, field: &str) -> Result<(), String> {
-        if !(self.lag_s.is_finite() && self.lag_s >= 0.0) {
+        if !(self.lag_s.is_finite() && self.lag_s >= 0.0 && self.lag_s <= crate::MAX_TIME_S) {
             return Err(format!(
                 "{field}.lag_s: must be zero or positive, got {}",
                 self.lag_s
             ));
         }
-        if !(self.rate_limit_per_s.is_finite() && self.rate_limit_per_s > 0.0) {
+        if !(self.rate_limit_per_s.is_finite()
+            && self.rate_limit_per_s > 0.0
+            && self.rate_limit_per_s <= crate::MAX_GAIN)
+        {
             return Err(format!(
                 "{field}.rate_limit_per_s: must be positive, got {}",
                 self.rate_limit_per_s
             ));
         }
         let [lo, hi] = self.range;
-        if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        if !(lo.is_finite()
+            && hi.is_finite()
+            && lo < hi
+            && lo.abs().max(hi.abs()) <= crate::MAX_GAIN)
+        {
             return Err(format!(
                 "{field}.range: must be finite with min < max, got [{lo}, {hi}]"
             ));

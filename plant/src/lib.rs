@@ -15,6 +15,7 @@ pub mod linearize;
 pub mod model;
 pub mod modes;
 pub mod oppoint;
+pub mod ranges;
 pub mod sensors;
 pub mod sim;
 pub mod spline;

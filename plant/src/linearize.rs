@@ -76,9 +76,27 @@ pub fn linearize(plant: &Plant, x0: &State, u0: &Input) -> LinearModel {
 }
 
 impl LinearModel {
-    /// Eigenvalues of A as `(re, im)`, sorted by real part then imaginary part.
-    pub fn eigenvalues(&self) -> Vec<(f64, f64)> {
+    /// Eigenvalues of A as `(re, im)`, sorted by real part then imaginary part; an error
+    /// when A has a non-finite entry or the iteration does not converge.
+    pub fn eigenvalues(&self) -> Result<Vec<(f64, f64)>, String> {
         eigenvalues(&DMatrix::from_fn(N_STATES, N_STATES, |i, j| self.a[(i, j)]))
+    }
+
+    /// An error naming the first non-finite entry of A, B or C (an operating point the
+    /// model cannot be evaluated at).
+    pub fn check_finite(&self) -> Result<(), String> {
+        for (name, m) in [
+            ("A", self.a.as_slice()),
+            ("B", self.b.as_slice()),
+            ("C", self.c.as_slice()),
+        ] {
+            if let Some(v) = m.iter().find(|v| !v.is_finite()) {
+                return Err(format!(
+                    "the linear model's {name} matrix has a non-finite entry ({v}): the plant cannot be evaluated at this operating point"
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The square submatrix of A on `idx`.
@@ -87,10 +105,30 @@ impl LinearModel {
     }
 }
 
-/// Eigenvalues of a square matrix as `(re, im)`, sorted by real part then imaginary part.
-pub fn eigenvalues(m: &DMatrix<f64>) -> Vec<(f64, f64)> {
-    let ev = m.complex_eigenvalues();
+/// Complex eigenvalues of a square matrix by nalgebra's real Schur, bounded: an error (never
+/// an endless iteration) when `m` has a non-finite entry or the iteration does not converge
+/// within 1,000 sweeps per row.
+pub fn complex_eigenvalues(m: &DMatrix<f64>) -> Result<Vec<nalgebra::Complex<f64>>, String> {
+    let n = m.nrows();
+    if let Some(v) = m.iter().find(|v| !v.is_finite()) {
+        return Err(format!(
+            "eigenvalues of a {n}x{n} matrix with a non-finite entry ({v})"
+        ));
+    }
+    let schur = nalgebra::Schur::try_new(m.clone(), f64::EPSILON, 1000 * n.max(10))
+        .ok_or_else(|| format!("eigenvalues of a {n}x{n} matrix did not converge"))?;
+    let ev: Vec<nalgebra::Complex<f64>> = schur.complex_eigenvalues().iter().copied().collect();
+    if ev.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
+        return Err(format!("eigenvalues of a {n}x{n} matrix are not finite"));
+    }
+    Ok(ev)
+}
+
+/// Eigenvalues of a square matrix as `(re, im)`, sorted by real part then imaginary part;
+/// an error when `m` is not finite or the iteration does not converge.
+pub fn eigenvalues(m: &DMatrix<f64>) -> Result<Vec<(f64, f64)>, String> {
+    let ev = complex_eigenvalues(m)?;
     let mut v: Vec<(f64, f64)> = ev.iter().map(|z| (z.re, z.im)).collect();
     v.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    v
+    Ok(v)
 }

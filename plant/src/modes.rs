@@ -438,7 +438,9 @@ pub fn axis_modes(lm: &LinearModel, axis: Axis, u0: f64) -> Vec<Mode> {
     let n = idx.len();
     // S A S^-1 has the eigenvalues of A and eigenvectors S x.
     let a = DMatrix::from_fn(n, n, |i, j| lm.a[(idx[i], idx[j])] * s[i] / s[j]);
-    let mut eig: Vec<Complex<f64>> = a.complex_eigenvalues().iter().copied().collect();
+    // A non-finite or non-converging block gives NaN modes rather than an endless loop.
+    let mut eig: Vec<Complex<f64>> = crate::linearize::complex_eigenvalues(&a)
+        .unwrap_or_else(|_| vec![Complex::new(f64::NAN, f64::NAN); n]);
     eig.sort_by(|p, q| p.re.total_cmp(&q.re).then(p.im.total_cmp(&q.im)));
     let mut modes: Vec<Mode> = eig
         .iter()

@@ -35,6 +35,47 @@ pub struct NamedInput {
     pub equivalence_ratio: f64,
 }
 
+/// Ranges of the 13 states `(min, max, min excluded, unit)`: position within 1e8 ft,
+/// altitude 0 to 200,000 ft, body velocities within 30,000 ft/s, roll and heading within
+/// 2 pi, pitch within pi/2, body rates within 10 rad/s, weight above 0 and up to 1e6 lb.
+pub const STATE_RANGES: [(f64, f64, bool, &str); 13] = {
+    use std::f64::consts::{FRAC_PI_2, TAU};
+    [
+        (-1e8, 1e8, false, "ft"),
+        (-1e8, 1e8, false, "ft"),
+        (
+            crate::ranges::ALT_FT.0,
+            crate::ranges::ALT_FT.1,
+            false,
+            "ft",
+        ),
+        (-30_000.0, 30_000.0, false, "ft/s"),
+        (-30_000.0, 30_000.0, false, "ft/s"),
+        (-30_000.0, 30_000.0, false, "ft/s"),
+        (-TAU, TAU, false, "rad"),
+        (-FRAC_PI_2, FRAC_PI_2, false, "rad"),
+        (-TAU, TAU, false, "rad"),
+        (-10.0, 10.0, false, "rad/s"),
+        (-10.0, 10.0, false, "rad/s"),
+        (-10.0, 10.0, false, "rad/s"),
+        (
+            crate::ranges::WEIGHT_LB.0,
+            crate::ranges::WEIGHT_LB.1,
+            true,
+            "lb",
+        ),
+    ]
+};
+
+/// Ranges of the 4 inputs `(min, max, unit)`: surfaces within 90 deg, equivalence ratio 0
+/// to 10 (the vehicle's limits, narrower, are applied by the plant).
+pub const INPUT_RANGES: [(f64, f64, &str); 4] = [
+    (-90.0, 90.0, "deg"),
+    (-90.0, 90.0, "deg"),
+    (-90.0, 90.0, "deg"),
+    (0.0, 10.0, ""),
+];
+
 /// An operating point as stored in a file. The trim figures `ghv trim --json` adds are
 /// accepted (so its output is an operating-point file); any other key is an error.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -132,31 +173,32 @@ impl OperatingPoint {
     /// Parses and validates JSON text; `file` names it in errors.
     pub fn from_json(text: &str, file: &str) -> Result<Self, String> {
         let op: Self = serde_json::from_str(text).map_err(|e| format!("{file}: {e}"))?;
-        let x: State = (&op.state).into();
-        let u: Input = (&op.input).into();
+        op.validate().map_err(|e| format!("{file}: {e}"))?;
+        Ok(op)
+    }
+
+    /// Checks every field against its range ([`STATE_RANGES`], [`INPUT_RANGES`]); the
+    /// error names the field.
+    pub fn validate(&self) -> Result<(), String> {
+        let x: State = (&self.state).into();
+        let u: Input = (&self.input).into();
         for (i, v) in x.iter().enumerate() {
-            if !v.is_finite() {
-                return Err(format!(
-                    "{file}: state.{}: not a finite number",
-                    crate::eom::STATE_NAMES[i]
-                ));
-            }
+            let (lo, hi, open, unit) = STATE_RANGES[i];
+            let f = format!("state.{}", crate::eom::STATE_NAMES[i]);
+            crate::ranges::check(&f, *v, lo, hi, open, unit)?;
         }
         for (i, v) in u.iter().enumerate() {
-            if !v.is_finite() {
-                return Err(format!(
-                    "{file}: input.{}: not a finite number",
-                    crate::eom::INPUT_NAMES[i]
-                ));
-            }
+            let (lo, hi, unit) = INPUT_RANGES[i];
+            let f = format!("input.{}", crate::eom::INPUT_NAMES[i]);
+            crate::ranges::check(&f, *v, lo, hi, false, unit)?;
         }
-        if x[12] <= 0.0 {
-            return Err(format!(
-                "{file}: state.weight_lb: must be positive, got {}",
-                x[12]
-            ));
+        if let Some(a) = self.alpha_deg {
+            crate::ranges::check("alpha_deg", a, -90.0, 90.0, false, "deg")?;
         }
-        Ok(op)
+        if let Some(r) = self.residual_norm {
+            crate::ranges::check("residual_norm", r, 0.0, f64::MAX, false, "")?;
+        }
+        Ok(())
     }
 
     /// The state and input arrays.

@@ -26,6 +26,29 @@ pub const CHANNELS: [&str; 11] = [
     "r_dps",
 ];
 
+/// Largest noise, disturbance or |bias| of a channel, in its unit: 90 deg for angles, 360
+/// deg/s for body rates, 5 for Mach, 10,000 ft for altitude, 5,000 ft/s for airspeed.
+pub fn channel_max(name: &str) -> f64 {
+    match name {
+        "mach" => 5.0,
+        "alt_ft" => 10_000.0,
+        "vt_fps" => 5_000.0,
+        "p_dps" | "q_dps" | "r_dps" => 360.0,
+        _ => 90.0,
+    }
+}
+
+/// The unit of a channel's settings (its name's suffix).
+pub fn channel_unit(name: &str) -> &'static str {
+    match name.rsplit('_').next() {
+        Some("deg") => "deg",
+        Some("dps") => "deg/s",
+        Some("ft") => "ft",
+        Some("fps") => "ft/s",
+        _ => "",
+    }
+}
+
 /// Settings of one channel, in the channel's unit.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -71,20 +94,20 @@ impl SensorConfig {
                     CHANNELS.join(", ")
                 ));
             }
+            let max = channel_max(name);
+            let unit = channel_unit(name);
             for (n, v) in [("noise", c.noise), ("disturbance", c.disturbance)] {
-                if !(v.is_finite() && v >= 0.0) {
-                    return Err(format!("{f}.{n}: must be zero or positive, got {v}"));
-                }
+                crate::ranges::check(&format!("{f}.{n}"), v, 0.0, max, false, unit)?;
             }
-            if !c.bias.is_finite() {
-                return Err(format!("{f}.bias: must be a finite number, got {}", c.bias));
-            }
-            if !(c.corner_hz.is_finite() && c.corner_hz > 0.0) {
-                return Err(format!(
-                    "{f}.corner_hz: must be positive, got {}",
-                    c.corner_hz
-                ));
-            }
+            crate::ranges::check(&format!("{f}.bias"), c.bias, -max, max, false, unit)?;
+            crate::ranges::check(
+                &format!("{f}.corner_hz"),
+                c.corner_hz,
+                0.0,
+                1000.0,
+                true,
+                "Hz",
+            )?;
         }
         Ok(())
     }

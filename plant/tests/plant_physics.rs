@@ -327,7 +327,7 @@ fn stengel_validation_reproduces_table_3() {
     x[ix::WEIGHT] = 9375.0 * G0_FTPS2;
     let u = [0.0, (-0.0066f64).to_degrees(), 0.0, 0.183];
     let lin = linearize(&p, &x, &u);
-    let ev = eigenvalues(&lin.a_sub(&[ix::ALT, ix::U, ix::W, ix::THETA, ix::Q]));
+    let ev = eigenvalues(&lin.a_sub(&[ix::ALT, ix::U, ix::W, ix::THETA, ix::Q])).unwrap();
     let reals: Vec<f64> = ev.iter().filter(|e| e.1 == 0.0).map(|e| e.0).collect();
     let sp_stable = reals.iter().cloned().fold(f64::INFINITY, f64::min);
     let sp_unstable = reals.iter().cloned().fold(f64::NEG_INFINITY, f64::max);

@@ -16,6 +16,17 @@ pub const HOLD_SCENARIO: &str = include_str!("../../configs/scenarios/hold_m6.to
 /// How errors name the embedded default scenario.
 pub const DEFAULT_SCENARIO_NAME: &str = "<embedded climb_m5_m7.toml>";
 
+/// Longest flight, simulated s.
+pub const MAX_DURATION_S: f64 = 100_000.0;
+/// Highest bus rate, Hz.
+pub const MAX_BUS_HZ: u32 = 1000;
+/// Highest plant integration rate, Hz.
+pub const MAX_PLANT_HZ: u32 = 100_000;
+/// Most bus ticks of one flight (`duration_s` x `bus_hz`): what the histories are sized for.
+pub const MAX_TICKS: u64 = 10_000_000;
+/// Longest lockstep wait for one tick's command, ms (10 minutes).
+pub const MAX_LOCKSTEP_TIMEOUT_MS: u64 = 600_000;
+
 /// Run mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -500,7 +511,7 @@ impl Scenario {
     /// Reads a scenario file.
     pub fn load(path: &Path) -> Result<Self, String> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: {e}"))?;
+        let text = plant::ranges::read_text(path)?;
         Self::from_toml_in(&text, &file, path.parent())
     }
 
@@ -524,7 +535,7 @@ impl Scenario {
     fn validate_switching(&self, file: &str) -> Result<(), String> {
         let bad = |field: &str, msg: String| Err(format!("{file}: {field}: {msg}"));
         let sw = &self.switching;
-        if !(sw.saturation_s.is_finite() && sw.saturation_s >= 0.0) {
+        if !(sw.saturation_s.is_finite() && (0.0..=MAX_DURATION_S).contains(&sw.saturation_s)) {
             return bad(
                 "switching.saturation_s",
                 format!(
@@ -653,48 +664,98 @@ impl Scenario {
     }
 
     fn validate(&self, file: &str) -> Result<(), String> {
+        use plant::ranges::{check, check_condition};
+        let at = |e: String| format!("{file}: {e}");
         let bad = |field: &str, msg: String| Err(format!("{file}: {field}: {msg}"));
-        if !(self.duration_s.is_finite() && self.duration_s > 0.0) {
-            return bad(
-                "duration_s",
-                format!(
-                    "must be a positive number of seconds, got {}",
-                    self.duration_s
-                ),
-            );
+        if self.name.trim().is_empty()
+            || self.name.len() > 200
+            || self.name.chars().any(char::is_control)
+        {
+            return bad("name", "must be 1 to 200 printable characters".into());
         }
+        check(
+            "duration_s",
+            self.duration_s,
+            0.0,
+            MAX_DURATION_S,
+            true,
+            "s",
+        )
+        .map_err(at)?;
         let i = &self.initial;
-        for (f, v) in [
-            ("initial.mach", i.mach),
-            ("initial.alt_ft", i.alt_ft),
-            ("initial.weight_lb", i.weight_lb),
-            ("initial.heading_deg", i.heading_deg),
-        ] {
-            if !v.is_finite() {
-                return bad(f, format!("must be a finite number, got {v}"));
-            }
-        }
-        if i.weight_lb <= 0.0 {
+        check_condition(
+            ["initial.mach", "initial.alt_ft", "initial.weight_lb"],
+            i.mach,
+            i.alt_ft,
+            i.weight_lb,
+        )
+        .map_err(at)?;
+        check(
+            "initial.heading_deg",
+            i.heading_deg,
+            -360.0,
+            360.0,
+            false,
+            "deg",
+        )
+        .map_err(at)?;
+        let r = &self.rates;
+        if !(1..=MAX_BUS_HZ).contains(&r.bus_hz) {
             return bad(
-                "initial.weight_lb",
-                format!("must be positive, got {}", i.weight_lb),
+                "rates.bus_hz",
+                format!("= {}: must be in [1, {MAX_BUS_HZ}] Hz", r.bus_hz),
             );
         }
-        let r = &self.rates;
-        if r.bus_hz == 0
-            || r.plant_integration_hz == 0
+        if !(1..=MAX_PLANT_HZ).contains(&r.plant_integration_hz)
             || !r.plant_integration_hz.is_multiple_of(r.bus_hz)
         {
             return bad(
                 "rates",
                 format!(
-                    "plant_integration_hz ({}) must be a positive whole multiple of bus_hz ({})",
+                    "plant_integration_hz ({}) must be a whole multiple of bus_hz ({}) in [1, {MAX_PLANT_HZ}] Hz",
                     r.plant_integration_hz, r.bus_hz
                 ),
             );
         }
-        if self.failsafe.deadline_periods == 0 {
-            return bad("failsafe.deadline_periods", "must be at least 1".into());
+        let ticks = self.duration_s * r.bus_hz as f64;
+        if ticks > MAX_TICKS as f64 {
+            return bad(
+                "duration_s",
+                format!(
+                    "{} s at {} Hz is {} bus ticks, more than the {MAX_TICKS} a flight may have",
+                    plant::ranges::show(self.duration_s),
+                    r.bus_hz,
+                    plant::ranges::show(ticks.round())
+                ),
+            );
+        }
+        let f = &self.failsafe;
+        if !(1..=10_000).contains(&f.deadline_periods) {
+            return bad(
+                "failsafe.deadline_periods",
+                format!(
+                    "= {}: must be in [1, 10000] bus periods",
+                    f.deadline_periods
+                ),
+            );
+        }
+        if !(1..=MAX_LOCKSTEP_TIMEOUT_MS).contains(&f.lockstep_timeout_ms) {
+            return bad(
+                "failsafe.lockstep_timeout_ms",
+                format!(
+                    "= {}: must be in [1, {MAX_LOCKSTEP_TIMEOUT_MS}] ms",
+                    f.lockstep_timeout_ms
+                ),
+            );
+        }
+        if f.recover_periods > 1_000_000 {
+            return bad(
+                "failsafe.recover_periods",
+                format!(
+                    "= {}: must be in [0, 1000000] bus periods (0: latch)",
+                    f.recover_periods
+                ),
+            );
         }
         if self.cpu.realtime_priority > 99 {
             return bad(
@@ -704,9 +765,6 @@ impl Scenario {
                     self.cpu.realtime_priority
                 ),
             );
-        }
-        if self.failsafe.lockstep_timeout_ms == 0 {
-            return bad("failsafe.lockstep_timeout_ms", "must be at least 1".into());
         }
         if self.guidance.kind != "process"
             && !guidance::GUIDANCE_LAWS.contains(&self.guidance.kind.as_str())
@@ -721,28 +779,37 @@ impl Scenario {
             );
         }
         if let Some(p) = &self.profile {
-            p.validate("profile").map_err(|e| format!("{file}: {e}"))?;
+            p.validate("profile").map_err(at)?;
         }
-        self.sensors
-            .validate("sensors")
-            .map_err(|e| format!("{file}: {e}"))?;
-        self.dispersion
-            .validate("dispersion")
-            .map_err(|e| format!("{file}: {e}"))?;
+        self.sensors.validate("sensors").map_err(at)?;
+        self.dispersion.validate("dispersion").map_err(at)?;
         let c = &self.criteria;
-        for (f, v) in [
-            ("criteria.alt_overshoot_pct", c.alt_overshoot_pct),
-            ("criteria.mach_overshoot_pct", c.mach_overshoot_pct),
-            ("criteria.settle_s", c.settle_s),
-            ("criteria.mach_error", c.mach_error),
-            ("criteria.alt_error_ft", c.alt_error_ft),
-            ("criteria.beta_deg", c.beta_deg),
-            ("criteria.phi_deg", c.phi_deg),
-            ("criteria.max_failsafe_s", c.max_failsafe_s),
+        for (f, v, hi, unit) in [
+            (
+                "criteria.alt_overshoot_pct",
+                c.alt_overshoot_pct,
+                1000.0,
+                "%",
+            ),
+            (
+                "criteria.mach_overshoot_pct",
+                c.mach_overshoot_pct,
+                1000.0,
+                "%",
+            ),
+            ("criteria.settle_s", c.settle_s, MAX_DURATION_S, "s"),
+            ("criteria.mach_error", c.mach_error, 10.0, ""),
+            ("criteria.alt_error_ft", c.alt_error_ft, 100_000.0, "ft"),
+            ("criteria.beta_deg", c.beta_deg, 90.0, "deg"),
+            ("criteria.phi_deg", c.phi_deg, 180.0, "deg"),
+            (
+                "criteria.max_failsafe_s",
+                c.max_failsafe_s,
+                MAX_DURATION_S,
+                "s",
+            ),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return bad(f, format!("must be zero or positive, got {v}"));
-            }
+            check(f, v, 0.0, hi, false, unit).map_err(at)?;
         }
         Ok(())
     }

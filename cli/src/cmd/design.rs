@@ -62,6 +62,12 @@ pub enum DesignCommand {
         #[arg(long)]
         csv: Option<PathBuf>,
     },
+    /// Load and check a schedule artifact (magic, version, length, checksum, every node's
+    /// shapes and values) without verifying it; prints its summary.
+    Check {
+        /// Artifact (default: the one `ghv run` flies).
+        schedule: Option<PathBuf>,
+    },
     /// Experiment: one node's controller, frozen, on the plant as Mach or altitude moves away.
     Frozen {
         /// Artifact (default: the one `ghv run` flies, see `ghv design schedule --help`).
@@ -250,12 +256,35 @@ pub fn run(c: &DesignCommand) -> anyhow::Result<()> {
             println!("PASS");
             Ok(())
         }
+        DesignCommand::Check { schedule } => {
+            let path = artifact_path(schedule)?;
+            let s = artifact::load(&path, None)?;
+            println!(
+                "{}: ok: {} nodes ({}x{}x{}), weights `{}`, gamma {:.4}, inputs {}{}",
+                path.display(),
+                s.nodes.len(),
+                s.grid.mach.len(),
+                s.grid.weight_lb.len(),
+                s.grid.alt_ft.len(),
+                s.weights.name,
+                s.gamma,
+                &artifact::hex(&s.input_hash)[..16],
+                if artifact::is_current(&s) {
+                    ""
+                } else {
+                    " (stale: built from other vehicle data or code)"
+                }
+            );
+            Ok(())
+        }
         DesignCommand::Frozen {
             schedule,
             mach,
             weight,
             alt,
         } => {
+            plant::ranges::check_condition(["--mach", "--alt", "--weight"], *mach, *alt, *weight)
+                .map_err(anyhow::Error::msg)?;
             let s = artifact::load(&artifact_path(schedule)?, None)?;
             let p = plant()?;
             let node = s.grid.nearest([*mach, *weight, *alt]);
@@ -302,6 +331,8 @@ pub fn run(c: &DesignCommand) -> anyhow::Result<()> {
             alt,
             out,
         } => {
+            plant::ranges::check_condition(["--mach", "--alt", "--weight"], *mach, *alt, *weight)
+                .map_err(anyhow::Error::msg)?;
             let w = load_weights(weights)?;
             let p = plant()?;
             let dm =
@@ -376,6 +407,13 @@ pub fn run(c: &DesignCommand) -> anyhow::Result<()> {
 /// `ghv design lqr`: the LQR point design as JSON on stdout.
 fn lqr_json(mach: f64, alt_ft: f64, weight_lb: f64) -> anyhow::Result<()> {
     use controller::law::{Controller as _, DESIGN_STATES};
+    plant::ranges::check_condition(
+        ["--mach", "--alt-ft", "--weight-lb"],
+        mach,
+        alt_ft,
+        weight_lb,
+    )
+    .map_err(anyhow::Error::msg)?;
     let p = plant()?;
     let c = controller::lqr_point::LqrPoint::design(
         &p,

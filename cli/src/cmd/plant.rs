@@ -113,14 +113,8 @@ fn condition(c: &ConditionArgs) -> Result<(f64, f64, f64)> {
     let m = need(c.mach, "mach")?;
     let h = need(c.alt_ft, "alt-ft")?;
     let w = need(c.weight_lb, "weight-lb")?;
-    for (flag, v) in [("mach", m), ("alt-ft", h), ("weight-lb", w)] {
-        if !v.is_finite() {
-            bail!("--{flag}: not a finite number");
-        }
-    }
-    if w <= 0.0 {
-        bail!("--weight-lb: must be positive, got {w}");
-    }
+    plant::ranges::check_condition(["--mach", "--alt-ft", "--weight-lb"], m, h, w)
+        .map_err(|e| anyhow!(e))?;
     Ok((m, h, w))
 }
 
@@ -160,7 +154,7 @@ pub fn trim(a: &TrimArgs) -> Result<()> {
 }
 
 fn read_op(path: &PathBuf) -> Result<OperatingPoint> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("{}", path.display()))?;
+    let text = plant::ranges::read_text(path).map_err(|e| anyhow!(e))?;
     OperatingPoint::from_json(&text, &path.display().to_string()).map_err(|e| anyhow!(e))
 }
 
@@ -186,7 +180,12 @@ pub fn linearize(a: &LinearizeArgs) -> Result<()> {
         }
     };
     let lin = plant::linearize::linearize(&plant, &x0, &u0);
-    let ev = lin.eigenvalues();
+    let origin = match &a.operating_point {
+        Some(p) => p.display().to_string(),
+        None => "the trim condition".into(),
+    };
+    lin.check_finite().map_err(|e| anyhow!("{origin}: {e}"))?;
+    let ev = lin.eigenvalues().map_err(|e| anyhow!("{origin}: A: {e}"))?;
     if a.json {
         let v = json!({
             "x0": x0, "u0": u0,
@@ -211,6 +210,12 @@ pub fn derivative(a: &DerivativeArgs) -> Result<()> {
     let (x, u) = op.arrays();
     check_envelope(&plant, &x).map_err(|e| anyhow!("{}: {e}", a.operating_point.display()))?;
     let (xdot, derived) = plant.derivative(&x, &u);
+    if let Some(v) = xdot.iter().find(|v| !v.is_finite()) {
+        bail!(
+            "{}: the state derivative has a non-finite entry ({v}): the plant cannot be evaluated at this operating point",
+            a.operating_point.display()
+        );
+    }
     if a.json {
         let v = json!({"state_names": STATE_NAMES, "xdot": xdot, "derived": derived});
         println!("{}", serde_json::to_string_pretty(&v)?);

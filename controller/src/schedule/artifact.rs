@@ -24,6 +24,9 @@ pub const FORMAT_VERSION: u32 = 1;
 /// Version of the design algorithm, part of the input hash (bump when the design changes).
 pub const ALGORITHM_VERSION: &str = "schedule-design-1";
 const HEADER: usize = 8 + 4 + 8 + 32;
+/// Largest artifact read, bytes (Table 6 is about 10 MB; a forged or foreign file is refused
+/// before it is read whole).
+pub const MAX_ARTIFACT_BYTES: u64 = 1 << 30;
 
 /// One node of the schedule: controller matrices (row-major) and trim values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -257,9 +260,8 @@ pub fn save(s: &Schedule, path: &Path) -> Result<(), ScheduleError> {
 /// these inputs (grid + weights + vehicle + code).
 pub fn load(path: &Path, expect: Option<&[u8; 32]>) -> Result<Schedule, ScheduleError> {
     let origin = path.display().to_string();
-    let bytes = std::fs::read(path).map_err(|e| {
-        ScheduleError::Artifact(format!("{origin}: {e}; {}", rebuild_hint(&origin)))
-    })?;
+    let bytes = plant::ranges::read_bounded(path, MAX_ARTIFACT_BYTES)
+        .map_err(|e| ScheduleError::Artifact(format!("{e}; {}", rebuild_hint(&origin))))?;
     let s = decode(&bytes, &origin)?;
     if let Some(h) = expect {
         if &s.input_hash != h {

@@ -97,10 +97,9 @@ pub fn closed_loop(g: &StateSpace, k: &NodeMatrices, gains: &[f64; 4]) -> DMatri
 
 /// `(abscissa excluding the altitude mode, altitude-mode real part)`.
 pub fn abscissa(a: &DMatrix<f64>) -> (f64, f64) {
-    let ev = a.complex_eigenvalues();
-    if ev.iter().any(|z| !z.re.is_finite() || !z.im.is_finite()) {
+    let Ok(ev) = plant::linearize::complex_eigenvalues(a) else {
         return (f64::INFINITY, f64::INFINITY);
-    }
+    };
     let (mut alt_i, mut best) = (usize::MAX, f64::INFINITY);
     for (i, z) in ev.iter().enumerate() {
         if z.norm() < best {

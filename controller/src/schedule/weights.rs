@@ -102,8 +102,7 @@ impl Weights {
 
     /// Reads and validates a weights file.
     pub fn load(path: &Path) -> Result<Self, ScheduleError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScheduleError::Weights(format!("{}: {e}", path.display())))?;
+        let text = plant::ranges::read_text(path).map_err(ScheduleError::Weights)?;
         Self::from_toml(&text, &path.display().to_string())
     }
 

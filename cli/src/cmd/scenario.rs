@@ -1,0 +1,52 @@
+//! `ghv scenario check FILE...`: parse and validate scenario files without flying them
+//! (every field against its documented range, the controller slots configured, the
+//! guidance gains loaded); one line per file, non-zero exit if any is refused.
+
+use anyhow::{bail, Result};
+use ghv_runtime::scenario::Scenario;
+use std::path::PathBuf;
+
+/// `ghv scenario ...` subcommands.
+#[derive(clap::Subcommand)]
+pub enum ScenarioCommand {
+    /// Parse and validate scenario files (nothing is flown, no schedule is built).
+    Check {
+        /// Scenario files.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+}
+
+/// Runs `ghv scenario`.
+pub fn run(c: &ScenarioCommand) -> Result<()> {
+    match c {
+        ScenarioCommand::Check { files } => {
+            let mut refused = 0;
+            for f in files {
+                match Scenario::load(f) {
+                    Ok(s) => println!(
+                        "{}: ok: `{}`, {} s {:?} ({} bus ticks at {} Hz), controller {}{}",
+                        f.display(),
+                        s.name,
+                        s.duration_s,
+                        s.mode,
+                        s.ticks(),
+                        s.rates.bus_hz,
+                        s.controller().describe(),
+                        s.backup()
+                            .map(|b| format!(", standby {}", b.describe()))
+                            .unwrap_or_default()
+                    ),
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        refused += 1;
+                    }
+                }
+            }
+            if refused > 0 {
+                bail!("{refused} of {} scenario files refused", files.len());
+            }
+            Ok(())
+        }
+    }
+}
