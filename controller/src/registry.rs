@@ -70,7 +70,15 @@ impl ParamCtx<'_> {
         t.remove("kind");
         toml::Value::Table(t)
             .try_into()
-            .map_err(|e: toml::de::Error| self.err("", e.message().trim()))
+            .map_err(|e: toml::de::Error| {
+                let msg: Vec<&str> = e
+                    .message()
+                    .lines()
+                    .map(str::trim)
+                    .filter(|l| !l.is_empty())
+                    .collect();
+                self.err("", msg.join("; "))
+            })
     }
 
     /// Checks that `v` is finite and inside `[lo, hi]`.

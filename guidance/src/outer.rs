@@ -20,10 +20,20 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Res
     toml::from_str(text).map_err(|e| {
         let line = e
             .span()
-            .map(|sp| text[..sp.start].lines().count().max(1))
+            .and_then(|sp| text.get(..sp.start))
+            .map(|t| t.lines().count().max(1))
             .unwrap_or(0);
-        format!("{file}: line {line}: {}", e.message().trim())
+        format!("{file}: line {line}: {}", one_line(e.message()))
     })
+}
+
+/// A possibly multi-line message on one line (`; ` between its lines).
+pub fn one_line(msg: &str) -> String {
+    msg.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// What the outer loops add ahead of their PI terms.

@@ -37,6 +37,8 @@ pub fn run(c: &ScenarioCommand) -> Result<()> {
                             .map(|b| format!(", standby {}", b.describe()))
                             .unwrap_or_default()
                     ),
+                    // One file: its error is the command's one line.
+                    Err(e) if files.len() == 1 => bail!(e),
                     Err(e) => {
                         eprintln!("error: {e}");
                         refused += 1;
