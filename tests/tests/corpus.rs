@@ -734,6 +734,20 @@ fn artifact_cases(c: &mut Corpus) {
             Expect::Either,
         );
     }
+    // A forged string length (the code version's, after the format version and the input
+    // hash) in a resealed payload: refused before anything is allocated.
+    for forged in [u64::MAX, 1 << 61, 1 << 40, 1 << 31] {
+        let mut payload = base[52..52 + 33].to_vec();
+        payload.push(0xfd);
+        payload.extend_from_slice(&forged.to_le_bytes());
+        payload.extend_from_slice(&base[52 + 34..]);
+        let f = c.file("bin", &reseal(&payload));
+        c.add(
+            format!("artifact: resealed, code version length forged to {forged}"),
+            check(&f),
+            Expect::Fail,
+        );
+    }
     let good = artifact::decode(&base, "base").expect("the base decodes");
     let forge = |label: &str, edit: &dyn Fn(&mut artifact::Schedule), c: &mut Corpus| {
         let mut s = good.clone();

@@ -24,6 +24,10 @@ pub const FORMAT_VERSION: u32 = 1;
 /// Version of the design algorithm, part of the input hash (bump when the design changes).
 pub const ALGORITHM_VERSION: &str = "schedule-design-1";
 const HEADER: usize = 8 + 4 + 8 + 32;
+/// Most bytes the decoder may claim for the strings and vectors it allocates (Table 6
+/// claims about 17 MB): a forged length inside a payload whose checksum was recomputed is
+/// refused before it is allocated.
+const MAX_DECODED_BYTES: usize = 256 << 20;
 /// Largest artifact read, bytes (Table 6 is about 10 MB; a forged or foreign file is refused
 /// before it is read whole).
 pub const MAX_ARTIFACT_BYTES: u64 = 1 << 30;
@@ -193,9 +197,11 @@ pub fn decode(bytes: &[u8], origin: &str) -> Result<Schedule, ScheduleError> {
     if Sha256::digest(payload).as_slice() != &bytes[20..52] {
         return Err(fail("checksum mismatch (corrupt file)".into()));
     }
-    let (s, used): (Schedule, usize) =
-        bincode::serde::decode_from_slice(payload, bincode::config::standard())
-            .map_err(|e| fail(format!("undecodable payload: {e}")))?;
+    let (s, used): (Schedule, usize) = bincode::serde::decode_from_slice(
+        payload,
+        bincode::config::standard().with_limit::<MAX_DECODED_BYTES>(),
+    )
+    .map_err(|e| fail(format!("undecodable payload: {e}")))?;
     if used != payload.len() {
         return Err(fail("payload longer than the schedule it encodes".into()));
     }
