@@ -20,10 +20,20 @@ pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Res
     toml::from_str(text).map_err(|e| {
         let line = e
             .span()
-            .map(|sp| text[..sp.start].lines().count().max(1))
+            .and_then(|sp| text.get(..sp.start))
+            .map(|t| t.lines().count().max(1))
             .unwrap_or(0);
-        format!("{file}: line {line}: {}", e.message().trim())
+        format!("{file}: line {line}: {}", one_line(e.message()))
     })
+}
+
+/// A possibly multi-line message on one line (`; ` between its lines).
+pub fn one_line(msg: &str) -> String {
+    msg.lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// What the outer loops add ahead of their PI terms.
@@ -77,7 +87,20 @@ impl OuterLoopConfig {
     /// Reads a gains file.
     pub fn load(path: &Path) -> Result<Self, String> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: {e}"))?;
+        // Bounded: a gains file is never more than a few kilobytes (not `/dev/zero`).
+        const LIMIT: u64 = 16 << 20;
+        let f = std::fs::File::open(path).map_err(|e| format!("{file}: {e}"))?;
+        if !f.metadata().map(|m| m.is_file()).unwrap_or(false) {
+            return Err(format!("{file}: not a regular file"));
+        }
+        let mut text = String::new();
+        std::io::Read::read_to_string(&mut std::io::Read::take(f, LIMIT + 1), &mut text)
+            .map_err(|e| format!("{file}: {e}"))?;
+        if text.len() as u64 > LIMIT {
+            return Err(format!(
+                "{file}: larger than the {LIMIT} bytes a gains file may have"
+            ));
+        }
         Self::from_toml(&text, &file)
     }
 
