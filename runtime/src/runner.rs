@@ -65,8 +65,14 @@ pub fn setup_plant_from(scn: &Scenario, nominal: plant::Plant) -> Result<PlantSe
     let plant = nominal.clone().with_dispersion(&scn.dispersion);
     let i = &scn.initial;
     let trim_plant = nominal.clone().with_dispersion(&scn.dispersion.for_trim());
-    let t = plant::trim::trim(&trim_plant, i.mach, i.alt_ft, i.weight_lb, &Default::default())
-        .map_err(|e| format!("scenario `{}`: initial condition: {e}", scn.name))?;
+    let t = plant::trim::trim(
+        &trim_plant,
+        i.mach,
+        i.alt_ft,
+        i.weight_lb,
+        &Default::default(),
+    )
+    .map_err(|e| format!("scenario `{}`: initial condition: {e}", scn.name))?;
     let mut x0 = t.state;
     x0[plant::eom::ix::PSI] = i.heading_deg.to_radians();
     let stepper = PlantStepper::new(

@@ -71,7 +71,10 @@ fn an_identity_dispersion_leaves_a_60s_flight_bit_identical() {
     let nominal = fly(&climb_60s(""));
     assert_eq!(nominal.lines().count(), 6002);
     let identity = fly(&climb_60s(IDENTITY));
-    assert!(nominal == identity, "an identity [dispersion] changed the history");
+    assert!(
+        nominal == identity,
+        "an identity [dispersion] changed the history"
+    );
     assert_eq!(
         fnv1a(&nominal),
         NOMINAL_60S_DIGEST,
@@ -97,7 +100,9 @@ fn each_dispersion_group_changes_the_flight() {
         assert!(h != nominal, "{extra} left the flight unchanged");
         let last = h.lines().last().unwrap();
         assert!(
-            last.split(',').skip(2).all(|v| v.parse::<f64>().unwrap().is_finite()),
+            last.split(',')
+                .skip(2)
+                .all(|v| v.parse::<f64>().unwrap().is_finite()),
             "{extra}: {last}"
         );
     }
