@@ -67,7 +67,7 @@ pub struct Timing {
     pub wall_s: f64,
     /// Threads used.
     pub threads: usize,
-    /// Flights per wall-clock hour.
+    /// Flights per wall-clock hour (for a merge: per hour of summed shard time).
     pub flights_per_hour: f64,
     /// Per shard of a merge: (shard index, wall s, threads).
     pub shards: Vec<(u64, f64, usize)>,
@@ -524,7 +524,18 @@ fn markdown(c: &Campaign, s: &CampaignSummary, dir: &Path) -> String {
         100.0 * hi,
         s.errors
     );
-    if s.timing.wall_s > 0.0 {
+    if !s.timing.shards.is_empty() {
+        let slowest = s.timing.shards.iter().map(|x| x.1).fold(0.0, f64::max);
+        let _ = writeln!(
+            m,
+            "Merged from {} shards: {:.1} s of flight time summed over the shards (slowest shard {:.1} s, up to {} threads each; {:.0} flights per shard-hour). The campaign's wall time also holds queueing and start-up, which the shards do not see.\n",
+            s.timing.shards.len(),
+            s.timing.wall_s,
+            slowest,
+            s.timing.threads,
+            s.timing.flights_per_hour
+        );
+    } else if s.timing.wall_s > 0.0 {
         let _ = writeln!(
             m,
             "Flown in {:.1} s on {} threads ({:.0} flights per hour).\n",

@@ -137,6 +137,23 @@ fn absolutize_all(t: &mut toml::Table, base: &Path) {
     }
 }
 
+/// A TOML syntax error in one line: `line N: message` (the line of the error's span).
+fn toml_error(text: &str, e: &toml::de::Error) -> String {
+    let msg = e.message().trim().lines().next().unwrap_or("invalid TOML");
+    match e.span() {
+        Some(s) => {
+            let at = s.start.min(text.len());
+            let line = text.as_bytes()[..at]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count()
+                + 1;
+            format!("line {line}: {msg}")
+        }
+        None => msg.to_string(),
+    }
+}
+
 fn abs_dir(p: &Path) -> PathBuf {
     let d = p.parent().unwrap_or(Path::new("."));
     let d = if d.as_os_str().is_empty() {
@@ -158,12 +175,9 @@ impl Campaign {
     /// Parses campaign text; `dir` is the folder relative paths are read from.
     pub fn from_toml(text: &str, file: &str, dir: &Path) -> Result<Self, String> {
         let bad = |field: &str, msg: String| format!("{file}: {field}: {msg}");
-        let t: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-            format!(
-                "{file}: {}",
-                e.message().trim().lines().next().unwrap_or("invalid TOML")
-            )
-        })?;
+        let t: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| format!("{file}: {}", toml_error(text, &e)))?;
         if let Some(k) = t.keys().find(|k| !TOP_KEYS.contains(&k.as_str())) {
             return Err(bad(
                 k,
@@ -228,7 +242,7 @@ impl Campaign {
                 let mut bt: toml::Table = st.parse().map_err(|e: toml::de::Error| {
                     bad(
                         "scenario",
-                        format!("{}: {}", p.display(), e.message().trim()),
+                        format!("{}: {}", p.display(), toml_error(&st, &e)),
                     )
                 })?;
                 absolutize_all(&mut bt, &abs_dir(&p));

@@ -200,3 +200,52 @@ impl Drop for Flight {
         let _ = self.child.wait();
     }
 }
+
+/// Builds the gain schedule at `path` with `ghv design schedule` if it is missing, once per
+/// test binary (its tests then share it instead of each building their own).
+pub fn ensure_schedule(path: &Path) {
+    static BUILT: std::sync::Mutex<bool> = std::sync::Mutex::new(false);
+    let mut done = BUILT.lock().unwrap_or_else(|e| e.into_inner());
+    if *done || path.is_file() {
+        *done = true;
+        return;
+    }
+    let o = Command::new(ghv())
+        .args(["design", "schedule", "--out"])
+        .arg(path)
+        .output()
+        .expect("ghv starts");
+    assert!(o.status.success(), "ghv design schedule: {}", text(&o));
+    *done = true;
+}
+
+/// A shipped campaign (`configs/campaigns/NAME`) written to `dir/FILE` with its base
+/// scenario's path made absolute, `runs` runs, the flights cut to `duration_s` and `extra`
+/// top-level lines (e.g. `trace_hz = 10.0`) added.
+pub fn shipped_campaign(
+    dir: &Path,
+    name: &str,
+    file: &str,
+    runs: u64,
+    duration_s: f64,
+    extra: &str,
+) -> PathBuf {
+    let src = workspace().join("configs/campaigns").join(name);
+    let mut t = std::fs::read_to_string(&src).expect("a shipped campaign");
+    let scn = workspace().join("configs/scenarios");
+    let from = "scenario = \"../scenarios/";
+    assert!(t.contains(from), "{}: no `{from}`", src.display());
+    t = t.replace(from, &format!("scenario = \"{}/", scn.display()));
+    let runs_line = t
+        .lines()
+        .find(|l| l.starts_with("runs = "))
+        .expect("a runs line")
+        .to_string();
+    t = t.replace(
+        &runs_line,
+        &format!("runs = {runs}\nduration_s = {duration_s:?}\n{extra}"),
+    );
+    let p = dir.join(file);
+    std::fs::write(&p, t).expect("write the campaign");
+    p
+}

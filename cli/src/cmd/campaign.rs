@@ -209,11 +209,14 @@ fn fly(a: &FlyArgs) -> Result<()> {
 
 fn merge(a: &MergeArgs) -> Result<()> {
     let r = output::merge(&a.dirs, &a.out, a.expect).map_err(|e| anyhow!(e))?;
+    let t = &r.summary.timing;
     println!(
-        "{}: merged {} shards, {} runs",
+        "{}: merged {} shards, {} runs ({:.1} s of flights summed over the shards, slowest {:.1} s)",
         r.campaign.name,
-        r.summary.timing.shards.len(),
-        r.rows.len()
+        t.shards.len(),
+        r.rows.len(),
+        t.wall_s,
+        t.shards.iter().map(|x| x.1).fold(0.0, f64::max)
     );
     print_summary(&r.summary, &a.out);
     Ok(())
