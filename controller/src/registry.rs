@@ -111,6 +111,10 @@ pub trait Spec: std::fmt::Debug + Send + Sync {
     }
 }
 
+/// A kind's configure hook: checks its parameters (the table, `kind` included) and
+/// configures it.
+pub type Configure = fn(&toml::Table, &ParamCtx) -> Result<Arc<dyn Spec>, String>;
+
 /// A controller kind a scenario can name with `[controller] kind = "NAME"`.
 #[derive(Clone, Copy)]
 pub struct Kind {
@@ -119,7 +123,7 @@ pub struct Kind {
     /// One line on what it is.
     pub about: &'static str,
     /// Checks the kind's parameters (the table, `kind` included) and configures it.
-    pub configure: fn(&toml::Table, &ParamCtx) -> Result<Arc<dyn Spec>, String>,
+    pub configure: Configure,
 }
 
 impl std::fmt::Debug for Kind {

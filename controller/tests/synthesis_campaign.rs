@@ -172,7 +172,11 @@ fn verified_synthesis_rebuilds_a_controller_that_misses_its_gamma() {
     let plain = hinfsyn(&gp.p, gp.nmeas, gp.ncon, &HinfOptions::default()).unwrap();
     let chk = check_loop(&gp.p, &plain.k, gp.nmeas, gp.ncon).unwrap();
     assert!(
-        !(chk.achieved_norm.unwrap() <= plain.gamma * (1.0 + 1e-4)),
+        // Above the bound, or NaN (not `<=`).
+        chk.achieved_norm
+            .unwrap()
+            .partial_cmp(&(plain.gamma * (1.0 + 1e-4)))
+            .is_none_or(|o| o.is_gt()),
         "plant 145 no longer exercises the retry"
     );
     let opts = HinfOptions {

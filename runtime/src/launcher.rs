@@ -525,12 +525,12 @@ fn node_command(
         // stops the children in order.
         .process_group(0)
         .kill_on_drop(true);
-    // SAFETY: the closure runs in the child between fork and exec and makes one system
+    // SAFETY: the hook runs in the child between fork and exec and makes one system
     // call (prctl), which is async-signal-safe; it allocates nothing and takes no lock.
     // A child whose launcher dies gets SIGTERM and stops cleanly: nodes and external
     // processes alike (the setting survives the exec).
     unsafe {
-        cmd.pre_exec(|| ghv_sys::terminate_with_parent());
+        cmd.pre_exec(ghv_sys::terminate_with_parent);
     }
     (cmd, what)
 }
