@@ -226,12 +226,12 @@ typedef struct ghv_Heartbeat {
 } ghv_Heartbeat;
 
 /* A fault raised by any process, with a short NUL-padded ASCII description. */
-#define GHV_FAULT_TYPE_NAME "ghv.Fault.v2.2a9da5829baea5b3"
-#define GHV_FAULT_SIZE 104
+#define GHV_FAULT_TYPE_NAME "ghv.Fault.v2.83f9040d64545283"
+#define GHV_FAULT_SIZE 216
 #define GHV_FAULT_TOPIC "fault"
 typedef struct ghv_Fault {
 #ifdef __cplusplus
-    static constexpr const char* IOX2_TYPE_NAME = "ghv.Fault.v2.2a9da5829baea5b3";
+    static constexpr const char* IOX2_TYPE_NAME = "ghv.Fault.v2.83f9040d64545283";
 #endif
     uint64_t seq; /* - @ 0 */
     uint64_t sim_time_ns; /* ns @ 8 */
@@ -240,7 +240,7 @@ typedef struct ghv_Fault {
     uint64_t pid; /* - @ 32 */
     uint64_t code; /* - @ 40 */
     uint64_t severity; /* - @ 48 */
-    uint8_t text[48]; /* - @ 56 */
+    uint8_t text[160]; /* - @ 56 */
 } ghv_Fault;
 
 /* One line of a process's log output (levels as foxglove.Log: 1 debug .. 5 fatal). */
@@ -282,6 +282,8 @@ typedef struct ghv_RecorderProgress {
 #define GHV_FAULT_CODE_CONTROLLER_SWITCHED 6ULL
 #define GHV_FAULT_CODE_SWITCH_REFUSED 7ULL
 #define GHV_FAULT_CODE_CONTROLLER_REJOINED 8ULL
+#define GHV_FAULT_CODE_PLANT_DIED 9ULL
+#define GHV_FAULT_CODE_RECORDER_DIED 10ULL
 #define GHV_ROLE_PLANT 1ULL
 #define GHV_ROLE_CONTROLLER 2ULL
 #define GHV_ROLE_GUIDANCE 3ULL

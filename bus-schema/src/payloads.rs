@@ -982,7 +982,7 @@ mod tests {
         let mut f = Fault::default();
         f.set_text("surface cmd timeout é");
         assert_eq!(f.text(), "surface cmd timeout ?");
-        f.set_text(&"x".repeat(100));
+        f.set_text(&"x".repeat(FAULT_TEXT_LEN + 40));
         assert_eq!(f.text().len(), FAULT_TEXT_LEN);
     }
 

@@ -316,9 +316,9 @@ class Fault(ctypes.Structure):
         ("pid", ctypes.c_uint64),  # -
         ("code", ctypes.c_uint64),  # -
         ("severity", ctypes.c_uint64),  # -
-        ("text", ctypes.c_uint8 * 48),  # -
+        ("text", ctypes.c_uint8 * 160),  # -
     ]
-    SIZE = 104
+    SIZE = 216
     SERVICE = Service(topic="fault", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=32, history_size=0)
     SERVICES = (
         Service(topic="fault", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=32, history_size=0),
@@ -327,7 +327,7 @@ class Fault(ctypes.Structure):
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name (with size and alignment, what peers are matched by)."""
-        return "ghv.Fault.v2.2a9da5829baea5b3"
+        return "ghv.Fault.v2.83f9040d64545283"
 
 
 class LogLine(ctypes.Structure):
@@ -386,6 +386,8 @@ class fault_code:
     CONTROLLER_SWITCHED = 6
     SWITCH_REFUSED = 7
     CONTROLLER_REJOINED = 8
+    PLANT_DIED = 9
+    RECORDER_DIED = 10
 
 class role:
     """Values of `role`."""
