@@ -15,9 +15,12 @@ use bus_schema::{
 use bus_transport::iceoryx2::prelude::*;
 use bus_transport::{cleanup_dead_nodes, BusError};
 
+// The versions below are the current schema (2) and the next one (3).
+const _: () = assert!(bus_schema::SCHEMA_VERSION == 2);
+
 bus_schema::bus_payload! {
-    /// SurfaceCommand as a future v2 peer defines it (one more field).
-    pub struct SurfaceCommandV2 as "SurfaceCommand", version 2, service services::SURFACE_CMD;
+    /// SurfaceCommand as a future v3 peer defines it (one more field).
+    pub struct SurfaceCommandV2 as "SurfaceCommand", version 3, service services::SURFACE_CMD;
     {
         /// Tick answered.
         pub plant_seq: u64 => "-",
@@ -33,14 +36,14 @@ bus_schema::bus_payload! {
         pub left_elevon_deg: f64 => "deg",
         /// Right elevon.
         pub right_elevon_deg: f64 => "deg",
-        /// Speed brake (new in v2).
+        /// Speed brake (new in v3).
         pub speed_brake_deg: f64 => "deg",
     }
 }
 
 bus_schema::bus_payload! {
     /// SurfaceCommand changed (rudder in rad) without bumping the version: same size, new fingerprint.
-    pub struct SurfaceCommandSilentChange as "SurfaceCommand", version 1, service services::SURFACE_CMD;
+    pub struct SurfaceCommandSilentChange as "SurfaceCommand", version 2, service services::SURFACE_CMD;
     {
         /// Tick answered.
         pub plant_seq: u64 => "-",
@@ -192,11 +195,11 @@ fn schema_version_mismatch_is_refused_naming_both_versions() {
         panic!("wrong error: {err:?}");
     };
     let theirs = m.theirs.as_ref().expect("existing type read");
-    assert_eq!(theirs.parsed.as_ref().map(|p| p.version), Some(1));
-    assert_eq!(m.ours.parsed.as_ref().map(|p| p.version), Some(2));
+    assert_eq!(theirs.parsed.as_ref().map(|p| p.version), Some(2));
+    assert_eq!(m.ours.parsed.as_ref().map(|p| p.version), Some(3));
     let expected = format!(
-        "service '{service}' carries ghv.SurfaceCommand v1 (fingerprint {:016x}, {} bytes) \
-         but this peer speaks ghv.SurfaceCommand v2 (fingerprint {:016x}, {} bytes)",
+        "service '{service}' carries ghv.SurfaceCommand v2 (fingerprint {:016x}, {} bytes) \
+         but this peer speaks ghv.SurfaceCommand v3 (fingerprint {:016x}, {} bytes)",
         SurfaceCommand::FINGERPRINT,
         core::mem::size_of::<SurfaceCommand>(),
         SurfaceCommandV2::FINGERPRINT,
@@ -221,9 +224,9 @@ fn older_peer_is_refused_by_newer_service() {
         .subscriber::<SurfaceCommand>()
         .expect_err("v1 refused")
         .to_string();
-    assert!(msg.contains("carries ghv.SurfaceCommand v2"), "{msg}");
+    assert!(msg.contains("carries ghv.SurfaceCommand v3"), "{msg}");
     assert!(
-        msg.contains("this peer speaks ghv.SurfaceCommand v1"),
+        msg.contains("this peer speaks ghv.SurfaceCommand v2"),
         "{msg}"
     );
 }
@@ -268,7 +271,7 @@ fn foreign_type_on_our_service_is_named() {
         msg.contains("foreign type 'u64' (8 bytes, align 8)"),
         "{msg}"
     );
-    assert!(msg.contains("ghv.PlantState v1"), "{msg}");
+    assert!(msg.contains("ghv.PlantState v2"), "{msg}");
 }
 
 #[test]
@@ -346,7 +349,7 @@ fn service_carries_informational_attributes() {
         get("ghv.type_name").as_deref(),
         Some(SurfaceCommand::bus_type_name())
     );
-    assert_eq!(get("ghv.schema_version").as_deref(), Some("1"));
+    assert_eq!(get("ghv.schema_version").as_deref(), Some("2"));
     assert_eq!(
         get("ghv.fingerprint"),
         Some(format!("{:016x}", SurfaceCommand::FINGERPRINT))
@@ -581,12 +584,12 @@ fn schema_mismatch_across_processes_names_both_versions() {
     let msg = res.expect_err("v2 subscriber must be refused").to_string();
     assert!(
         msg.starts_with(&format!(
-            "service '{prefix}/surface_cmd' carries ghv.SurfaceCommand v1"
+            "service '{prefix}/surface_cmd' carries ghv.SurfaceCommand v2"
         )),
         "{msg}"
     );
     assert!(
-        msg.contains("this peer speaks ghv.SurfaceCommand v2"),
+        msg.contains("this peer speaks ghv.SurfaceCommand v3"),
         "{msg}"
     );
     // Leave no dead node behind for the next run.

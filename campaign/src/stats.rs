@@ -15,7 +15,10 @@ pub fn wilson(k: u64, n: u64, z: f64) -> [f64; 2] {
     let d = 1.0 + z2 / n;
     let c = (p + z2 / (2.0 * n)) / d;
     let h = z / d * (p * (1.0 - p) / n + z2 / (4.0 * n * n)).sqrt();
-    [(c - h).max(0.0), (c + h).min(1.0)]
+    // The bounds at 0 of n and n of n are 0 and 1 exactly (rounding would leave 1 - 1e-16).
+    let lo = if k == 0 { 0.0 } else { (c - h).max(0.0) };
+    let hi = if k as f64 == n { 1.0 } else { (c + h).min(1.0) };
+    [lo, hi]
 }
 
 /// The `p`-th percentile (0..=100) of sorted values, linearly interpolated.

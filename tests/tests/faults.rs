@@ -52,17 +52,7 @@ fn kill_at(scn: &Path, pfx: &str, out: &Path, role: &str, t_s: f64) -> (Flight, 
             let t = s.sim_time_ns as f64 * 1e-9;
             if t >= t_s {
                 signal(pid, Sig::Kill);
-                // What the watcher read may lag the plant: the time of the kill is the
-                // newest state published before it.
-                let quiet = Instant::now() + Duration::from_millis(300);
-                let mut newest = t;
-                while Instant::now() < quiet {
-                    if let Some(s) = states.latest().unwrap() {
-                        newest = newest.max(s.sim_time_ns as f64 * 1e-9);
-                    }
-                    std::thread::sleep(Duration::from_micros(200));
-                }
-                return (f, newest);
+                return (f, t);
             }
         }
         std::thread::sleep(Duration::from_micros(200));
