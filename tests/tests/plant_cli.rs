@@ -79,7 +79,7 @@ fn bad_input_gives_one_line_errors_and_nonzero_exit() {
                 "--weight-lb",
                 "2e5",
             ],
-            "outside the aero data",
+            "--mach = 30: must be finite and in (0, 25]",
         ),
         (
             vec![
