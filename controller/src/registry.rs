@@ -127,8 +127,11 @@ pub struct Kind {
     /// One line on what it is.
     pub about: &'static str,
     /// Checks the kind's parameters (the table, `kind` included) and configures it.
-    pub configure: fn(&toml::Table, &ParamCtx) -> Result<Arc<dyn Spec>, String>,
+    pub configure: ConfigureFn,
 }
+
+/// How a kind checks its parameters (the table, `kind` included) and configures itself.
+pub type ConfigureFn = fn(&toml::Table, &ParamCtx) -> Result<Arc<dyn Spec>, String>;
 
 impl std::fmt::Debug for Kind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

@@ -172,7 +172,13 @@ fn verified_synthesis_rebuilds_a_controller_that_misses_its_gamma() {
     let plain = hinfsyn(&gp.p, gp.nmeas, gp.ncon, &HinfOptions::default()).unwrap();
     let chk = check_loop(&gp.p, &plain.k, gp.nmeas, gp.ncon).unwrap();
     assert!(
-        !(chk.achieved_norm.unwrap() <= plain.gamma * (1.0 + 1e-4)),
+        // Above the gamma, or NaN: either way not achieved.
+        !matches!(
+            chk.achieved_norm
+                .unwrap()
+                .partial_cmp(&(plain.gamma * (1.0 + 1e-4))),
+            Some(std::cmp::Ordering::Less | std::cmp::Ordering::Equal)
+        ),
         "plant 145 no longer exercises the retry"
     );
     let opts = HinfOptions {

@@ -68,6 +68,22 @@ impl Guidance for HoldGuidance {
     }
 }
 
+/// A number as errors show it: plain when moderate, scientific otherwise (`1e308`, not
+/// 309 digits).
+pub fn show(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() || (1e-4..1e9).contains(&a) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// Largest |gain| and largest limit a gains file may hold.
+pub const MAX_GAIN: f64 = 1.0e6;
+/// Longest time constant (filter lag, tracking time) a gains file may hold, s.
+pub const MAX_TIME_S: f64 = 1.0e4;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -89,19 +105,3 @@ mod tests {
         );
     }
 }
-
-/// A number as errors show it: plain when moderate, scientific otherwise (`1e308`, not
-/// 309 digits).
-pub fn show(v: f64) -> String {
-    let a = v.abs();
-    if v == 0.0 || !v.is_finite() || (1e-4..1e9).contains(&a) {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
-
-/// Largest |gain| and largest limit a gains file may hold.
-pub const MAX_GAIN: f64 = 1.0e6;
-/// Longest time constant (filter lag, tracking time) a gains file may hold, s.
-pub const MAX_TIME_S: f64 = 1.0e4;

@@ -258,12 +258,24 @@ impl SweepOptions {
                 return bad(format!("{name} is not finite ({v})"));
             }
         }
-        if self.mach_start <= 0.0 {
-            return bad(format!(
-                "mach_start must be positive, got {}",
-                self.mach_start
-            ));
+        for (name, v) in [("mach_start", self.mach_start), ("mach_end", self.mach_end)] {
+            crate::ranges::check(
+                name,
+                v,
+                crate::ranges::MACH.0,
+                crate::ranges::MACH.1,
+                true,
+                "",
+            )
+            .map_err(ModesError::Invalid)?;
         }
+        crate::ranges::check_condition(
+            ["mach_start", "alt_ft", "weight_lb"],
+            self.mach_start,
+            self.alt_ft,
+            self.weight_lb,
+        )
+        .map_err(ModesError::Invalid)?;
         if self.mach_end < self.mach_start {
             return bad(format!(
                 "mach_end {} is below mach_start {}",

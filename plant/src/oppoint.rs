@@ -172,7 +172,8 @@ impl OperatingPoint {
 
     /// Parses and validates JSON text; `file` names it in errors.
     pub fn from_json(text: &str, file: &str) -> Result<Self, String> {
-        let op: Self = serde_json::from_str(text).map_err(|e| format!("{file}: {e}"))?;
+        let op: Self = serde_json::from_str(text)
+            .map_err(|e| format!("{file}: {}", crate::ranges::escape_controls(&e.to_string())))?;
         op.validate().map_err(|e| format!("{file}: {e}"))?;
         Ok(op)
     }
@@ -226,4 +227,46 @@ pub fn check_envelope(plant: &Plant, x: &State) -> Result<(), String> {
         return Err(format!("alt_ft {} is negative", x[2]));
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn op_json(edit: impl Fn(&mut OperatingPoint)) -> String {
+        let mut x = [0.0; 13];
+        x[2] = 80_000.0;
+        x[3] = 5_800.0;
+        x[12] = 200_000.0;
+        let mut op = OperatingPoint::new(&x, &[0.0, -2.0, 0.0, 0.2]);
+        edit(&mut op);
+        serde_json::to_string(&op).unwrap()
+    }
+
+    #[test]
+    fn absurd_operating_points_are_refused_naming_the_field() {
+        assert!(OperatingPoint::from_json(&op_json(|_| ()), "op.json").is_ok());
+        for (edit, needle) in [
+            (
+                Box::new(|o: &mut OperatingPoint| o.state.q_radps = 1e308)
+                    as Box<dyn Fn(&mut OperatingPoint)>,
+                "op.json: state.q_radps = 1e308: must be finite and in [-10, 10] rad/s",
+            ),
+            (
+                Box::new(|o: &mut OperatingPoint| o.input.equivalence_ratio = -0.5),
+                "op.json: input.equivalence_ratio = -0.5",
+            ),
+            (
+                Box::new(|o: &mut OperatingPoint| o.state.alt_ft = -50_000.0),
+                "op.json: state.alt_ft = -50000",
+            ),
+            (
+                Box::new(|o: &mut OperatingPoint| o.state.weight_lb = 0.0),
+                "op.json: state.weight_lb = 0",
+            ),
+        ] {
+            let e = OperatingPoint::from_json(&op_json(edit), "op.json").unwrap_err();
+            assert!(e.starts_with(needle), "{e}");
+        }
+    }
 }

@@ -67,6 +67,20 @@ pub fn check_condition(
     check(names[2], weight_lb, WEIGHT_LB.0, WEIGHT_LB.1, true, "lb")
 }
 
+/// `msg` with its control characters escaped (`\n`, `\u{1b}`, ...), so that an error quoting
+/// a user's key or value stays on one line.
+pub fn escape_controls(msg: &str) -> String {
+    msg.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_default().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 /// Reads a regular file of at most `limit` bytes; errors start with the path.
 pub fn read_bounded(path: &Path, limit: u64) -> Result<Vec<u8>, String> {
     let file = path.display().to_string();

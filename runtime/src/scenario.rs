@@ -477,6 +477,16 @@ impl Scenario {
         base: Option<&Path>,
         reg: &Registry,
     ) -> Result<Self, String> {
+        // One line, whatever an error quotes from the text (a key with a newline).
+        Self::parse_with(text, file, base, reg).map_err(|e| plant::ranges::escape_controls(&e))
+    }
+
+    fn parse_with(
+        text: &str,
+        file: &str,
+        base: Option<&Path>,
+        reg: &Registry,
+    ) -> Result<Self, String> {
         let mut s: Scenario = guidance::outer::parse_toml(text, file)?;
         s.validate(file)?;
         let ctx = ParamCtx {
@@ -882,6 +892,54 @@ mod tests {
             (
                 format!("{HOLD_SCENARIO}\n[dispersion.actuator]\ndelay_s = 2.0\n"),
                 "dispersion.actuator.delay_s: must be within",
+            ),
+            // Issue 16, item 7: absurd values are refused with the field and its range.
+            (
+                HOLD_SCENARIO.replace("duration_s = 60.0", "duration_s = 1e308"),
+                "duration_s = 1e308: must be finite and in (0, 100000] s",
+            ),
+            (
+                HOLD_SCENARIO.replace("duration_s = 60.0", "duration_s = 1e12"),
+                "duration_s = 1e12",
+            ),
+            (
+                HOLD_SCENARIO
+                    .replace("duration_s = 60.0", "duration_s = 100000.0")
+                    .replace("bus_hz = 100", "bus_hz = 1000")
+                    .replace("plant_integration_hz = 1000", "plant_integration_hz = 2000"),
+                "more than the 10000000 a flight may have",
+            ),
+            (
+                HOLD_SCENARIO.replace("alt_ft = 80000.0", "alt_ft = -50000.0"),
+                "initial.alt_ft = -50000: must be finite and in [0, 200000] ft",
+            ),
+            (
+                format!(
+                    "{HOLD_SCENARIO}lockstep_timeout_ms = 9200000000000000000\n"
+                ),
+                "failsafe.lockstep_timeout_ms",
+            ),
+            (
+                format!("{HOLD_SCENARIO}\n[sensors.channels.q_dps]\nnoise = 1e308\n"),
+                "sensors.channels.q_dps.noise = 1e308: must be finite and in [0, 360] deg/s",
+            ),
+            (
+                format!(
+                    "{HOLD_SCENARIO}\n[profile]\nstart_s = 0.0\nmach = 6.0\nmach_duration_s = 1.0\nalt_ft = -50000.0\nalt_duration_s = 1.0\n"
+                ),
+                "profile.alt_ft = -50000",
+            ),
+            (
+                format!("{HOLD_SCENARIO}\n[criteria]\nsettle_s = inf\n"),
+                "criteria.settle_s = inf",
+            ),
+            (
+                HOLD_SCENARIO.replace("bus_hz = 100", "bus_hz = 100000"),
+                "rates.bus_hz",
+            ),
+            (
+                format!("{HOLD_SCENARIO}\n[sensors]\nphi_deg = {{ noise = 0.1 }}\n"),
+                "unknown field `phi_deg`",
             ),
         ];
         for (text, needle) in cases {

@@ -65,40 +65,38 @@ fn switch(target: Slot, prefix: &str, timeout_s: f64) -> Result<()> {
         })
         .map_err(|e| anyhow!("{e}"))?;
     let end = Instant::now() + Duration::from_secs_f64(timeout_s);
-    loop {
-        let left = end.saturating_duration_since(Instant::now());
-        let Some(a) = verdicts
-            .wait_for(left, |a| a.request_id == id)
-            .map_err(|e| anyhow!("{e}"))?
-        else {
-            bail!("no verdict from the plant within {timeout_s} s (is the flight still running?)");
-        };
-        let t = a.sim_time_ns as f64 * 1e-9;
-        return match a.request_result {
-            arbitration::RESULT_DONE => {
-                println!(
-                    "switched to {} at tick {} (t = {t:.2} s)",
-                    target.name(),
-                    a.seq
-                );
-                Ok(())
-            }
-            arbitration::RESULT_ALREADY_ACTIVE => {
-                println!("{} already flies (t = {t:.2} s)", target.name());
-                Ok(())
-            }
-            _ => {
-                let state = match target {
-                    Slot::Primary => a.primary_state,
-                    Slot::Backup => a.backup_state,
-                };
-                let why = match state {
-                    arbitration::STATE_LOST => "it is lost",
-                    arbitration::STATE_ABSENT => "the flight has no such controller",
-                    _ => "it is unhealthy",
-                };
-                bail!("switch to {} refused at t = {t:.2} s: {why}", target.name())
-            }
-        };
+    let left = end.saturating_duration_since(Instant::now());
+    let Some(a) = verdicts
+        .wait_for(left, |a| a.request_id == id)
+        .map_err(|e| anyhow!("{e}"))?
+    else {
+        bail!("no verdict from the plant within {timeout_s} s (is the flight still running?)");
+    };
+    let t = a.sim_time_ns as f64 * 1e-9;
+    match a.request_result {
+        arbitration::RESULT_DONE => {
+            println!(
+                "switched to {} at tick {} (t = {t:.2} s)",
+                target.name(),
+                a.seq
+            );
+            Ok(())
+        }
+        arbitration::RESULT_ALREADY_ACTIVE => {
+            println!("{} already flies (t = {t:.2} s)", target.name());
+            Ok(())
+        }
+        _ => {
+            let state = match target {
+                Slot::Primary => a.primary_state,
+                Slot::Backup => a.backup_state,
+            };
+            let why = match state {
+                arbitration::STATE_LOST => "it is lost",
+                arbitration::STATE_ABSENT => "the flight has no such controller",
+                _ => "it is unhealthy",
+            };
+            bail!("switch to {} refused at t = {t:.2} s: {why}", target.name())
+        }
     }
 }

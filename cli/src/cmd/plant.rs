@@ -153,7 +153,7 @@ pub fn trim(a: &TrimArgs) -> Result<()> {
     Ok(())
 }
 
-fn read_op(path: &PathBuf) -> Result<OperatingPoint> {
+fn read_op(path: &std::path::Path) -> Result<OperatingPoint> {
     let text = plant::ranges::read_text(path).map_err(|e| anyhow!(e))?;
     OperatingPoint::from_json(&text, &path.display().to_string()).map_err(|e| anyhow!(e))
 }

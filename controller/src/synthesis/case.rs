@@ -180,9 +180,10 @@ impl HinfCase {
     /// Reads and validates a case file.
     pub fn from_path(path: &Path) -> Result<Self, CaseError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| CaseError::Io {
+        // Bounded: a regular file of at most 16 MiB (never `/dev/zero`).
+        let text = plant::ranges::read_text(path).map_err(|e| CaseError::Io {
             file: file.clone(),
-            source,
+            source: std::io::Error::other(e),
         })?;
         Self::from_json_str(&text, &file)
     }
