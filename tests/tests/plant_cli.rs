@@ -73,7 +73,7 @@ fn bad_input_gives_one_line_errors_and_nonzero_exit() {
             vec![
                 "trim",
                 "--mach",
-                "30",
+                "1",
                 "--alt-ft",
                 "80000",
                 "--weight-lb",

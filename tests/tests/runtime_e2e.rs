@@ -237,7 +237,7 @@ fn bad_scenario_files_fail_with_one_line_errors() {
         ),
         (
             HOLD_SCENARIO.replace("mach = 6.0", "mach = nan"),
-            "initial.mach: must be a finite number",
+            "initial.mach = NaN: must be finite",
         ),
         (
             HOLD_SCENARIO.replace("\"lqr-point\"", "\"pid-magic\""),
@@ -253,7 +253,7 @@ fn bad_scenario_files_fail_with_one_line_errors() {
         ),
         (
             format!("{HOLD_SCENARIO}\n[profile]\nstart_s = 10.0\nmach = 7.0\nmach_duration_s = -1.0\nalt_ft = 90000.0\nalt_duration_s = 140.0\n"),
-            "profile.mach_duration_s: must be positive",
+            "profile.mach_duration_s = -1: must be finite and in (0, 100000] s",
         ),
         (
             format!("{HOLD_SCENARIO}\n[sensors.channels.gamma_deg]\nnoise = 0.1\n"),
