@@ -79,6 +79,18 @@ fn bad_input_gives_one_line_errors_and_nonzero_exit() {
                 "--weight-lb",
                 "2e5",
             ],
+            "outside the aero data",
+        ),
+        (
+            vec![
+                "trim",
+                "--mach",
+                "30",
+                "--alt-ft",
+                "80000",
+                "--weight-lb",
+                "2e5",
+            ],
             "--mach = 30: must be finite and in (0, 25]",
         ),
         (

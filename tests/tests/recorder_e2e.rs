@@ -341,7 +341,8 @@ fn ghv_run_records_every_sample_of_a_700_s_lockstep_flight() {
         .filter(|l| l.contains(" stopping"))
         .map(|l| l.split(',').next().unwrap().parse().unwrap())
         .collect();
-    assert!(stopping.len() >= 4, "{text}");
+    // The plant, controller and guidance each say so (the recorder stops after them).
+    assert!(stopping.len() >= 3, "{text}");
     for t_ns in stopping {
         assert!(
             t_ns >= 699_000_000_000,

@@ -148,11 +148,11 @@ fn a_second_surface_command_publisher_is_refused() {
 
 bus_schema::bus_payload! {
     /// A future surface command with another layout (what an out-of-date peer would meet).
-    pub struct SurfaceCommandV2 as "SurfaceCommand", version 2, service bus_schema::services::SURFACE_CMD;
+    pub struct SurfaceCommandV2 as "SurfaceCommand", version 3, service bus_schema::services::SURFACE_CMD;
     {
         /// Tick answered.
         pub plant_seq: u64 => "-",
-        /// A field v1 does not have.
+        /// A field v2 does not have.
         pub spoiler_deg: f64 => "deg",
     }
 }
@@ -173,8 +173,8 @@ fn a_schema_version_mismatch_is_refused_with_a_clear_message() {
         .unwrap_or_else(|| panic!("{all}"));
     assert!(
         line.contains(&format!(
-            "service '{pfx}/surface_cmd' carries ghv.SurfaceCommand v2"
-        )) && line.contains("but this peer speaks ghv.SurfaceCommand v1"),
+            "service '{pfx}/surface_cmd' carries ghv.SurfaceCommand v3"
+        )) && line.contains("but this peer speaks ghv.SurfaceCommand v2"),
         "{line}"
     );
 }
