@@ -73,8 +73,9 @@ fn an_intact_log_is_finalized_and_reads_back() {
     let p = small_log("intact.mcap");
     let i = info(&p).unwrap();
     assert!(i.has_summary);
-    // Per tick: plant state, transform, location fix, measurement; the scene once; 3 log lines.
-    assert_eq!(i.messages, 300 * 4 + 1 + 3);
+    // Per tick: plant state, transform, location fix, measurement; the scene once; 3 log
+    // lines; the trail at its points of 0 s and 2 s (a message every second point).
+    assert_eq!(i.messages, 300 * 4 + 1 + 3 + 2);
     assert!(i.metadata.contains_key(tools::FLIGHT_METADATA));
     let ps: Vec<PlantState> = tools::read_payloads(&p).unwrap();
     assert_eq!(ps.len(), 300);
