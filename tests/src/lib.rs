@@ -256,3 +256,25 @@ pub fn shipped_campaign(
     std::fs::write(&p, t).expect("write the campaign");
     p
 }
+
+/// Waits until the flight on bus prefix `prefix` publishes a plant state at simulated time
+/// `t_s` or later (within `within` of wall time), then sends SIGKILL to `pid`; returns the
+/// kill's CLOCK_MONOTONIC stamp and the simulated time it read.
+pub fn kill_at_sim_time(prefix: &str, pid: u32, t_s: f64, within: Duration) -> (u64, f64) {
+    let bus = bus_transport::Bus::new("test-watcher", prefix).expect("watcher on the bus");
+    let states = bus
+        .subscriber::<bus_schema::PlantState>()
+        .expect("plant state subscriber");
+    let end = Instant::now() + within;
+    loop {
+        assert!(Instant::now() < end, "the flight never reached {t_s} s");
+        if let Some(s) = states.latest().expect("plant state") {
+            let t = s.sim_time_ns as f64 * 1e-9;
+            if t >= t_s {
+                signal(pid, Sig::Kill);
+                return (ghv_sys::monotonic_ns(), t);
+            }
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+}

@@ -3,9 +3,9 @@
 //! how fast, which failsafe, the fault in the log, the verdict, the exit status, and that
 //! nothing is left in shared memory.
 
-use bus_schema::{fault_code, Fault, PlantState};
-use bus_transport::{bus_config, services_under, Bus};
-use ghv_e2e::{hold_scenario, prefix, signal, tmp, Flight, Sig};
+use bus_schema::{fault_code, Fault};
+use bus_transport::{bus_config, services_under};
+use ghv_e2e::{hold_scenario, prefix, tmp, Flight};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -43,20 +43,8 @@ fn kill_at(scn: &Path, pfx: &str, out: &Path, role: &str, t_s: f64) -> (Flight, 
     } else {
         f.pid_of(role)
     };
-    let bus = Bus::new("fault-watcher", pfx).unwrap();
-    let states = bus.subscriber::<PlantState>().unwrap();
-    let end = Instant::now() + Duration::from_secs(120);
-    loop {
-        assert!(Instant::now() < end, "the flight never reached {t_s} s");
-        if let Some(s) = states.latest().unwrap() {
-            let t = s.sim_time_ns as f64 * 1e-9;
-            if t >= t_s {
-                signal(pid, Sig::Kill);
-                return (f, t);
-            }
-        }
-        std::thread::sleep(Duration::from_micros(200));
-    }
+    let (_, t) = ghv_e2e::kill_at_sim_time(pfx, pid, t_s, Duration::from_secs(120));
+    (f, t)
 }
 
 fn faults_of(out: &Path) -> Vec<Fault> {

@@ -3,11 +3,10 @@
 //! time), scheduled switches there and back (bit-identical run to run and to the in-process
 //! runner), an operator's switch and its refusal, and a restarted primary switched back to.
 
-use bus_schema::{Arbitration, PlantState};
-use bus_transport::Bus;
+use bus_schema::Arbitration;
 use ghv_e2e::{ghv_cmd, prefix, run_ghv, shipped_scenario, signal, text, tmp, Flight, Sig};
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// The gain schedule is built once into the target folder (as the climb test does).
 fn schedule() -> PathBuf {
@@ -71,20 +70,7 @@ fn nominal(dir: &Path) -> Vec<Vec<f64>> {
 fn kill_primary_at(f: &mut Flight, pfx: &str, t_s: f64) -> (u64, f64) {
     f.wait_line("clock started", Duration::from_secs(120));
     let pid = f.pid_of("controller");
-    let bus = Bus::new("test-watcher", pfx).unwrap();
-    let states = bus.subscriber::<PlantState>().unwrap();
-    let end = Instant::now() + Duration::from_secs(900);
-    loop {
-        assert!(Instant::now() < end, "the flight never reached {t_s} s");
-        if let Some(s) = states.latest().unwrap() {
-            let t = s.sim_time_ns as f64 * 1e-9;
-            if t >= t_s {
-                signal(pid, Sig::Kill);
-                return (ghv_sys::monotonic_ns(), t);
-            }
-        }
-        std::thread::sleep(Duration::from_micros(200));
-    }
+    ghv_e2e::kill_at_sim_time(pfx, pid, t_s, Duration::from_secs(900))
 }
 
 /// Checks a kill of the primary: one switch to the backup, its jump, the altitude against
