@@ -20,7 +20,8 @@ pub fn workspace() -> PathBuf {
 
 /// A binary of this workspace, from the target folder the test itself runs from
 /// (`target/<profile>/deps/<test>` -> `target/<profile>/<name>`). `cargo test --workspace`
-/// builds every binary before any test runs.
+/// builds them before any test runs because the `ghv` package has integration tests of its
+/// own (`cli/tests/binaries.rs`); cargo builds a package's binaries only for those.
 pub fn bin(name: &str) -> PathBuf {
     let me = std::env::current_exe().expect("own path");
     let dir = me
