@@ -3,6 +3,7 @@
 //! (the verifying reader of [`crate::scan`]), never a panic, a hang or an unbounded
 //! allocation; `recover` keeps only what verifies and says what it dropped.
 
+use crate::mcap_out::McapOut;
 use crate::proto::{self, Value};
 use crate::scan::{self, Event, Mode, Problem};
 use bus_schema::layout::FieldDesc;
@@ -295,6 +296,9 @@ pub struct Recovered {
     pub dropped_messages: u64,
 }
 
+/// Uncompressed size at which `recover` closes a chunk (the `mcap` crate's default).
+const RECOVER_CHUNK_BYTES: u64 = 768 * 1024;
+
 /// Largest jump of log time, past the newest message kept, that a message no CRC covers may
 /// make before `recover` drops it as corrupt: 600 s (the recorder flushes every simulated
 /// second).
@@ -312,18 +316,12 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
     let mut tmp_name = output.as_os_str().to_owned();
     tmp_name.push(".partial");
     let tmp = PathBuf::from(tmp_name);
-    let file = std::fs::File::create(&tmp).map_err(|e| err(&tmp, e.to_string()))?;
     let cleanup = |e: LogError| {
         let _ = std::fs::remove_file(&tmp);
         e
     };
-    let mut w = mcap::WriteOptions::new()
-        .compression(Some(mcap::Compression::Zstd))
-        .compression_threads(0)
-        .profile("")
-        .library("ghv-log-recover")
-        .create(std::io::BufWriter::new(file))
-        .map_err(|e| cleanup(err(output, e.to_string())))?;
+    let mut w = McapOut::create(&tmp, "ghv-log-recover", RECOVER_CHUNK_BYTES)
+        .map_err(|e| cleanup(err(&tmp, e.to_string())))?;
     let mut ids: BTreeMap<u16, u16> = BTreeMap::new();
     let mut failure: Option<String> = None;
     let (mut first_ns, mut last_ns) = (u64::MAX, 0u64);
@@ -334,11 +332,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
         }
         match ev {
             Event::Metadata { name, entries, .. } => {
-                let m = mcap::records::Metadata {
-                    name: name.to_string(),
-                    metadata: entries.clone(),
-                };
-                if let Err(e) = w.write_metadata(&m) {
+                if let Err(e) = w.write_metadata(name, entries) {
                     failure = Some(e.to_string());
                 }
                 Ok(())
@@ -382,13 +376,7 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
                         }
                     }
                 };
-                let h = mcap::records::MessageHeader {
-                    channel_id: cid,
-                    sequence: m.sequence,
-                    log_time: m.log_time,
-                    publish_time: m.publish_time,
-                };
-                if let Err(e) = w.write_to_known_channel(&h, m.data) {
+                if let Err(e) = w.write(cid, m.sequence, m.log_time, m.publish_time, m.data) {
                     failure = Some(e.to_string());
                 }
                 first_ns = first_ns.min(m.log_time);
@@ -429,7 +417,6 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
     }
     w.finish()
         .map_err(|e| cleanup(err(output, e.to_string())))?;
-    drop(w);
     std::fs::rename(&tmp, output).map_err(|e| cleanup(err(output, e.to_string())))?;
     Ok(Recovered {
         messages: sc.messages,

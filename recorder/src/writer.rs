@@ -4,12 +4,10 @@
 //! simulated second, so a killed recorder loses at most the last second.
 
 use crate::foxglove::{self, Level};
+use crate::mcap_out::McapOut;
 use crate::proto;
 use bus_schema::{BusPayload, PlantState};
-use mcap::records::MessageHeader;
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::Path;
 
 /// Topic of the world -> vehicle transforms.
@@ -41,14 +39,6 @@ pub enum RecordError {
         /// Cause.
         source: std::io::Error,
     },
-    /// The MCAP library refused a record.
-    #[error("{path}: {source}")]
-    Mcap {
-        /// File.
-        path: String,
-        /// Cause.
-        source: mcap::McapError,
-    },
 }
 
 /// Recorder settings.
@@ -75,7 +65,7 @@ impl Default for RecorderConfig {
 
 /// An open MCAP log.
 pub struct McapRecorder {
-    w: mcap::Writer<BufWriter<File>>,
+    w: McapOut,
     path: String,
     cfg: RecorderConfig,
     /// Per channel key (service topic or well-known topic): channel id and MCAP topic.
@@ -102,24 +92,14 @@ impl McapRecorder {
     /// Creates `path` and writes the header.
     pub fn create(path: &Path, cfg: RecorderConfig) -> Result<Self, RecordError> {
         let p = path.display().to_string();
-        let file = File::create(path).map_err(|source| RecordError::Io {
-            path: p.clone(),
-            source,
-        })?;
-        let opts = mcap::WriteOptions::new()
-            .compression(Some(mcap::Compression::Zstd))
-            // In the recorder's own thread: the crate's default spawns a zstd worker per
-            // physical core, which on two cores takes time from the lockstep chain.
-            .compression_threads(0)
-            .chunk_size(Some(cfg.chunk_size))
-            .profile("")
-            .library("ghv-recorder");
-        let w = opts
-            .create(BufWriter::new(file))
-            .map_err(|source| RecordError::Mcap {
+        // Compression runs in the recorder's own thread: a zstd worker per core would take
+        // time from the lockstep chain on two cores.
+        let w = McapOut::create(path, "ghv-recorder", cfg.chunk_size).map_err(|source| {
+            RecordError::Io {
                 path: p.clone(),
                 source,
-            })?;
+            }
+        })?;
         Ok(Self {
             w,
             path: p,
@@ -145,15 +125,13 @@ impl McapRecorder {
         name: &str,
         entries: &BTreeMap<String, String>,
     ) -> Result<(), RecordError> {
-        let m = mcap::records::Metadata {
-            name: name.to_string(),
-            metadata: entries.clone(),
-        };
-        self.w.write_metadata(&m).map_err(|e| self.err(e))
+        self.w
+            .write_metadata(name, entries)
+            .map_err(|e| self.err(e))
     }
 
-    fn err(&self, source: mcap::McapError) -> RecordError {
-        RecordError::Mcap {
+    fn err(&self, source: std::io::Error) -> RecordError {
+        RecordError::Io {
             path: self.path.clone(),
             source,
         }
@@ -190,14 +168,9 @@ impl McapRecorder {
     ) -> Result<(), RecordError> {
         let seq = self.seqs.entry(cid).or_insert(0);
         *seq = seq.wrapping_add(1);
-        let header = MessageHeader {
-            channel_id: cid,
-            sequence: *seq,
-            log_time: time_ns,
-            publish_time: time_ns,
-        };
+        let seq = *seq;
         self.w
-            .write_to_known_channel(&header, data)
+            .write(cid, seq, time_ns, time_ns, data)
             .map_err(|e| self.err(e))?;
         if let Some((_, topic)) = self.channels.get(key) {
             if let Some(c) = self.counts.get_mut(topic) {
@@ -374,8 +347,8 @@ impl McapRecorder {
     }
 
     /// Writes the summary and indexes and closes the file; returns per-topic counts.
-    pub fn finish(mut self) -> Result<BTreeMap<String, u64>, RecordError> {
-        self.w.finish().map_err(|e| RecordError::Mcap {
+    pub fn finish(self) -> Result<BTreeMap<String, u64>, RecordError> {
+        self.w.finish().map_err(|e| RecordError::Io {
             path: self.path.clone(),
             source: e,
         })?;
