@@ -228,29 +228,15 @@ fn run_list(runs: &[u64]) -> String {
 
 /// Merges shard folders into `out`: exactly the rows of the unsharded campaign, or an
 /// error naming every missing or incomplete shard (nothing is written then).
-pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<Output, String> {
-    let mut problems: Vec<String> = Vec::new();
-    let mut loaded: Vec<Loaded> = Vec::new();
-    for dir in inputs {
-        match load(dir) {
-            Ok(l) => loaded.push(l),
-            Err(e) => problems.push(e),
-        }
-    }
-    let Some(first) = loaded.first() else {
-        return Err(format!(
-            "merge: no readable shard among {} folder(s): {}",
-            inputs.len(),
-            problems.join("; ")
-        ));
-    };
-    let count = expect.unwrap_or(first.shard.count);
-    let c0 = first.campaign.clone();
-    let text0 = first.text.clone();
+/// The shards by index, refusing one of another campaign, of another shard count, or
+/// twice.
+fn index_shards<'a>(loaded: &'a [Loaded], count: u64) -> Result<BTreeMap<u64, &'a Loaded>, String> {
+    let first = &loaded[0];
+    let text0 = &first.text;
     let mut by_index: BTreeMap<u64, &Loaded> = BTreeMap::new();
-    for l in &loaded {
+    for l in loaded {
         let d = l.dir.display();
-        if l.text != text0 {
+        if l.text != *text0 {
             return Err(format!(
                 "merge: {d} belongs to another campaign (its campaign.toml or base_scenario.toml differs from {}'s)",
                 first.dir.display()
@@ -270,6 +256,16 @@ pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<Outp
             ));
         }
     }
+    Ok(by_index)
+}
+
+/// Every shard's rows in shard order, and a line for each shard that is missing or does
+/// not hold exactly its runs.
+fn collect_rows(
+    c0: &Campaign,
+    by_index: &BTreeMap<u64, &Loaded>,
+    count: u64,
+) -> (Vec<Row>, Vec<String>) {
     let mut all: Vec<Row> = Vec::new();
     let mut missing: Vec<String> = Vec::new();
     for i in 0..count {
@@ -302,6 +298,30 @@ pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<Outp
             },
         }
     }
+    (all, missing)
+}
+
+pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<Output, String> {
+    let mut problems: Vec<String> = Vec::new();
+    let mut loaded: Vec<Loaded> = Vec::new();
+    for dir in inputs {
+        match load(dir) {
+            Ok(l) => loaded.push(l),
+            Err(e) => problems.push(e),
+        }
+    }
+    let Some(first) = loaded.first() else {
+        return Err(format!(
+            "merge: no readable shard among {} folder(s): {}",
+            inputs.len(),
+            problems.join("; ")
+        ));
+    };
+    let count = expect.unwrap_or(first.shard.count);
+    let c0 = first.campaign.clone();
+    let text0 = first.text.clone();
+    let by_index = index_shards(&loaded, count)?;
+    let (mut all, missing) = collect_rows(&c0, &by_index, count);
     if !missing.is_empty() {
         return Err(format!(
             "merge: {} of {count} shards missing or incomplete, nothing merged: {}{}",

@@ -129,17 +129,9 @@ fn value(r: &Row, name: &str) -> f64 {
 }
 
 /// Computes the summary of `rows` (sorted by run).
-pub fn summarize(
-    c: &Campaign,
-    rows: &[Row],
-    shard: Option<[u64; 2]>,
-    timing: Timing,
-) -> CampaignSummary {
-    let n = rows.len() as u64;
-    let passed = rows.iter().filter(|r| r.pass).count() as u64;
-    let errors = rows.iter().filter(|r| r.status != "ok").count() as u64;
-    let names = criterion_names(rows);
-    let criteria = names
+/// Each criterion's statistics over the runs that evaluated it.
+fn criterion_stats(rows: &[Row], names: &[(String, f64)]) -> Vec<CriterionStats> {
+    names
         .iter()
         .map(|(name, limit)| {
             let mut v: Vec<f64> = rows
@@ -167,9 +159,12 @@ pub fn summarize(
                 max: v.last().copied().unwrap_or(f64::NAN),
             }
         })
-        .collect();
-    // Worst runs: errors first, then the most failed criteria, then the largest
-    // value/limit ratio.
+        .collect()
+}
+
+/// The ten worst runs: errors first, then the most failed criteria, then the largest
+/// value/limit ratio.
+fn worst_runs(rows: &[Row]) -> Vec<WorstRun> {
     let mut worst: Vec<WorstRun> = rows
         .iter()
         .map(|r| {
@@ -212,6 +207,12 @@ pub fn summarize(
             .then(a.run.cmp(&b.run))
     });
     worst.truncate(10);
+    worst
+}
+
+/// Spearman rank correlations of each drawn parameter with failing (sorted by strength)
+/// and with each criterion.
+fn drivers(c: &Campaign, rows: &[Row], names: &[(String, f64)]) -> (Vec<Driver>, Vec<Driver>) {
     let fail: Vec<f64> = rows
         .iter()
         .map(|r| if r.pass { 0.0 } else { 1.0 })
@@ -230,7 +231,7 @@ pub fn summarize(
                 spearman: rho,
             });
         }
-        for (name, _) in &names {
+        for (name, _) in names {
             let y: Vec<f64> = rows.iter().map(|r| value(r, name)).collect();
             if let Some(rho) = spearman(&x, &y) {
                 correlations.push(Driver {
@@ -242,6 +243,22 @@ pub fn summarize(
         }
     }
     failure_drivers.sort_by(|a, b| b.spearman.abs().total_cmp(&a.spearman.abs()));
+    (failure_drivers, correlations)
+}
+
+pub fn summarize(
+    c: &Campaign,
+    rows: &[Row],
+    shard: Option<[u64; 2]>,
+    timing: Timing,
+) -> CampaignSummary {
+    let n = rows.len() as u64;
+    let passed = rows.iter().filter(|r| r.pass).count() as u64;
+    let errors = rows.iter().filter(|r| r.status != "ok").count() as u64;
+    let names = criterion_names(rows);
+    let criteria = criterion_stats(rows, &names);
+    let worst = worst_runs(rows);
+    let (failure_drivers, correlations) = drivers(c, rows, &names);
     CampaignSummary {
         name: c.name.clone(),
         runs_total: c.runs,
@@ -489,6 +506,15 @@ fn dist_text(d: &crate::draw::Dist) -> String {
 
 fn markdown(c: &Campaign, s: &CampaignSummary, dir: &Path) -> String {
     let mut m = String::new();
+    md_header(&mut m, c, s);
+    md_criteria(&mut m, c, s);
+    md_worst_runs(&mut m, s, dir);
+    md_drivers(&mut m, c, s);
+    m
+}
+
+/// Title, what was flown, the pass rate and the timing.
+fn md_header(m: &mut String, c: &Campaign, s: &CampaignSummary) {
     let _ = writeln!(m, "# Campaign `{}`\n", c.name);
     let base = c
         .base
@@ -542,6 +568,10 @@ fn markdown(c: &Campaign, s: &CampaignSummary, dir: &Path) -> String {
             s.timing.wall_s, s.timing.threads, s.timing.flights_per_hour
         );
     }
+}
+
+/// The dispersions, the criteria's statistics, the histograms and the envelopes.
+fn md_criteria(m: &mut String, c: &Campaign, s: &CampaignSummary) {
     m.push_str("## Dispersions\n\n| parameter | distribution |\n|---|---|\n");
     for d in &c.dispersions {
         let _ = writeln!(m, "| `{}` | {} |", d.path, dist_text(&d.dist));
@@ -568,6 +598,10 @@ fn markdown(c: &Campaign, s: &CampaignSummary, dir: &Path) -> String {
     if s.plots.iter().any(|p| p == "envelopes.png") {
         m.push_str("\n## Envelopes over time\n\nMin, 5 %, median, 95 % and max over the runs at each time.\n\n![envelopes](envelopes.png)\n");
     }
+}
+
+/// The worst runs, each with the command that flies it again.
+fn md_worst_runs(m: &mut String, s: &CampaignSummary, dir: &Path) {
     m.push_str("\n## Worst runs\n\n| run | status | failed | worst criterion | value / limit | fly it again |\n|---|---|---|---|---|---|\n");
     for w in &s.worst_runs {
         let _ = writeln!(
@@ -586,6 +620,10 @@ fn markdown(c: &Campaign, s: &CampaignSummary, dir: &Path) -> String {
             w.run
         );
     }
+}
+
+/// The parameters' rank correlations with failing and with each criterion.
+fn md_drivers(m: &mut String, c: &Campaign, s: &CampaignSummary) {
     m.push_str("\n## What drives the failures\n\n");
     if s.failure_drivers.is_empty() {
         m.push_str(
@@ -633,5 +671,4 @@ fn markdown(c: &Campaign, s: &CampaignSummary, dir: &Path) -> String {
             m.push('\n');
         }
     }
-    m
 }

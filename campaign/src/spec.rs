@@ -189,13 +189,7 @@ impl Campaign {
             Some(v) => return Err(bad("name", format!("must be a non-empty string, got {v}"))),
             None => return Err(format!("{file}: missing field `name`")),
         };
-        let int = |k: &str| -> Result<Option<i64>, String> {
-            match t.get(k) {
-                None => Ok(None),
-                Some(toml::Value::Integer(i)) => Ok(Some(*i)),
-                Some(v) => Err(bad(k, format!("must be a whole number, got {v}"))),
-            }
-        };
+        let int = |k: &str| int_field(&t, k, file);
         let runs = match int("runs")? {
             None => return Err(format!("{file}: missing field `runs`")),
             Some(r) if r >= 1 && (r as u64) <= MAX_RUNS => r as u64,
@@ -211,14 +205,7 @@ impl Campaign {
             Some(s) if s >= 0 => s as u64,
             Some(s) => return Err(bad("seed", format!("must be zero or positive, got {s}"))),
         };
-        let float = |k: &str| -> Result<Option<f64>, String> {
-            match t.get(k) {
-                None => Ok(None),
-                Some(toml::Value::Float(f)) => Ok(Some(*f)),
-                Some(toml::Value::Integer(i)) => Ok(Some(*i as f64)),
-                Some(v) => Err(bad(k, format!("must be a number, got {v}"))),
-            }
-        };
+        let float = |k: &str| float_field(&t, k, file);
         let trace_hz = float("trace_hz")?.unwrap_or(1.0);
         if !(trace_hz.is_finite() && trace_hz > 0.0 && trace_hz <= 100.0) {
             return Err(bad(
@@ -226,83 +213,7 @@ impl Campaign {
                 format!("must be within (0, 100] Hz, got {trace_hz}"),
             ));
         }
-        // The base scenario, with its relative paths made absolute.
-        let (mut base, base_name) = match t.get("scenario") {
-            None => (
-                DEFAULT_SCENARIO
-                    .parse::<toml::Table>()
-                    .map_err(|e| format!("embedded scenario: {e}"))?,
-                ghv_runtime::scenario::DEFAULT_SCENARIO_NAME.to_string(),
-            ),
-            Some(toml::Value::String(s)) => {
-                let p = PathBuf::from(s);
-                let p = if p.is_relative() { dir.join(p) } else { p };
-                let st = std::fs::read_to_string(&p)
-                    .map_err(|e| bad("scenario", format!("{}: {e}", p.display())))?;
-                let mut bt: toml::Table = st.parse().map_err(|e: toml::de::Error| {
-                    bad(
-                        "scenario",
-                        format!("{}: {}", p.display(), toml_error(&st, &e)),
-                    )
-                })?;
-                absolutize_all(&mut bt, &abs_dir(&p));
-                (bt, p.display().to_string())
-            }
-            Some(v) => return Err(bad("scenario", format!("must be a file name, got {v}"))),
-        };
-        if let Some(d) = float("duration_s")? {
-            if !(d.is_finite() && d > 0.0) {
-                return Err(bad(
-                    "duration_s",
-                    format!("must be a positive number of seconds, got {d}"),
-                ));
-            }
-            base.insert("duration_s".into(), toml::Value::Float(d));
-        }
-        if let Some(c) = t.get("controller") {
-            let toml::Value::Table(ct) = c else {
-                return Err(bad(
-                    "controller",
-                    "must be a table with a `kind` (e.g. [controller] kind = \"lqr-point\")".into(),
-                ));
-            };
-            let mut wrap = toml::Table::new();
-            wrap.insert("controller".into(), toml::Value::Table(ct.clone()));
-            absolutize_all(&mut wrap, dir);
-            base.insert(
-                "controller".into(),
-                wrap.remove("controller").unwrap_or(c.clone()),
-            );
-        }
-        // The exact table every run starts from: a round trip through text, so that a
-        // campaign read back from its output folder starts from the same bits.
-        let base: toml::Table = toml::to_string(&base)
-            .map_err(|e| format!("{file}: {e}"))?
-            .parse()
-            .map_err(|e: toml::de::Error| format!("{file}: {e}"))?;
-        // The base must be a valid scenario, flyable in-process.
-        let scn = Scenario::from_toml(
-            &toml::to_string(&base).map_err(|e| e.to_string())?,
-            &base_name,
-        )
-        .map_err(|e| format!("{file}: scenario: {e}"))?;
-        if let Err(e) = scn.controller().builtin() {
-            return Err(bad(
-                "controller",
-                format!(
-                    "{e}; a campaign flies in-process, so the slot needs a Rust controller kind"
-                ),
-            ));
-        }
-        if let Some(g) = scn.guidance_process() {
-            return Err(bad(
-                "scenario",
-                format!(
-                    "the guidance is an external {}; a campaign flies in-process",
-                    g.describe()
-                ),
-            ));
-        }
+        let base = base_table(&t, file, dir)?;
         let mut dispersions_table = toml::Table::new();
         let dispersions = match t.get("dispersions") {
             None => Vec::new(),
@@ -563,4 +474,107 @@ fn parse_dispersions(d: &toml::Table, file: &str) -> Result<Vec<Dispersed>, Stri
         }
     }
     Ok(out)
+}
+
+/// A whole-number field of the campaign table.
+fn int_field(t: &toml::Table, k: &str, file: &str) -> Result<Option<i64>, String> {
+    match t.get(k) {
+        None => Ok(None),
+        Some(toml::Value::Integer(i)) => Ok(Some(*i)),
+        Some(v) => Err(format!("{file}: {k}: must be a whole number, got {v}")),
+    }
+}
+
+/// A number field of the campaign table (an integer is accepted as a number).
+fn float_field(t: &toml::Table, k: &str, file: &str) -> Result<Option<f64>, String> {
+    match t.get(k) {
+        None => Ok(None),
+        Some(toml::Value::Float(f)) => Ok(Some(*f)),
+        Some(toml::Value::Integer(i)) => Ok(Some(*i as f64)),
+        Some(v) => Err(format!("{file}: {k}: must be a number, got {v}")),
+    }
+}
+
+/// The scenario table every run of the campaign starts from: the named (or embedded)
+/// scenario with its relative paths made absolute and the campaign's `duration_s` and
+/// `[controller]` applied, checked to be a valid scenario that flies in-process.
+fn base_table(t: &toml::Table, file: &str, dir: &Path) -> Result<toml::Table, String> {
+    let bad = |field: &str, msg: String| format!("{file}: {field}: {msg}");
+    let float = |k: &str| float_field(t, k, file);
+    // The base scenario, with its relative paths made absolute.
+    let (mut base, base_name) = match t.get("scenario") {
+        None => (
+            DEFAULT_SCENARIO
+                .parse::<toml::Table>()
+                .map_err(|e| format!("embedded scenario: {e}"))?,
+            ghv_runtime::scenario::DEFAULT_SCENARIO_NAME.to_string(),
+        ),
+        Some(toml::Value::String(s)) => {
+            let p = PathBuf::from(s);
+            let p = if p.is_relative() { dir.join(p) } else { p };
+            let st = std::fs::read_to_string(&p)
+                .map_err(|e| bad("scenario", format!("{}: {e}", p.display())))?;
+            let mut bt: toml::Table = st.parse().map_err(|e: toml::de::Error| {
+                bad(
+                    "scenario",
+                    format!("{}: {}", p.display(), toml_error(&st, &e)),
+                )
+            })?;
+            absolutize_all(&mut bt, &abs_dir(&p));
+            (bt, p.display().to_string())
+        }
+        Some(v) => return Err(bad("scenario", format!("must be a file name, got {v}"))),
+    };
+    if let Some(d) = float("duration_s")? {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(bad(
+                "duration_s",
+                format!("must be a positive number of seconds, got {d}"),
+            ));
+        }
+        base.insert("duration_s".into(), toml::Value::Float(d));
+    }
+    if let Some(c) = t.get("controller") {
+        let toml::Value::Table(ct) = c else {
+            return Err(bad(
+                "controller",
+                "must be a table with a `kind` (e.g. [controller] kind = \"lqr-point\")".into(),
+            ));
+        };
+        let mut wrap = toml::Table::new();
+        wrap.insert("controller".into(), toml::Value::Table(ct.clone()));
+        absolutize_all(&mut wrap, dir);
+        base.insert(
+            "controller".into(),
+            wrap.remove("controller").unwrap_or(c.clone()),
+        );
+    }
+    // The exact table every run starts from: a round trip through text, so that a
+    // campaign read back from its output folder starts from the same bits.
+    let base: toml::Table = toml::to_string(&base)
+        .map_err(|e| format!("{file}: {e}"))?
+        .parse()
+        .map_err(|e: toml::de::Error| format!("{file}: {e}"))?;
+    // The base must be a valid scenario, flyable in-process.
+    let scn = Scenario::from_toml(
+        &toml::to_string(&base).map_err(|e| e.to_string())?,
+        &base_name,
+    )
+    .map_err(|e| format!("{file}: scenario: {e}"))?;
+    if let Err(e) = scn.controller().builtin() {
+        return Err(bad(
+            "controller",
+            format!("{e}; a campaign flies in-process, so the slot needs a Rust controller kind"),
+        ));
+    }
+    if let Some(g) = scn.guidance_process() {
+        return Err(bad(
+            "scenario",
+            format!(
+                "the guidance is an external {}; a campaign flies in-process",
+                g.describe()
+            ),
+        ));
+    }
+    Ok(base)
 }

@@ -55,47 +55,8 @@ pub(crate) fn markdown(s: &Summary) -> String {
             c.detail.replace('|', "\\|")
         );
     }
-    let m = &s.metrics;
-    let _ = writeln!(o, "\n## Figures\n\n| figure | value |\n|---|---:|");
-    for (k, v) in [
-        ("final Mach", m.final_mach),
-        ("final altitude (ft)", m.final_alt_ft),
-        ("final weight (lb)", m.final_weight_lb),
-        ("Mach settling after command end (s)", m.mach_settling_s),
-        ("altitude settling after command end (s)", m.alt_settling_s),
-        (
-            "max theta tracking error, ref - theta (deg)",
-            m.max_abs_theta_tracking_deg,
-        ),
-        ("fuel burnt (lb)", m.fuel_burnt_lb),
-        ("lateral drift, max cross-track (ft)", m.lateral_drift_ft),
-        ("final cross-track (ft)", m.final_cross_track_ft),
-        ("downrange (ft)", m.downrange_ft),
-        ("schedule clamped ticks", m.schedule_clamped_ticks as f64),
-    ] {
-        let _ = writeln!(o, "| {k} | {} |", fmt_num(v));
-    }
-    if !s.switches.is_empty() {
-        let _ = writeln!(
-            o,
-            "\n## Controller switches\n\n| t (s) | tick | from | to | cause | elevator jump (deg) | max altitude error next {0} s (ft) | max theta error next {0} s (deg) |\n|---:|---:|---|---|---|---:|---:|---:|",
-            crate::summary::SWITCH_WINDOW_S
-        );
-        for w in &s.switches {
-            let _ = writeln!(
-                o,
-                "| {:.2} | {} | {} | {} | {} | {:+.4} | {:.1} | {:.4} |",
-                w.t_s,
-                w.tick,
-                w.from,
-                w.to,
-                w.cause,
-                w.elevator_jump_deg,
-                w.alt_error_after_ft,
-                w.theta_error_after_deg
-            );
-        }
-    }
+    figures(&mut o, s);
+    switches(&mut o, s);
     if !s.faults.is_empty() {
         let _ = writeln!(o, "\n## Faults\n");
         for f in &s.faults {
@@ -134,4 +95,53 @@ pub(crate) fn markdown(s: &Summary) -> String {
         let _ = writeln!(o, "![{p}]({p})");
     }
     o
+}
+
+/// The table of the flight's figures.
+fn figures(o: &mut String, s: &Summary) {
+    let m = &s.metrics;
+    let _ = writeln!(o, "\n## Figures\n\n| figure | value |\n|---|---:|");
+    for (k, v) in [
+        ("final Mach", m.final_mach),
+        ("final altitude (ft)", m.final_alt_ft),
+        ("final weight (lb)", m.final_weight_lb),
+        ("Mach settling after command end (s)", m.mach_settling_s),
+        ("altitude settling after command end (s)", m.alt_settling_s),
+        (
+            "max theta tracking error, ref - theta (deg)",
+            m.max_abs_theta_tracking_deg,
+        ),
+        ("fuel burnt (lb)", m.fuel_burnt_lb),
+        ("lateral drift, max cross-track (ft)", m.lateral_drift_ft),
+        ("final cross-track (ft)", m.final_cross_track_ft),
+        ("downrange (ft)", m.downrange_ft),
+        ("schedule clamped ticks", m.schedule_clamped_ticks as f64),
+    ] {
+        let _ = writeln!(o, "| {k} | {} |", fmt_num(v));
+    }
+}
+
+/// The table of controller switches, if any.
+fn switches(o: &mut String, s: &Summary) {
+    if !s.switches.is_empty() {
+        let _ = writeln!(
+            o,
+            "\n## Controller switches\n\n| t (s) | tick | from | to | cause | elevator jump (deg) | max altitude error next {0} s (ft) | max theta error next {0} s (deg) |\n|---:|---:|---|---|---|---:|---:|---:|",
+            crate::summary::SWITCH_WINDOW_S
+        );
+        for w in &s.switches {
+            let _ = writeln!(
+                o,
+                "| {:.2} | {} | {} | {} | {} | {:+.4} | {:.1} | {:.4} |",
+                w.t_s,
+                w.tick,
+                w.from,
+                w.to,
+                w.cause,
+                w.elevator_jump_deg,
+                w.alt_error_after_ft,
+                w.theta_error_after_deg
+            );
+        }
+    }
 }

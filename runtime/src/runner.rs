@@ -281,11 +281,6 @@ pub fn run_in_process(s: &mut RunSetup, ticks: u64) -> RunOutput {
     out
 }
 
-/// The state-history CSV every runner writes (see [`crate::history`]).
-pub fn history_csv(history: &[PlantState]) -> String {
-    crate::history::csv(history)
-}
-
 /// One slot's tick: track the applied command when standing by, then step.
 fn step_slot(
     c: &mut dyn Controller,

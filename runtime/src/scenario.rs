@@ -709,6 +709,30 @@ impl Scenario {
             "deg",
         )
         .map_err(at)?;
+        self.validate_rates(file)?;
+        self.validate_failsafe(file)?;
+        if self.guidance.kind != "process"
+            && !guidance::GUIDANCE_LAWS.contains(&self.guidance.kind.as_str())
+        {
+            return bad(
+                "guidance.kind",
+                format!(
+                    "unknown guidance `{}` (available: {}, process)",
+                    self.guidance.kind,
+                    guidance::GUIDANCE_LAWS.join(", ")
+                ),
+            );
+        }
+        if let Some(p) = &self.profile {
+            p.validate("profile").map_err(at)?;
+        }
+        self.sensors.validate("sensors").map_err(at)?;
+        self.dispersion.validate("dispersion").map_err(at)?;
+        self.validate_criteria(file)
+    }
+
+    fn validate_rates(&self, file: &str) -> Result<(), String> {
+        let bad = |field: &str, msg: String| Err(format!("{file}: {field}: {msg}"));
         let r = &self.rates;
         if !(1..=MAX_BUS_HZ).contains(&r.bus_hz) {
             return bad(
@@ -739,6 +763,11 @@ impl Scenario {
                 ),
             );
         }
+        Ok(())
+    }
+
+    fn validate_failsafe(&self, file: &str) -> Result<(), String> {
+        let bad = |field: &str, msg: String| Err(format!("{file}: {field}: {msg}"));
         let f = &self.failsafe;
         if !(1..=10_000).contains(&f.deadline_periods) {
             return bad(
@@ -776,23 +805,12 @@ impl Scenario {
                 ),
             );
         }
-        if self.guidance.kind != "process"
-            && !guidance::GUIDANCE_LAWS.contains(&self.guidance.kind.as_str())
-        {
-            return bad(
-                "guidance.kind",
-                format!(
-                    "unknown guidance `{}` (available: {}, process)",
-                    self.guidance.kind,
-                    guidance::GUIDANCE_LAWS.join(", ")
-                ),
-            );
-        }
-        if let Some(p) = &self.profile {
-            p.validate("profile").map_err(at)?;
-        }
-        self.sensors.validate("sensors").map_err(at)?;
-        self.dispersion.validate("dispersion").map_err(at)?;
+        Ok(())
+    }
+
+    fn validate_criteria(&self, file: &str) -> Result<(), String> {
+        use plant::ranges::check;
+        let at = |e: String| format!("{file}: {e}");
         let c = &self.criteria;
         for (f, v, hi, unit) in [
             (

@@ -1,7 +1,8 @@
 //! The in-process runner with the LQR baseline: it holds straight-and-level flight at its
 //! design point for 60 s, and it is deterministic.
 
-use ghv_runtime::runner::{history_csv, run_in_process, setup};
+use ghv_runtime::history::csv as history_csv;
+use ghv_runtime::runner::{run_in_process, setup};
 use ghv_runtime::scenario::{Scenario, HOLD_SCENARIO};
 
 #[test]

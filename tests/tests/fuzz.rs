@@ -4,8 +4,8 @@
 //! inputs must never panic (or hang): each parser returns `Ok` or a one-line `Err`, and what
 //! is accepted is within its documented ranges.
 //!
-//! Default: 256 cases per target. A long run (the figures in /work/handoff16.md and
-//! BENCHMARKS-style notes):
+//! Default: 256 cases per target. A long run (its figures are in BENCHMARKS.md, "Malformed
+//! input"):
 //!
 //! ```text
 //! PROPTEST_CASES=100000 cargo test --release -p ghv-e2e --test fuzz fuzz_

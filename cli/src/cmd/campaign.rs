@@ -260,6 +260,7 @@ fn rerun(a: &RerunArgs) -> Result<()> {
         ready_timeout_s: 30.0,
         no_report: a.no_report,
         require_pass: false,
+        live: None,
     };
     crate::cmd::run::run(&args)?;
     let hist = out.join("history.csv");

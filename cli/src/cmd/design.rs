@@ -160,164 +160,20 @@ fn plant() -> anyhow::Result<plant::Plant> {
 /// Runs `ghv design`.
 pub fn run(c: &DesignCommand) -> anyhow::Result<()> {
     match c {
-        DesignCommand::Schedule { weights, out, grid } => {
-            let (w, g, p) = (load_weights(weights)?, grid.grid()?, plant()?);
-            let out = &artifact_path(out)?;
-            let t0 = Instant::now();
-            let s = build_schedule(
-                &p,
-                &g,
-                &w,
-                &BuildOptions {
-                    progress: true,
-                    ..Default::default()
-                },
-            )?;
-            let dt = t0.elapsed();
-            artifact::save(&s, out)?;
-            let size = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
-            println!(
-                "{}: {} nodes ({}x{}x{}), weights `{}` ({:?}), gamma {:.4} = {} x max gamma_opt {:.4} (node {}), built in {:.1} s, {} bytes, inputs {}",
-                out.display(),
-                g.len(),
-                g.mach.len(),
-                g.weight_lb.len(),
-                g.alt_ft.len(),
-                w.name,
-                w.formulation,
-                s.gamma,
-                w.gamma_backoff,
-                s.gamma_opt_max,
-                s.gamma_opt_argmax,
-                dt.as_secs_f64(),
-                size,
-                &artifact::hex(&s.input_hash)[..16]
-            );
-            Ok(())
-        }
+        DesignCommand::Schedule { weights, out, grid } => schedule(weights, out, grid),
         DesignCommand::Verify {
             schedule,
             off_node,
             seed,
             csv,
-        } => {
-            let schedule = &artifact_path(schedule)?;
-            let s = artifact::load(schedule, None)?;
-            let p = plant()?;
-            let t0 = Instant::now();
-            let r = verify::verify(
-                &p,
-                &s,
-                &VerifyOptions {
-                    off_node: *off_node,
-                    seed: *seed,
-                    progress: true,
-                    nodes: true,
-                },
-            )?;
-            if let Some(path) = csv {
-                let mut t = String::from("mach,weight_lb,alt_ft,on_node,abscissa,input_margin,input_w,output_margin,output_w,gain_abscissa,gain_channel,pass\n");
-                for x in &r {
-                    t.push_str(&format!(
-                        "{},{},{},{},{:.6e},{:.6},{:.4},{:.6},{:.4},{:.6e},{},{}\n",
-                        x.at[0],
-                        x.at[1],
-                        x.at[2],
-                        x.on_node,
-                        x.abscissa,
-                        x.input_margin.0,
-                        x.input_margin.1,
-                        x.output_margin.0,
-                        x.output_margin.1,
-                        x.gain_abscissa.0,
-                        x.gain_abscissa.1,
-                        x.pass()
-                    ));
-                }
-                std::fs::write(path, t).with_context(|| path.display().to_string())?;
-            }
-            let sum = Summary::of(&r).context("no points to verify")?;
-            println!(
-                "{} (weights `{}`, gamma {:.4}), verified in {:.1} s",
-                schedule.display(),
-                s.weights.name,
-                s.gamma,
-                t0.elapsed().as_secs_f64()
-            );
-            println!("{sum}");
-            if !sum.pass() {
-                bail!(
-                    "{}: {} of {} points fail the acceptance criteria",
-                    schedule.display(),
-                    sum.failed.0 + sum.failed.1,
-                    r.len()
-                );
-            }
-            println!("PASS");
-            Ok(())
-        }
-        DesignCommand::Check { schedule } => {
-            let path = artifact_path(schedule)?;
-            let s = artifact::load(&path, None)?;
-            println!(
-                "{}: ok: {} nodes ({}x{}x{}), weights `{}`, gamma {:.4}, inputs {}{}",
-                path.display(),
-                s.nodes.len(),
-                s.grid.mach.len(),
-                s.grid.weight_lb.len(),
-                s.grid.alt_ft.len(),
-                s.weights.name,
-                s.gamma,
-                &artifact::hex(&s.input_hash)[..16],
-                if artifact::is_current(&s) {
-                    ""
-                } else {
-                    " (stale: built from other vehicle data or code)"
-                }
-            );
-            Ok(())
-        }
+        } => verify_schedule(schedule, *off_node, *seed, csv),
+        DesignCommand::Check { schedule } => check(schedule),
         DesignCommand::Frozen {
             schedule,
             mach,
             weight,
             alt,
-        } => {
-            plant::ranges::check_condition(["--mach", "--alt", "--weight"], *mach, *alt, *weight)
-                .map_err(anyhow::Error::msg)?;
-            let s = artifact::load(&artifact_path(schedule)?, None)?;
-            let p = plant()?;
-            let node = s.grid.nearest([*mach, *weight, *alt]);
-            let (m0, w0, h0) = s.grid.point(node);
-            let mut pts = Vec::new();
-            for dm in [-0.2, -0.1, -0.05, -0.02, 0.02, 0.05, 0.1, 0.2] {
-                pts.push([m0 + dm, w0, h0]);
-            }
-            for dh in [
-                -4000.0, -2000.0, -1000.0, -500.0, 500.0, 1000.0, 2000.0, 4000.0,
-            ] {
-                pts.push([m0, w0, h0 + dh]);
-            }
-            let r = verify::frozen(&p, &s, node, &pts)?;
-            println!(
-                "controller of node {node} (M {m0}, {w0} lb, {h0} ft), frozen; weights `{}`",
-                s.weights.name
-            );
-            println!("   mach   alt_ft   abscissa    in_margin  out_margin  gain20%  stable");
-            for x in &r {
-                println!(
-                    "{:7.3} {:8.0} {:11.3e} {:10.4} {:10.4} {:10.3e}  {}",
-                    x.at[0],
-                    x.at[2],
-                    x.abscissa,
-                    x.input_margin.0,
-                    x.output_margin.0,
-                    x.gain_abscissa.0,
-                    if x.stable() { "yes" } else { "NO" }
-                );
-            }
-            Ok(())
-        }
+        } => frozen(schedule, *mach, *weight, *alt),
         DesignCommand::Lqr {
             mach,
             alt_ft,
@@ -330,81 +186,262 @@ pub fn run(c: &DesignCommand) -> anyhow::Result<()> {
             weight,
             alt,
             out,
-        } => {
-            plant::ranges::check_condition(["--mach", "--alt", "--weight"], *mach, *alt, *weight)
-                .map_err(anyhow::Error::msg)?;
-            let w = load_weights(weights)?;
-            let p = plant()?;
-            let dm =
-                controller::schedule::design::design_model(&p, *mach, *weight, *alt, &w, None)?;
-            let gp = controller::schedule::design::generalized_plant(&dm.g, &w)?;
-            let m = |x: &nalgebra::DMatrix<f64>| {
-                serde_json::Value::Array(
-                    (0..x.nrows())
-                        .map(|i| (0..x.ncols()).map(|j| x[(i, j)]).collect::<Vec<_>>().into())
-                        .collect(),
-                )
-            };
-            let tf = |f: &controller::schedule::weights::FirstOrder| {
-                let t = f.tf();
-                serde_json::json!({"num": t.num, "den": t.den})
-            };
-            let v = serde_json::json!({
-                "name": format!("ghv_m{mach}_w{weight}_h{alt}_{}", w.name),
-                "description": format!("GHV design model (scaled, altitude shift {}) at Mach {mach}, {weight} lb, {alt} ft; weights `{}` ({:?}); P is the generalized plant the schedule synthesizes", controller::schedule::design::INTEGRATOR_SHIFT, w.name, w.formulation),
-                "G": {"A": m(&dm.g.a), "B": m(&dm.g.b), "C": m(&dm.g.c), "D": m(&dm.g.d)},
-                "W1": w.channels.iter().map(|c| tf(&c.w1)).collect::<Vec<_>>(),
-                "W2": w.channels.iter().map(|c| serde_json::json!({"num": [c.w2], "den": [1.0]})).collect::<Vec<_>>(),
-                "W3": w.channels.iter().map(|c| tf(&c.w3)).collect::<Vec<_>>(),
-                "P": {"A": m(&gp.p.a), "B": m(&gp.p.b), "C": m(&gp.p.c), "D": m(&gp.p.d), "nmeas": gp.nmeas, "ncon": gp.ncon},
-            });
-            std::fs::write(out, serde_json::to_string_pretty(&v)?)
-                .with_context(|| out.display().to_string())?;
-            println!(
-                "{}: {}",
-                out.display(),
-                v["description"].as_str().unwrap_or("")
-            );
-            Ok(())
-        }
+        } => export_case(weights, *mach, *weight, *alt, out),
         DesignCommand::SearchWeights {
             samples,
             seed,
             base,
             out,
             grid,
-        } => {
-            let b = load_weights(base)?;
-            let g = grid.grid()?;
-            let p = plant()?;
-            let res = search_weights(
-                &p,
-                &b,
-                &g,
-                &SearchOptions {
-                    samples: *samples,
-                    seed: *seed,
-                    progress: true,
-                    ..Default::default()
-                },
-            )?;
-            println!("{}", res.report);
-            let Some(win) = res.winner else {
-                bail!("no candidate stabilized every node of the grid; try more --samples");
-            };
-            if let Some(d) = out.parent() {
-                if !d.as_os_str().is_empty() {
-                    std::fs::create_dir_all(d).with_context(|| d.display().to_string())?;
-                }
-            }
-            std::fs::write(out, win.to_toml()).with_context(|| out.display().to_string())?;
-            println!("winner written to {}", out.display());
-            Ok(())
-        }
+        } => search(*samples, *seed, base, out, grid),
     }
 }
 
-/// `ghv design lqr`: the LQR point design as JSON on stdout.
+/// `ghv design schedule`: builds the artifact and prints its summary line.
+fn schedule(
+    weights: &Option<PathBuf>,
+    out: &Option<PathBuf>,
+    grid: &GridArgs,
+) -> anyhow::Result<()> {
+    let (w, g, p) = (load_weights(weights)?, grid.grid()?, plant()?);
+    let out = &artifact_path(out)?;
+    let t0 = Instant::now();
+    let s = build_schedule(
+        &p,
+        &g,
+        &w,
+        &BuildOptions {
+            progress: true,
+            ..Default::default()
+        },
+    )?;
+    let dt = t0.elapsed();
+    artifact::save(&s, out)?;
+    let size = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
+    println!(
+        "{}: {} nodes ({}x{}x{}), weights `{}` ({:?}), gamma {:.4} = {} x max gamma_opt {:.4} (node {}), built in {:.1} s, {} bytes, inputs {}",
+        out.display(),
+        g.len(),
+        g.mach.len(),
+        g.weight_lb.len(),
+        g.alt_ft.len(),
+        w.name,
+        w.formulation,
+        s.gamma,
+        w.gamma_backoff,
+        s.gamma_opt_max,
+        s.gamma_opt_argmax,
+        dt.as_secs_f64(),
+        size,
+        &artifact::hex(&s.input_hash)[..16]
+    );
+    Ok(())
+}
+
+/// `ghv design verify`: every node and seeded off-node points; fails if any point fails.
+fn verify_schedule(
+    schedule: &Option<PathBuf>,
+    off_node: usize,
+    seed: u64,
+    csv: &Option<PathBuf>,
+) -> anyhow::Result<()> {
+    let schedule = &artifact_path(schedule)?;
+    let s = artifact::load(schedule, None)?;
+    let p = plant()?;
+    let t0 = Instant::now();
+    let r = verify::verify(
+        &p,
+        &s,
+        &VerifyOptions {
+            off_node,
+            seed,
+            progress: true,
+            nodes: true,
+        },
+    )?;
+    if let Some(path) = csv {
+        let mut t = String::from("mach,weight_lb,alt_ft,on_node,abscissa,input_margin,input_w,output_margin,output_w,gain_abscissa,gain_channel,pass\n");
+        for x in &r {
+            t.push_str(&format!(
+                "{},{},{},{},{:.6e},{:.6},{:.4},{:.6},{:.4},{:.6e},{},{}\n",
+                x.at[0],
+                x.at[1],
+                x.at[2],
+                x.on_node,
+                x.abscissa,
+                x.input_margin.0,
+                x.input_margin.1,
+                x.output_margin.0,
+                x.output_margin.1,
+                x.gain_abscissa.0,
+                x.gain_abscissa.1,
+                x.pass()
+            ));
+        }
+        std::fs::write(path, t).with_context(|| path.display().to_string())?;
+    }
+    let sum = Summary::of(&r).context("no points to verify")?;
+    println!(
+        "{} (weights `{}`, gamma {:.4}), verified in {:.1} s",
+        schedule.display(),
+        s.weights.name,
+        s.gamma,
+        t0.elapsed().as_secs_f64()
+    );
+    println!("{sum}");
+    if !sum.pass() {
+        bail!(
+            "{}: {} of {} points fail the acceptance criteria",
+            schedule.display(),
+            sum.failed.0 + sum.failed.1,
+            r.len()
+        );
+    }
+    println!("PASS");
+    Ok(())
+}
+
+/// `ghv design check`: loads and checks an artifact, prints its summary.
+fn check(schedule: &Option<PathBuf>) -> anyhow::Result<()> {
+    let path = artifact_path(schedule)?;
+    let s = artifact::load(&path, None)?;
+    println!(
+        "{}: ok: {} nodes ({}x{}x{}), weights `{}`, gamma {:.4}, inputs {}{}",
+        path.display(),
+        s.nodes.len(),
+        s.grid.mach.len(),
+        s.grid.weight_lb.len(),
+        s.grid.alt_ft.len(),
+        s.weights.name,
+        s.gamma,
+        &artifact::hex(&s.input_hash)[..16],
+        if artifact::is_current(&s) {
+            ""
+        } else {
+            " (stale: built from other vehicle data or code)"
+        }
+    );
+    Ok(())
+}
+
+/// `ghv design frozen`: one node's controller, frozen, as Mach or altitude moves away.
+fn frozen(schedule: &Option<PathBuf>, mach: f64, weight: f64, alt: f64) -> anyhow::Result<()> {
+    plant::ranges::check_condition(["--mach", "--alt", "--weight"], mach, alt, weight)
+        .map_err(anyhow::Error::msg)?;
+    let s = artifact::load(&artifact_path(schedule)?, None)?;
+    let p = plant()?;
+    let node = s.grid.nearest([mach, weight, alt]);
+    let (m0, w0, h0) = s.grid.point(node);
+    let mut pts = Vec::new();
+    for dm in [-0.2, -0.1, -0.05, -0.02, 0.02, 0.05, 0.1, 0.2] {
+        pts.push([m0 + dm, w0, h0]);
+    }
+    for dh in [
+        -4000.0, -2000.0, -1000.0, -500.0, 500.0, 1000.0, 2000.0, 4000.0,
+    ] {
+        pts.push([m0, w0, h0 + dh]);
+    }
+    let r = verify::frozen(&p, &s, node, &pts)?;
+    println!(
+        "controller of node {node} (M {m0}, {w0} lb, {h0} ft), frozen; weights `{}`",
+        s.weights.name
+    );
+    println!("   mach   alt_ft   abscissa    in_margin  out_margin  gain20%  stable");
+    for x in &r {
+        println!(
+            "{:7.3} {:8.0} {:11.3e} {:10.4} {:10.4} {:10.3e}  {}",
+            x.at[0],
+            x.at[2],
+            x.abscissa,
+            x.input_margin.0,
+            x.output_margin.0,
+            x.gain_abscissa.0,
+            if x.stable() { "yes" } else { "NO" }
+        );
+    }
+    Ok(())
+}
+
+/// `ghv design export-case`: one node's design model, weights and generalized plant as JSON.
+fn export_case(
+    weights: &Option<PathBuf>,
+    mach: f64,
+    weight: f64,
+    alt: f64,
+    out: &std::path::Path,
+) -> anyhow::Result<()> {
+    plant::ranges::check_condition(["--mach", "--alt", "--weight"], mach, alt, weight)
+        .map_err(anyhow::Error::msg)?;
+    let w = load_weights(weights)?;
+    let p = plant()?;
+    let dm = controller::schedule::design::design_model(&p, mach, weight, alt, &w, None)?;
+    let gp = controller::schedule::design::generalized_plant(&dm.g, &w)?;
+    let m = |x: &nalgebra::DMatrix<f64>| {
+        serde_json::Value::Array(
+            (0..x.nrows())
+                .map(|i| (0..x.ncols()).map(|j| x[(i, j)]).collect::<Vec<_>>().into())
+                .collect(),
+        )
+    };
+    let tf = |f: &controller::schedule::weights::FirstOrder| {
+        let t = f.tf();
+        serde_json::json!({"num": t.num, "den": t.den})
+    };
+    let v = serde_json::json!({
+        "name": format!("ghv_m{mach}_w{weight}_h{alt}_{}", w.name),
+        "description": format!("GHV design model (scaled, altitude shift {}) at Mach {mach}, {weight} lb, {alt} ft; weights `{}` ({:?}); P is the generalized plant the schedule synthesizes", controller::schedule::design::INTEGRATOR_SHIFT, w.name, w.formulation),
+        "G": {"A": m(&dm.g.a), "B": m(&dm.g.b), "C": m(&dm.g.c), "D": m(&dm.g.d)},
+        "W1": w.channels.iter().map(|c| tf(&c.w1)).collect::<Vec<_>>(),
+        "W2": w.channels.iter().map(|c| serde_json::json!({"num": [c.w2], "den": [1.0]})).collect::<Vec<_>>(),
+        "W3": w.channels.iter().map(|c| tf(&c.w3)).collect::<Vec<_>>(),
+        "P": {"A": m(&gp.p.a), "B": m(&gp.p.b), "C": m(&gp.p.c), "D": m(&gp.p.d), "nmeas": gp.nmeas, "ncon": gp.ncon},
+    });
+    std::fs::write(out, serde_json::to_string_pretty(&v)?)
+        .with_context(|| out.display().to_string())?;
+    println!(
+        "{}: {}",
+        out.display(),
+        v["description"].as_str().unwrap_or("")
+    );
+    Ok(())
+}
+
+/// `ghv design search-weights`: the Monte Carlo weight search; writes the winner.
+fn search(
+    samples: usize,
+    seed: u64,
+    base: &Option<PathBuf>,
+    out: &std::path::Path,
+    grid: &GridArgs,
+) -> anyhow::Result<()> {
+    let b = load_weights(base)?;
+    let g = grid.grid()?;
+    let p = plant()?;
+    let res = search_weights(
+        &p,
+        &b,
+        &g,
+        &SearchOptions {
+            samples,
+            seed,
+            progress: true,
+            ..Default::default()
+        },
+    )?;
+    println!("{}", res.report);
+    let Some(win) = res.winner else {
+        bail!("no candidate stabilized every node of the grid; try more --samples");
+    };
+    if let Some(d) = out.parent() {
+        if !d.as_os_str().is_empty() {
+            std::fs::create_dir_all(d).with_context(|| d.display().to_string())?;
+        }
+    }
+    std::fs::write(out, win.to_toml()).with_context(|| out.display().to_string())?;
+    println!("winner written to {}", out.display());
+    Ok(())
+}
+
 fn lqr_json(mach: f64, alt_ft: f64, weight_lb: f64) -> anyhow::Result<()> {
     use controller::law::{Controller as _, DESIGN_STATES};
     plant::ranges::check_condition(
