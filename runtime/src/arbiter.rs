@@ -130,6 +130,9 @@ pub struct Decision {
     pub switch: Option<Switch>,
     /// An operator request refused this tick, with the reason.
     pub refused: Option<&'static str>,
+    /// A scheduled switch that fell due this tick and was not made: its target and why (a
+    /// scenario's event must never pass unnoticed).
+    pub skipped: Option<(Slot, &'static str)>,
 }
 
 /// A scheduled switch.
@@ -284,6 +287,7 @@ impl Arbiter {
             want = Some((self.active.other(), reason));
         }
         let mut switch = None;
+        let mut skipped = None;
         if let Some((to, reason)) = want {
             match healthy(to) {
                 Some(new) => {
@@ -302,14 +306,20 @@ impl Arbiter {
                     self.active = to;
                     switch = Some(s);
                 }
-                None if reason == arbitration::REASON_OPERATOR => {
-                    refused = Some(if self.slots[Self::idx(to)].lost {
+                None => {
+                    let why = if self.slots[Self::idx(to)].lost {
                         "the target is lost"
                     } else {
                         "the target is unhealthy"
-                    });
+                    };
+                    match reason {
+                        arbitration::REASON_OPERATOR => refused = Some(why),
+                        arbitration::REASON_SCHEDULED => skipped = Some((to, why)),
+                        // The active slot is sick and so is the other: the failsafe
+                        // decides (a lost slot is reported by its watch).
+                        _ => {}
+                    }
                 }
-                None => {}
             }
         }
         let command = healthy(self.active);
@@ -321,6 +331,7 @@ impl Arbiter {
             active: self.active,
             switch,
             refused,
+            skipped,
         }
     }
 
@@ -415,6 +426,22 @@ mod tests {
         let d = a.decide(6, 60_000_000, cmd(1.0), cmd(2.0), Some(Slot::Backup));
         assert_eq!(d.switch.unwrap().reason, arbitration::REASON_OPERATOR);
         assert_eq!(a.switches().len(), 3);
+    }
+
+    #[test]
+    fn a_scheduled_switch_to_an_unfit_target_is_reported_not_dropped() {
+        let ev = vec![Event {
+            t_s: 0.01,
+            switch_to: Slot::Backup,
+        }];
+        let mut a = Arbiter::new(HealthPolicy::default(), 100, ev);
+        let d = a.decide(1, 10_000_000, cmd(1.0), Answer::Lost, None);
+        assert!(d.switch.is_none());
+        assert_eq!(d.skipped, Some((Slot::Backup, "the target is lost")));
+        assert_eq!(d.active, Slot::Primary);
+        // Reported once: the event is spent.
+        let d = a.decide(2, 20_000_000, cmd(1.0), cmd(2.0), None);
+        assert!(d.skipped.is_none() && d.switch.is_none());
     }
 
     #[test]

@@ -157,7 +157,10 @@ fn killing_the_primary_in_real_time_hands_over_within_the_deadline() {
             // spurious switch before the kill. The deadline is the scenario's to choose.
             ("deadline_periods = 3", "deadline_periods = 10"),
         ],
-        "",
+        // The kill is the flight's fault: the plant declares the primary lost (after the
+        // deadline, during which it holds the last command), the launcher reports the
+        // killed process, and the switch is logged. The flight must pass with those.
+        "\n[criteria]\nmax_faults = 3\nmax_failsafe_s = 0.2\n",
     );
     let pfx = prefix("sbrt");
     let out = d.join("out");
@@ -166,6 +169,10 @@ fn killing_the_primary_in_real_time_hands_over_within_the_deadline() {
     let (kill_ns, at_s) = kill_primary_at(&mut f, &pfx, 120.0);
     let (_, all) = f.finish();
     assert!(all.contains("switch at t = "), "{all}");
+    assert!(
+        all.contains("pass criteria: PASS"),
+        "the flight passes: {all}"
+    );
     check_takeover(&out, &nominal, at_s);
     let arbs: Vec<Arbitration> = recorder::tools::read_payloads(&out.join("run.mcap")).unwrap();
     let first = arbs.iter().find(|a| a.switches == 1).unwrap();

@@ -11,7 +11,7 @@ use super::standby::Slots;
 use crate::arbiter::Arbiter;
 use crate::node::{Cadence, Flow, Node, NodeArgs, NodeError, Step, Tick, Transition, Watch};
 use crate::runner::{setup_plant, PlantSetup};
-use crate::scenario::{FailsafePolicy, Mode};
+use crate::scenario::{FailsafePolicy, Mode, Scenario};
 use bus_schema::{fault_code, role};
 use bus_schema::{Heartbeat, Measurement, PlantState, SurfaceCommand};
 use bus_transport::{BusError, BusPublisher, BusSubscriber, RecorderGate};
@@ -343,63 +343,12 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     } else {
         None
     };
-    {
-        // Dropped once the run starts: nobody would drain its listener afterwards.
-        let hb_sub = node.bus.subscriber::<Heartbeat>()?;
-        node.ready()?;
-        tracing::info!(
-            "ready: scenario {}, {:?}, {} ticks at {} Hz (integration {} Hz), prefix {}",
-            scn.name,
-            scn.mode,
-            scn.ticks(),
-            scn.rates.bus_hz,
-            scn.rates.plant_integration_hz,
-            args.prefix
-        );
-        let mut need = vec![role::CONTROLLER, role::GUIDANCE];
-        if standby.is_some() {
-            need.push(role::CONTROLLER_BACKUP);
-        }
-        if args.wait_start {
-            need.push(role::SUPERVISOR);
-        }
-        node.wait_roles(&hb_sub, need)?;
-    }
+    wait_for_start(&mut node, args, standby.is_some())?;
     tracing::info!("clock started");
     let trim_u = *s.plant.applied();
-    let ihz = scn.rates.plant_integration_hz;
-    let rt = match scn.mode {
-        Mode::Lockstep => None,
-        // One integration step per wall deadline: a stepper whose "bus" is the integration
-        // rate runs exactly the same RK4 steps as the lockstep one, one at a time.
-        Mode::Realtime => Some(Realtime {
-            st: PlantStepper::new(s.plant.plant().clone(), *s.plant.state(), trim_u, ihz, ihz)
-                .map_err(|e| NodeError::Setup(e.to_string()))?,
-            rate_hz: ihz,
-            substeps: u64::from(ihz / scn.rates.bus_hz),
-            held: trim_u,
-            controller: Watch::new(
-                s.plant.bus_period_ns(),
-                scn.failsafe.deadline_periods,
-                scn.failsafe.recover_periods,
-                // Counted from the first deadline, 2 ms after the epoch is taken.
-                monotonic_ns() + 2_000_000,
-            ),
-            in_failsafe: false,
-        }),
-    };
+    let rt = realtime(&scn, &s, trim_u)?;
     let mut p = PlantNode {
-        history: match &args.out {
-            Some(dir) => {
-                Some(
-                    crate::history::Stream::create(dir).map_err(|err| NodeError::Io {
-                        path: dir.join("history.csv.partial").display().to_string(),
-                        err,
-                    })?,
-                )
-            }
-            None => None,
-        },
+        history: open_history(args)?,
         last: None,
         kept: 0,
         non_finite: false,
@@ -446,6 +395,72 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
         return Err(NodeError::Interrupted);
     }
     Ok(())
+}
+
+/// The start barrier: RUNNING, then wait for the peers the clock needs (the controllers,
+/// the guidance, and the launcher when it starts the clock).
+fn wait_for_start(node: &mut Node, args: &NodeArgs, standby: bool) -> Result<(), NodeError> {
+    let scn = &node.scn;
+    let ready = format!(
+        "ready: scenario {}, {:?}, {} ticks at {} Hz (integration {} Hz), prefix {}",
+        scn.name,
+        scn.mode,
+        scn.ticks(),
+        scn.rates.bus_hz,
+        scn.rates.plant_integration_hz,
+        args.prefix
+    );
+    // Dropped once the run starts: nobody would drain its listener afterwards.
+    let hb_sub = node.bus.subscriber::<Heartbeat>()?;
+    node.ready()?;
+    tracing::info!("{ready}");
+    let mut need = vec![role::CONTROLLER, role::GUIDANCE];
+    if standby {
+        need.push(role::CONTROLLER_BACKUP);
+    }
+    if args.wait_start {
+        need.push(role::SUPERVISOR);
+    }
+    node.wait_roles(&hb_sub, need)?;
+    Ok(())
+}
+
+/// The real-time integration state (`None` in lockstep).
+fn realtime(scn: &Scenario, s: &PlantSetup, trim_u: Input) -> Result<Option<Realtime>, NodeError> {
+    let ihz = scn.rates.plant_integration_hz;
+    Ok(match scn.mode {
+        Mode::Lockstep => None,
+        // One integration step per wall deadline: a stepper whose "bus" is the integration
+        // rate runs exactly the same RK4 steps as the lockstep one, one at a time.
+        Mode::Realtime => Some(Realtime {
+            st: PlantStepper::new(s.plant.plant().clone(), *s.plant.state(), trim_u, ihz, ihz)
+                .map_err(|e| NodeError::Setup(e.to_string()))?,
+            rate_hz: ihz,
+            substeps: u64::from(ihz / scn.rates.bus_hz),
+            held: trim_u,
+            controller: Watch::new(
+                s.plant.bus_period_ns(),
+                scn.failsafe.deadline_periods,
+                scn.failsafe.recover_periods,
+                // Counted from the first deadline, 2 ms after the epoch is taken.
+                monotonic_ns() + 2_000_000,
+            ),
+            in_failsafe: false,
+        }),
+    })
+}
+
+/// The streamed `history.csv` in the output folder, if the node has one.
+fn open_history(args: &NodeArgs) -> Result<Option<crate::history::Stream>, NodeError> {
+    Ok(match &args.out {
+        Some(dir) => Some(
+            crate::history::Stream::create(dir).map_err(|err| NodeError::Io {
+                path: dir.join("history.csv.partial").display().to_string(),
+                err,
+            })?,
+        ),
+        None => None,
+    })
 }
 
 /// The end-of-run lines: ticks, speed, the failsafe and where a lockstep tick went.

@@ -282,6 +282,18 @@ impl Slots {
         if let Some(s) = &d.switch {
             node.fault(k, sim_ns, fault_code::CONTROLLER_SWITCHED, &describe(s));
         }
+        if let Some((to, why)) = d.skipped {
+            node.fault(
+                k,
+                sim_ns,
+                fault_code::SWITCH_REFUSED,
+                &format!(
+                    "scheduled switch to {} at t = {:.2} s not made: {why}",
+                    to.name(),
+                    sim_ns as f64 * 1e-9
+                ),
+            );
+        }
         if let Some((id, target)) = req {
             let result = match (&d.switch, d.refused) {
                 (Some(_), _) => arbitration::RESULT_DONE,
