@@ -12,6 +12,7 @@
 //! npm `@mcap/core` and Foxglove itself.
 
 pub mod foxglove;
+pub mod live;
 pub mod mcap_out;
 pub mod proto;
 pub mod scan;

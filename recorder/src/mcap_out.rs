@@ -18,31 +18,14 @@
 //! the footer with the summary CRC, and the closing magic. Every chunk carries the CRC of
 //! its uncompressed records.
 
+use crate::scan::{op, MAGIC};
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::{self, BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::Path;
 
-/// The 8-byte MCAP magic that opens and closes a file.
-const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
 /// zstd level of the chunks (the library's default, as the `mcap` crate uses).
 const ZSTD_LEVEL: i32 = 3;
-
-mod op {
-    pub const HEADER: u8 = 0x01;
-    pub const FOOTER: u8 = 0x02;
-    pub const SCHEMA: u8 = 0x03;
-    pub const CHANNEL: u8 = 0x04;
-    pub const MESSAGE: u8 = 0x05;
-    pub const CHUNK: u8 = 0x06;
-    pub const MESSAGE_INDEX: u8 = 0x07;
-    pub const CHUNK_INDEX: u8 = 0x08;
-    pub const STATISTICS: u8 = 0x0B;
-    pub const METADATA: u8 = 0x0C;
-    pub const METADATA_INDEX: u8 = 0x0D;
-    pub const SUMMARY_OFFSET: u8 = 0x0E;
-    pub const DATA_END: u8 = 0x0F;
-}
 
 struct Schema {
     name: String,

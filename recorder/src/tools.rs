@@ -90,6 +90,38 @@ fn for_each_message(
     scan::scan(buf, Mode::Strict, &mut visit).map_err(|e| err(path, e.to_string()))
 }
 
+/// Every message of a complete, verified log in log-time order (stable: file order at
+/// equal times), as `(log time ns, channel id, data)`, with the channels they are on.
+pub type LogMessages = (Vec<crate::live::LiveChannel>, Vec<(u64, u16, Vec<u8>)>);
+
+/// Reads a whole log for replay: its channels and every message in time order.
+pub fn messages(path: &Path) -> Result<LogMessages, LogError> {
+    let buf = read(path)?;
+    let mut channels: Vec<crate::live::LiveChannel> = Vec::new();
+    let mut out = Vec::new();
+    for_each_message(
+        path,
+        &buf,
+        |m| {
+            if !channels.iter().any(|c| c.id == m.channel.id) {
+                channels.push(crate::live::LiveChannel {
+                    id: m.channel.id,
+                    topic: m.channel.topic.clone(),
+                    encoding: m.channel.message_encoding.clone(),
+                    schema_name: m.schema.map(|s| s.name.clone()).unwrap_or_default(),
+                    schema_encoding: m.schema.map(|s| s.encoding.clone()).unwrap_or_default(),
+                    schema: m.schema.map(|s| s.data.clone()).unwrap_or_default(),
+                });
+            }
+            out.push((m.log_time, m.channel.id, m.data.to_vec()));
+            Ok(())
+        },
+        |_, _| {},
+    )?;
+    out.sort_by_key(|x| x.0);
+    Ok((channels, out))
+}
+
 /// Name of the metadata record every `ghv run` log carries.
 pub const FLIGHT_METADATA: &str = "ghv.flight";
 

@@ -4,6 +4,7 @@
 //! simulated second, so a killed recorder loses at most the last second.
 
 use crate::foxglove::{self, Level};
+use crate::live::{LiveChannel, LiveServer};
 use crate::mcap_out::McapOut;
 use crate::proto;
 use bus_schema::{BusPayload, PlantState};
@@ -86,6 +87,8 @@ pub struct McapRecorder {
     trail_next_ns: u64,
     /// Points added since the last trail message.
     trail_unsent: usize,
+    /// The live view, if one is served: every channel and message goes to it too.
+    live: Option<LiveServer>,
 }
 
 impl McapRecorder {
@@ -115,6 +118,7 @@ impl McapRecorder {
             trail_m: std::collections::VecDeque::with_capacity(TRAIL_MAX_POINTS),
             trail_next_ns: 0,
             trail_unsent: 0,
+            live: None,
         })
     }
 
@@ -128,6 +132,19 @@ impl McapRecorder {
         self.w
             .write_metadata(name, entries)
             .map_err(|e| self.err(e))
+    }
+
+    /// Serves every channel and message of the log on `live` as well, from now on.
+    pub fn serve_live(&mut self, live: LiveServer) {
+        self.live = Some(live);
+    }
+
+    /// Messages the live view dropped: from its queue, and frames viewers that did not keep
+    /// up lost (0 without a live view).
+    pub fn live_dropped(&self) -> (u64, u64) {
+        self.live
+            .as_ref()
+            .map_or((0, 0), |l| (l.dropped(), l.viewer_dropped()))
     }
 
     fn err(&self, source: std::io::Error) -> RecordError {
@@ -154,6 +171,16 @@ impl McapRecorder {
             .w
             .add_channel(sid, &topic, msg_enc, &BTreeMap::new())
             .map_err(|e| self.err(e))?;
+        if let Some(l) = &self.live {
+            l.add_channel(LiveChannel {
+                id: cid,
+                topic: topic.clone(),
+                encoding: msg_enc.to_string(),
+                schema_name: schema.to_string(),
+                schema_encoding: schema_enc.to_string(),
+                schema: data.to_vec(),
+            });
+        }
         self.counts.insert(topic.clone(), 0);
         self.channels.insert(key, (cid, topic));
         Ok(cid)
@@ -172,6 +199,9 @@ impl McapRecorder {
         self.w
             .write(cid, seq, time_ns, time_ns, data)
             .map_err(|e| self.err(e))?;
+        if let Some(l) = &self.live {
+            l.send(cid, time_ns, data);
+        }
         if let Some((_, topic)) = self.channels.get(key) {
             if let Some(c) = self.counts.get_mut(topic) {
                 *c += 1;

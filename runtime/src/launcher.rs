@@ -46,6 +46,9 @@ pub struct LaunchOptions {
     pub controller_override: Option<String>,
     /// How long to wait for every node to connect.
     pub ready_timeout: Duration,
+    /// `--live ADDR`: the recorder also serves the flight over the Foxglove WebSocket
+    /// protocol.
+    pub live: Option<String>,
 }
 
 /// The node executable: `$GHV_NODE_EXE`, else `ghv-node` beside the running executable
@@ -506,6 +509,9 @@ fn node_command(
             }
             if role_name == "recorder" {
                 cmd.arg("--out").arg(opts.out.join("run.mcap"));
+                if let Some(addr) = &opts.live {
+                    cmd.args(["--live", addr]);
+                }
             } else {
                 cmd.arg("--out").arg(&opts.out);
             }
@@ -1099,6 +1105,7 @@ mod tests {
             out: dir.to_path_buf(),
             node_exe: exe,
             ready_timeout: Duration::from_secs_f64(ready_s),
+            live: None,
         }
     }
 

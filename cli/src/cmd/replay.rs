@@ -20,6 +20,13 @@ pub struct ReplayArgs {
     /// iceoryx2 service prefix to publish on.
     #[arg(long, default_value = bus_schema::services::DEFAULT_PREFIX)]
     pub prefix: String,
+    /// Also serve every channel of the log, on the same clock, over the Foxglove WebSocket
+    /// protocol on ADDR (default 127.0.0.1:8765).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = recorder::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
+    /// With --live: wait this long for a viewer to connect before the replay starts, s.
+    #[arg(long, default_value_t = 0.0)]
+    pub live_wait_s: f64,
 }
 
 /// One sample to republish, in time order.
@@ -68,7 +75,26 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
         .publisher::<GuidanceCommand>()
         .map_err(|e| anyhow!("{e}"))?;
     let t0_ns = all[0].time_ns();
+    let live = match &a.live {
+        Some(addr) => Some(serve_log(a, addr)?),
+        None => None,
+    };
     let start = Instant::now();
+    let live_thread = live.map(|(server, msgs)| {
+        let speed = a.speed;
+        std::thread::spawn(move || {
+            for (t, ch, data) in &msgs {
+                let due = Duration::from_secs_f64(t.saturating_sub(t0_ns) as f64 * 1e-9 / speed);
+                if let Some(wait) = due.checked_sub(start.elapsed()) {
+                    std::thread::sleep(wait);
+                }
+                server.send(*ch, *t, data);
+            }
+            let dropped = server.dropped();
+            server.shutdown();
+            (msgs.len(), dropped)
+        })
+    });
     let mut counts = [0u64; 3];
     for s in &all {
         let due = Duration::from_secs_f64((s.time_ns() - t0_ns) as f64 * 1e-9 / a.speed);
@@ -100,5 +126,36 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
         start.elapsed().as_secs_f64(),
         a.prefix
     );
+    if let Some(t) = live_thread {
+        let (n, dropped) = t
+            .join()
+            .map_err(|_| anyhow!("the live view thread failed"))?;
+        println!("live view: {n} messages served, {dropped} dropped from the live view");
+    }
     Ok(())
+}
+
+/// The live server for `--live`, with the log's channels declared, once a viewer had
+/// `--live-wait-s` to connect; and every message of the log in time order.
+fn serve_log(
+    a: &ReplayArgs,
+    addr: &str,
+) -> Result<(recorder::live::LiveServer, Vec<(u64, u16, Vec<u8>)>)> {
+    if !(a.live_wait_s.is_finite() && (0.0..=3600.0).contains(&a.live_wait_s)) {
+        bail!(
+            "--live-wait-s: must be in [0, 3600] s, got {}",
+            a.live_wait_s
+        );
+    }
+    let (channels, msgs) = recorder::tools::messages(&a.log).map_err(|e| anyhow!(e))?;
+    let server = recorder::live::LiveServer::bind(addr).map_err(|e| anyhow!("--live: {e}"))?;
+    for c in channels {
+        server.add_channel(c);
+    }
+    println!(
+        "live view: ws://{} (Foxglove: Open connection, Foxglove WebSocket)",
+        server.local_addr()
+    );
+    std::thread::sleep(Duration::from_secs_f64(a.live_wait_s));
+    Ok((server, msgs))
 }

@@ -5,8 +5,9 @@
 use anyhow::{anyhow, bail, Context, Result};
 use controller::schedule::Grid;
 use ghv_report::{summarize, write_report, FlightData, Summary};
-use ghv_runtime::launcher::{launch, node_exe, LaunchOptions};
-use ghv_runtime::runner::{history_csv, run_in_process, setup};
+use ghv_runtime::history::csv as history_csv;
+use ghv_runtime::launcher::{launch, node_exe, LaunchOptions, LaunchReport};
+use ghv_runtime::runner::{run_in_process, setup};
 use ghv_runtime::scenario::{ControllerSlot, Mode, Scenario};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -40,6 +41,10 @@ pub struct RunArgs {
     /// Exit non-zero if the report's pass criteria fail.
     #[arg(long)]
     pub require_pass: bool,
+    /// Serve the flight live over the Foxglove WebSocket protocol on ADDR while it flies
+    /// (default 127.0.0.1:8765, this machine only; 0.0.0.0:PORT for other machines).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = recorder::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
 }
 
 /// The same flight without noise or disturbance, flown in-process: the spectra's baseline.
@@ -142,6 +147,9 @@ pub fn run(a: &RunArgs) -> Result<()> {
     if scn.mode == Mode::Realtime {
         bail!("--in-process runs lockstep only (it has no wall-clock deadlines)");
     }
+    if a.live.is_some() {
+        bail!("--live serves the bus through the recorder process: it needs the process set, not --in-process");
+    }
     let mut s = setup(&scn).map_err(|e| anyhow!(e))?;
     let t0 = std::time::Instant::now();
     let out = run_in_process(&mut s, scn.ticks());
@@ -223,6 +231,12 @@ fn readable_log(log: &Path) -> Result<PathBuf> {
 
 /// Runs the process set through the launcher and reports how it went.
 fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
+    if !(a.ready_timeout_s.is_finite() && (0.1..=3600.0).contains(&a.ready_timeout_s)) {
+        bail!(
+            "--ready-timeout-s {}: must be in [0.1, 3600] s",
+            a.ready_timeout_s
+        );
+    }
     std::fs::create_dir_all(&a.out).with_context(|| format!("{}", a.out.display()))?;
     // Stale per-role outputs of an earlier run must not be mistaken for this run's.
     for f in [
@@ -254,9 +268,37 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
         out: a.out.clone(),
         node_exe: node_exe()?,
         controller_override: a.controller.clone(),
-        ready_timeout: Duration::from_secs_f64(a.ready_timeout_s.clamp(0.1, 3600.0)),
+        ready_timeout: Duration::from_secs_f64(a.ready_timeout_s),
+        live: a.live.clone(),
     };
     let r = launch(&opts)?;
+    print_launch(&scn, &r, &a.out);
+    let log = a.out.join("run.mcap");
+    let mut sum = None;
+    if !a.no_report && log.exists() && r.start_error.is_none() && !r.interrupted {
+        sum = Some(report_launch(&a.out, &scn, &r)?);
+    }
+    if let Some(e) = &r.start_error {
+        bail!("the process set did not start: {e}");
+    }
+    if r.interrupted {
+        bail!("interrupted");
+    }
+    let failed: Vec<String> = r
+        .children
+        .iter()
+        .filter(|c| !c.status.success())
+        .map(|c| c.describe())
+        .collect();
+    if !failed.is_empty() {
+        bail!("{}", failed.join("; "));
+    }
+    finish(a, sum.as_ref())
+}
+
+/// Prints what the process set did: how far it flew, each process's end, the faults, the
+/// loop statistics and where the outputs are.
+fn print_launch(scn: &Scenario, r: &LaunchReport, out: &Path) {
     let mode = match scn.mode {
         Mode::Lockstep => "lockstep",
         Mode::Realtime => "realtime",
@@ -280,7 +322,7 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
         let flown_s = if r.flown_s > 0.0 {
             Some(r.flown_s)
         } else {
-            last_recorded_state_s(&a.out.join("run.mcap"))
+            last_recorded_state_s(&out.join("run.mcap"))
         };
         match flown_s {
             Some(flown_s) => println!(
@@ -318,11 +360,11 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
             println!("  realtime {role}: {l}");
         }
     }
-    let hist = a.out.join("history.csv");
+    let hist = out.join("history.csv");
     if hist.exists() {
         println!("  history: {}", hist.display());
     }
-    let log = a.out.join("run.mcap");
+    let log = out.join("run.mcap");
     if log.exists() {
         println!(
             "  log: {} (open in Foxglove with configs/foxglove/ghv_flight.json; `ghv log info` lists it)",
@@ -330,54 +372,30 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
         );
     }
     if !r.realtime.is_empty() {
-        println!(
-            "  realtime stats: {}",
-            a.out.join("realtime.json").display()
-        );
+        println!("  realtime stats: {}", out.join("realtime.json").display());
     }
-    let mut sum = None;
-    if !a.no_report && log.exists() && r.start_error.is_none() && !r.interrupted {
-        let log = readable_log(&log)?;
-        let mut data = FlightData::from_mcap(&log).map_err(|e| anyhow!(e))?;
-        // The launcher's own faults (a dead recorder) may not be in the log.
-        for f in r
+}
+
+/// The report of a process-set flight, from its log plus the launcher's own faults.
+fn report_launch(out: &Path, scn: &Scenario, r: &LaunchReport) -> Result<Summary> {
+    let log = readable_log(&out.join("run.mcap"))?;
+    let mut data = FlightData::from_mcap(&log).map_err(|e| anyhow!(e))?;
+    // The launcher's own faults (a dead recorder) may not be in the log.
+    for f in r
+        .faults
+        .iter()
+        .filter(|f| f.role == bus_schema::role::SUPERVISOR)
+    {
+        if !data
             .faults
             .iter()
-            .filter(|f| f.role == bus_schema::role::SUPERVISOR)
+            .any(|g| g.code == f.code && g.role == f.role)
         {
-            if !data
-                .faults
-                .iter()
-                .any(|g| g.code == f.code && g.role == f.role)
-            {
-                data.faults.push(*f);
-            }
+            data.faults.push(*f);
         }
-        let rt = std::fs::read_to_string(a.out.join("realtime.json"))
-            .ok()
-            .and_then(|t| serde_json::from_str(&t).ok());
-        sum = Some(report_to(
-            &a.out.join("report"),
-            &scn,
-            &data,
-            Some(r.wall_s),
-            rt,
-        )?);
     }
-    if let Some(e) = &r.start_error {
-        bail!("the process set did not start: {e}");
-    }
-    if r.interrupted {
-        bail!("interrupted");
-    }
-    let failed: Vec<String> = r
-        .children
-        .iter()
-        .filter(|c| !c.status.success())
-        .map(|c| c.describe())
-        .collect();
-    if !failed.is_empty() {
-        bail!("{}", failed.join("; "));
-    }
-    finish(a, sum.as_ref())
+    let rt = std::fs::read_to_string(out.join("realtime.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    report_to(&out.join("report"), scn, &data, Some(r.wall_s), rt)
 }

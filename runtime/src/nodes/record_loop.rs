@@ -41,6 +41,9 @@ pub struct RecordSummary {
     pub counts: BTreeMap<String, u64>,
     /// Samples lost per bus topic (sequence gaps: the queue overflowed).
     pub missed: BTreeMap<String, u64>,
+    /// Messages the live view dropped: from its queue, and frames slow viewers lost; never
+    /// lost to the log.
+    pub live_dropped: (u64, u64),
 }
 
 /// Where a tap's samples come from: a subscriber whose listener wakes the recorder (rare
@@ -120,49 +123,203 @@ impl<T: BusPayload> Tap<T> {
     }
 }
 
-/// Records everything published under `prefix` to `out` until `stop` is set, then drains
-/// the queues once more and finalizes the file (summary and indexes).
+/// Every topic the recorder taps.
+struct Taps {
+    plant: Tap<PlantState>,
+    meas: Tap<Measurement>,
+    gcmd: Tap<GuidanceCommand>,
+    iref: Tap<InnerLoopRef>,
+    scmd: Tap<SurfaceCommand>,
+    stat: Tap<ControllerStatus>,
+    scmd_b: Tap<SurfaceCommand>,
+    stat_b: Tap<ControllerStatus>,
+    arb: Tap<Arbitration>,
+    req: Tap<SwitchRequest>,
+    hb: Tap<Heartbeat>,
+    fault: Tap<Fault>,
+    lines: Tap<LogLine>,
+}
+
+/// Simulated time of the newest plant state and each process's last heartbeat state, for
+/// the Log entries the drain adds.
+#[derive(Default)]
+struct DrainState {
+    last_sim_ns: u64,
+    hb_state: BTreeMap<(u64, u64), u64>,
+}
+
+impl Taps {
+    fn open(bus: &Bus) -> Result<Self, BusError> {
+        Ok(Self {
+            plant: Tap::polled(bus, true)?,
+            meas: Tap::polled(bus, true)?,
+            // Only the plant numbers its samples by tick and publishes every tick; the
+            // other topics carry the tick they answered, which a real-time peer may skip
+            // legitimately, so a gap there is no loss (their counts are checked against
+            // what was published).
+            gcmd: Tap::polled(bus, false)?,
+            iref: Tap::polled(bus, false)?,
+            scmd: Tap::polled(bus, false)?,
+            stat: Tap::polled(bus, false)?,
+            // The standby's ports and the arbiter's verdicts exist in every run; a flight
+            // without a standby just never publishes on them.
+            scmd_b: Tap::polled_on(bus, &SURFACE_CMD_BACKUP, false)?,
+            stat_b: Tap::polled_on(bus, &CONTROLLER_STATUS_BACKUP, false)?,
+            arb: Tap::polled(bus, false)?,
+            req: Tap::woken(bus)?,
+            hb: Tap::woken(bus)?,
+            fault: Tap::woken(bus)?,
+            lines: Tap::woken(bus)?,
+        })
+    }
+
+    /// The listeners of the rare topics, which wake the recorder (the guards the WaitSet
+    /// returns borrow them for the whole run).
+    fn listeners(
+        &self,
+    ) -> impl Iterator<Item = &bus_transport::iceoryx2::port::listener::Listener<ipc::Service>>
+    {
+        [
+            self.hb.listener(),
+            self.fault.listener(),
+            self.lines.listener(),
+            self.req.listener(),
+        ]
+        .into_iter()
+        .flatten()
+    }
+
+    /// Writes every queued sample; returns how many.
+    fn drain(&self, rec: &mut McapRecorder, st: &mut DrainState) -> Result<usize, NodeError> {
+        let mut n = self.plant.drain(|s| {
+            st.last_sim_ns = st.last_sim_ns.max(s.sim_time_ns);
+            rec.record_plant_state(s)
+        })?;
+        n += self.meas.drain(|s| rec.record(s))?;
+        n += self.gcmd.drain(|s| rec.record(s))?;
+        n += self.iref.drain(|s| rec.record(s))?;
+        n += self.scmd.drain(|s| rec.record(s))?;
+        n += self.stat.drain(|s| rec.record(s))?;
+        n += self
+            .scmd_b
+            .drain(|s| rec.record_on(SURFACE_CMD_BACKUP.topic, s))?;
+        n += self
+            .stat_b
+            .drain(|s| rec.record_on(CONTROLLER_STATUS_BACKUP.topic, s))?;
+        n += self.arb.drain(|s| rec.record(s))?;
+        n += self.req.drain(|s| rec.record(s))?;
+        n += self.hb.drain(|s| {
+            rec.record(s)?;
+            // Lifecycle changes go to the Log panel too.
+            if st.hb_state.insert((s.role, s.pid), s.state) != Some(s.state) {
+                rec.log(
+                    s.sim_time_ns,
+                    Level::Info,
+                    bus_schema::role::name(s.role),
+                    &format!("pid {} {}", s.pid, hb_state_name(s.state)),
+                )?;
+            }
+            Ok(())
+        })?;
+        n += self.fault.drain(|s| {
+            rec.record(s)?;
+            rec.log(
+                s.sim_time_ns,
+                severity_level(s.severity),
+                bus_schema::role::name(s.role),
+                &format!("fault {}: {}", s.code, s.text()),
+            )
+        })?;
+        // The processes' own log lines land on the Log panel, not as a bus topic.
+        n += self.lines.drain(|l| {
+            rec.log(
+                l.sim_time_ns,
+                line_level(l.level),
+                bus_schema::role::name(l.role),
+                &l.text(),
+            )
+        })?;
+        Ok(n)
+    }
+
+    /// Samples lost so far on the plant-numbered and per-tick topics.
+    fn missed_total(&self) -> u64 {
+        self.plant.missed.get()
+            + self.meas.missed.get()
+            + self.iref.missed.get()
+            + self.scmd.missed.get()
+            + self.stat.missed.get()
+            + self.gcmd.missed.get()
+    }
+
+    /// Samples lost per bus topic.
+    fn missed_by_topic(&self) -> BTreeMap<String, u64> {
+        [
+            (PlantState::SERVICE.topic, self.plant.missed.get()),
+            (Measurement::SERVICE.topic, self.meas.missed.get()),
+            (GuidanceCommand::SERVICE.topic, self.gcmd.missed.get()),
+            (InnerLoopRef::SERVICE.topic, self.iref.missed.get()),
+            (SurfaceCommand::SERVICE.topic, self.scmd.missed.get()),
+            (ControllerStatus::SERVICE.topic, self.stat.missed.get()),
+        ]
+        .into_iter()
+        .map(|(t, m)| (t.to_string(), m))
+        .collect()
+    }
+}
+
+fn hb_state_name(state: u64) -> &'static str {
+    match state {
+        bus_schema::hb_state::STARTING => "starting",
+        bus_schema::hb_state::RUNNING => "running",
+        bus_schema::hb_state::STOPPING => "stopping",
+        _ => "unknown state",
+    }
+}
+
+fn severity_level(severity: u64) -> Level {
+    match severity {
+        severity::INFO => Level::Info,
+        severity::WARNING => Level::Warning,
+        severity::ERROR => Level::Error,
+        _ => Level::Fatal,
+    }
+}
+
+/// The Log level of a `LogLine` level (1 debug .. 4 error, above that fatal).
+fn line_level(level: u64) -> Level {
+    match level {
+        1 => Level::Debug,
+        2 => Level::Info,
+        3 => Level::Warning,
+        4 => Level::Error,
+        _ => Level::Fatal,
+    }
+}
+
+/// Records everything published under `prefix` to `out` (and serves it on `live`) until
+/// `stop` is set, then drains the queues once more and finalizes the file (summary and
+/// indexes).
 pub fn record(
     bus: &Bus,
     out: &Path,
     cfg: RecorderConfig,
     metadata: &BTreeMap<String, String>,
+    live: Option<recorder::live::LiveServer>,
     stop: &AtomicBool,
 ) -> Result<RecordSummary, NodeError> {
     let mut rec = McapRecorder::create(out, cfg)?;
+    if let Some(l) = live {
+        rec.serve_live(l);
+    }
     rec.write_metadata(recorder::tools::FLIGHT_METADATA, metadata)?;
-    let plant = Tap::<PlantState>::polled(bus, true)?;
-    let meas = Tap::<Measurement>::polled(bus, true)?;
-    // Only the plant numbers its samples by tick and publishes every tick; the other
-    // topics carry the tick they answered, which a real-time peer may skip legitimately,
-    // so a gap there is no loss (their counts are checked against what was published).
-    let gcmd = Tap::<GuidanceCommand>::polled(bus, false)?;
-    let iref = Tap::<InnerLoopRef>::polled(bus, false)?;
-    let scmd = Tap::<SurfaceCommand>::polled(bus, false)?;
-    let stat = Tap::<ControllerStatus>::polled(bus, false)?;
-    // The standby's ports and the arbiter's verdicts exist in every run; a flight without
-    // a standby just never publishes on them.
-    let scmd_b = Tap::<SurfaceCommand>::polled_on(bus, &SURFACE_CMD_BACKUP, false)?;
-    let stat_b = Tap::<ControllerStatus>::polled_on(bus, &CONTROLLER_STATUS_BACKUP, false)?;
-    let arb = Tap::<Arbitration>::polled(bus, false)?;
-    let req = Tap::<SwitchRequest>::woken(bus)?;
-    let hb = Tap::<Heartbeat>::woken(bus)?;
-    let fault = Tap::<Fault>::woken(bus)?;
-    let lines = Tap::<LogLine>::woken(bus)?;
+    let taps = Taps::open(bus)?;
     let ws = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(|e| NodeError::Wait(format!("{e:?}")))?;
     let mut guards = Vec::new();
-    for l in [
-        hb.listener(),
-        fault.listener(),
-        lines.listener(),
-        req.listener(),
-    ]
-    .into_iter()
-    .flatten()
-    {
+    for l in taps.listeners() {
         guards.push(
             ws.attach_notification(l)
                 .map_err(|e| NodeError::Wait(format!("{e:?}")))?,
@@ -171,75 +328,7 @@ pub fn record(
     let _poll = ws
         .attach_interval(RECORDER_POLL)
         .map_err(|e| NodeError::Wait(format!("{e:?}")))?;
-    let mut last_sim_ns = 0u64;
-    let mut hb_state: BTreeMap<(u64, u64), u64> = BTreeMap::new();
-    let mut drain_all = |rec: &mut McapRecorder| -> Result<usize, NodeError> {
-        let mut n = plant.drain(|s| {
-            last_sim_ns = last_sim_ns.max(s.sim_time_ns);
-            rec.record_plant_state(s)
-        })?;
-        n += meas.drain(|s| rec.record(s))?;
-        n += gcmd.drain(|s| rec.record(s))?;
-        n += iref.drain(|s| rec.record(s))?;
-        n += scmd.drain(|s| rec.record(s))?;
-        n += stat.drain(|s| rec.record(s))?;
-        n += scmd_b.drain(|s| rec.record_on(SURFACE_CMD_BACKUP.topic, s))?;
-        n += stat_b.drain(|s| rec.record_on(CONTROLLER_STATUS_BACKUP.topic, s))?;
-        n += arb.drain(|s| rec.record(s))?;
-        n += req.drain(|s| rec.record(s))?;
-        n += hb.drain(|s| {
-            rec.record(s)?;
-            // Lifecycle changes go to the Log panel too.
-            let key = (s.role, s.pid);
-            if hb_state.insert(key, s.state) != Some(s.state) {
-                let state = match s.state {
-                    bus_schema::hb_state::STARTING => "starting",
-                    bus_schema::hb_state::RUNNING => "running",
-                    bus_schema::hb_state::STOPPING => "stopping",
-                    _ => "unknown state",
-                };
-                rec.log(
-                    s.sim_time_ns,
-                    Level::Info,
-                    bus_schema::role::name(s.role),
-                    &format!("pid {} {state}", s.pid),
-                )?;
-            }
-            Ok(())
-        })?;
-        n += fault.drain(|s| {
-            rec.record(s)?;
-            let level = match s.severity {
-                severity::INFO => Level::Info,
-                severity::WARNING => Level::Warning,
-                severity::ERROR => Level::Error,
-                _ => Level::Fatal,
-            };
-            rec.log(
-                s.sim_time_ns,
-                level,
-                bus_schema::role::name(s.role),
-                &format!("fault {}: {}", s.code, s.text()),
-            )
-        })?;
-        n += lines.drain(|l| {
-            let level = match l.level {
-                1 => Level::Debug,
-                2 => Level::Info,
-                3 => Level::Warning,
-                4 => Level::Error,
-                _ => Level::Fatal,
-            };
-            // The processes' own log lines land on the Log panel, not as a bus topic.
-            rec.log(
-                l.sim_time_ns,
-                level,
-                bus_schema::role::name(l.role),
-                &l.text(),
-            )
-        })?;
-        Ok(n)
-    };
+    let mut st = DrainState::default();
     let progress = bus.publisher::<RecorderProgress>()?;
     // Every subscription exists now: announce it, so a launcher may start the clock.
     let hb_pub = bus.publisher::<Heartbeat>()?;
@@ -271,52 +360,41 @@ pub fn record(
         .map_err(|e| NodeError::Wait(format!("{e:?}")))?;
         // A bus quiet for 200 ms of wall time (a paused or finished run): put what is
         // buffered on disk. Busy runs flush every simulated second (see the writer).
-        if drain_all(&mut rec)? > 0 {
+        if taps.drain(&mut rec, &mut st)? > 0 {
             last_data = std::time::Instant::now();
         } else if last_data.elapsed() > Duration::from_millis(200) {
             rec.flush_if_dirty()?;
         }
         // Tell a lockstep plant how far it may run ahead (see RecorderGate).
-        if plant.last_seq.get() != acked {
-            acked = plant.last_seq.get();
+        if taps.plant.last_seq.get() != acked {
+            acked = taps.plant.last_seq.get();
             if let Some(seq) = acked {
-                let missed = plant.missed.get()
-                    + meas.missed.get()
-                    + iref.missed.get()
-                    + scmd.missed.get()
-                    + stat.missed.get()
-                    + gcmd.missed.get();
                 progress.publish(&RecorderProgress {
                     recorded_plant_seq: seq,
-                    missed,
+                    missed: taps.missed_total(),
                     ..Default::default()
                 })?;
             }
         }
     }
     // Whatever was published before the stop request is still queued: keep it.
-    while drain_all(&mut rec)? > 0 {}
-    let mut missed = BTreeMap::new();
-    for (topic, m) in [
-        (PlantState::SERVICE.topic, plant.missed.get()),
-        (Measurement::SERVICE.topic, meas.missed.get()),
-        (GuidanceCommand::SERVICE.topic, gcmd.missed.get()),
-        (InnerLoopRef::SERVICE.topic, iref.missed.get()),
-        (SurfaceCommand::SERVICE.topic, scmd.missed.get()),
-        (ControllerStatus::SERVICE.topic, stat.missed.get()),
-    ] {
-        missed.insert(topic.to_string(), m);
-    }
+    while taps.drain(&mut rec, &mut st)? > 0 {}
+    let missed = taps.missed_by_topic();
     let total_missed: u64 = missed.values().sum();
     if total_missed > 0 {
         rec.log(
-            last_sim_ns,
+            st.last_sim_ns,
             Level::Error,
             "recorder",
             &format!("{total_missed} samples lost to full queues: {missed:?}"),
         )?;
     }
     let _ = beat(bus_schema::hb_state::STOPPING);
+    let live_dropped = rec.live_dropped();
     let counts = rec.finish()?;
-    Ok(RecordSummary { counts, missed })
+    Ok(RecordSummary {
+        counts,
+        missed,
+        live_dropped,
+    })
 }

@@ -32,6 +32,10 @@ pub struct RecorderArgs {
     /// Longitude of the north/east origin for the Map panel, deg.
     #[arg(long, default_value_t = RecorderConfig::default().origin_deg.1, allow_negative_numbers = true)]
     pub origin_lon_deg: f64,
+    /// Also serve every channel live over the Foxglove WebSocket protocol on ADDR
+    /// (default 127.0.0.1:8765; give 0.0.0.0:PORT to let other machines watch).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = recorder::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
 }
 
 /// The recorder's `main`.
@@ -78,6 +82,19 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
         origin_deg: (a.origin_lat_deg, a.origin_lon_deg),
         ..Default::default()
     };
+    let live = match &a.live {
+        None => None,
+        Some(addr) => match recorder::live::LiveServer::bind(addr) {
+            Ok(l) => {
+                ghv_sys::eprint_line(&format!(
+                    "recorder live view: ws://{} (Foxglove: Open connection, Foxglove WebSocket)",
+                    l.local_addr()
+                ));
+                Some(l)
+            }
+            Err(e) => return fail(format!("--live: {e}")),
+        },
+    };
     // Readiness line: tests and the launcher wait for it before publishing.
     ghv_sys::eprint_line(&format!(
         "recorder ready: prefix {}, writing {}",
@@ -85,7 +102,7 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
         a.out.display()
     ));
     let t0 = std::time::Instant::now();
-    match record_loop::record(&bus, &a.out, cfg, &metadata, ghv_sys::stop_flag()) {
+    match record_loop::record(&bus, &a.out, cfg, &metadata, live, ghv_sys::stop_flag()) {
         Ok(s) => {
             let total: u64 = s.counts.values().sum();
             let missed: u64 = s.missed.values().sum();
@@ -103,6 +120,12 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
             ));
             for (t, n) in &s.counts {
                 ghv_sys::eprint_line(&format!("  {t}: {n}"));
+            }
+            if a.live.is_some() {
+                ghv_sys::eprint_line(&format!(
+                    "recorder live view: {} messages dropped from its queue, {} frames dropped by viewers that did not keep up (never from the log)",
+                    s.live_dropped.0, s.live_dropped.1
+                ));
             }
             if missed > 0 {
                 return fail(format!(

@@ -1,0 +1,410 @@
+//! Live telemetry: the log's channels served over the Foxglove WebSocket protocol
+//! (`foxglove.websocket.v1`, <https://github.com/foxglove/ws-protocol>) while they are
+//! written, so Foxglove on another machine shows the flight as it happens.
+//!
+//! The recorder hands every message it writes to [`LiveServer::send`], which copies it into
+//! a bounded queue and never waits: when the queue is full the message is dropped from the
+//! live view (counted in [`LiveServer::dropped`]), never from the log, and nothing reaches
+//! back to the bus. One server thread owns the sockets (non-blocking): it accepts viewers,
+//! advertises the channels, answers `subscribe`/`unsubscribe`, and writes each message to
+//! the viewers subscribed to its channel. A viewer that stops reading fills its own write
+//! buffer ([`CLIENT_BUFFER_BYTES`]) and loses its own frames; a vanished one is dropped.
+//!
+//! Served: `serverInfo` (capability `time`), `advertise` (protobuf schemas base64-encoded,
+//! JSON schemas as text), binary message data (opcode 1: subscription id, log time in ns,
+//! the same bytes as the MCAP message) and binary time (opcode 2: the newest log time, the
+//! flight's simulation time).
+
+use base64::Engine as _;
+use std::io;
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, SyncSender, TrySendError};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+use tungstenite::handshake::server::{ErrorResponse, Request, Response};
+use tungstenite::protocol::WebSocketConfig;
+use tungstenite::{Message, WebSocket};
+
+/// The WebSocket subprotocol a viewer must offer.
+pub const SUBPROTOCOL: &str = "foxglove.websocket.v1";
+/// Default address of `--live` (Foxglove's default port, this machine only).
+pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
+/// Messages the recorder may have handed over that the server has not yet sent.
+pub const QUEUE_MESSAGES: usize = 16_384;
+/// Bytes a viewer may have pending before its frames are dropped.
+pub const CLIENT_BUFFER_BYTES: usize = 1 << 20;
+
+/// A channel as the log declares it.
+#[derive(Debug, Clone)]
+pub struct LiveChannel {
+    /// The MCAP channel id (also the advertised id).
+    pub id: u16,
+    /// Topic (`/plant_state`).
+    pub topic: String,
+    /// Message encoding (`protobuf`, `json`).
+    pub encoding: String,
+    /// Schema name (`ghv.PlantState`, `foxglove.FrameTransforms`).
+    pub schema_name: String,
+    /// Schema encoding (`protobuf`, `jsonschema`).
+    pub schema_encoding: String,
+    /// Schema bytes (a `FileDescriptorSet`, or JSON Schema text).
+    pub schema: Vec<u8>,
+}
+
+struct Frame {
+    channel: u16,
+    log_time_ns: u64,
+    data: Vec<u8>,
+}
+
+/// The live WebSocket server of one flight (or one replay).
+pub struct LiveServer {
+    tx: Option<SyncSender<Frame>>,
+    channels: Arc<Mutex<Vec<LiveChannel>>>,
+    dropped: Arc<AtomicU64>,
+    viewer_dropped: Arc<AtomicU64>,
+    addr: SocketAddr,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl LiveServer {
+    /// Listens on `addr` (e.g. [`DEFAULT_ADDR`]) and starts the server thread.
+    pub fn bind(addr: &str) -> io::Result<Self> {
+        let listener = TcpListener::bind(addr)
+            .map_err(|e| io::Error::new(e.kind(), format!("live view on {addr}: {e}")))?;
+        listener.set_nonblocking(true)?;
+        let addr = listener.local_addr()?;
+        let (tx, rx) = mpsc::sync_channel(QUEUE_MESSAGES);
+        let channels = Arc::new(Mutex::new(Vec::new()));
+        let dropped = Arc::new(AtomicU64::new(0));
+        let viewer_dropped = Arc::new(AtomicU64::new(0));
+        let st = Serve {
+            viewer_dropped: viewer_dropped.clone(),
+            listener,
+            rx,
+            channels: channels.clone(),
+            clients: Vec::new(),
+            newest_ns: 0,
+            done: false,
+        };
+        let thread = std::thread::Builder::new()
+            .name("ghv-live".into())
+            .spawn(move || st.run())?;
+        Ok(Self {
+            tx: Some(tx),
+            channels,
+            dropped,
+            viewer_dropped,
+            addr,
+            thread: Some(thread),
+        })
+    }
+
+    /// The address it listens on (the port chosen when `addr` asked for port 0).
+    pub fn local_addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// Declares a channel (advertised to every viewer, now and later).
+    pub fn add_channel(&self, c: LiveChannel) {
+        if let Ok(mut v) = self.channels.lock() {
+            v.push(c);
+        }
+    }
+
+    /// Hands over one message; never blocks (a full queue drops it from the live view).
+    pub fn send(&self, channel: u16, log_time_ns: u64, data: &[u8]) {
+        let Some(tx) = &self.tx else { return };
+        let f = Frame {
+            channel,
+            log_time_ns,
+            data: data.to_vec(),
+        };
+        if let Err(TrySendError::Full(_) | TrySendError::Disconnected(_)) = tx.try_send(f) {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    /// Messages the live view lost to a full queue.
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+
+    /// Frames viewers lost because they did not keep up (summed over viewers).
+    pub fn viewer_dropped(&self) -> u64 {
+        self.viewer_dropped.load(Ordering::Relaxed)
+    }
+
+    /// Sends what is queued, closes every viewer and stops the thread.
+    pub fn shutdown(mut self) {
+        self.stop();
+    }
+
+    fn stop(&mut self) {
+        self.tx = None;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for LiveServer {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+struct Client {
+    ws: WebSocket<TcpStream>,
+    /// `(channel id, subscription id)` pairs.
+    subs: Vec<(u16, u32)>,
+    /// Channels advertised to this viewer.
+    advertised: usize,
+    dead: bool,
+    /// Frames this viewer lost to its full write buffer.
+    dropped: u64,
+}
+
+struct Serve {
+    listener: TcpListener,
+    rx: Receiver<Frame>,
+    channels: Arc<Mutex<Vec<LiveChannel>>>,
+    clients: Vec<Client>,
+    newest_ns: u64,
+    done: bool,
+    viewer_dropped: Arc<AtomicU64>,
+}
+
+impl Serve {
+    fn run(mut self) {
+        while !self.done {
+            self.accept();
+            self.advertise_new();
+            match self.rx.recv_timeout(Duration::from_millis(5)) {
+                Ok(f) => {
+                    self.forward(&f);
+                    // Whatever else is queued, in one go (bounded, so viewers get read).
+                    for _ in 0..4096 {
+                        match self.rx.try_recv() {
+                            Ok(f) => self.forward(&f),
+                            Err(_) => break,
+                        }
+                    }
+                }
+                Err(RecvTimeoutError::Timeout) => {}
+                Err(RecvTimeoutError::Disconnected) => self.done = true,
+            }
+            for c in &mut self.clients {
+                read_requests(c);
+                flush(c);
+                if c.dropped > 0 {
+                    self.viewer_dropped.fetch_add(c.dropped, Ordering::Relaxed);
+                    c.dropped = 0;
+                }
+            }
+            self.clients.retain(|c| !c.dead);
+        }
+        // The end: what each viewer still has pending, for at most 2 s, then a close frame.
+        let deadline = std::time::Instant::now() + Duration::from_secs(2);
+        for c in &mut self.clients {
+            let _ = c.ws.close(None);
+            while !c.dead && std::time::Instant::now() < deadline {
+                match c.ws.flush() {
+                    Ok(()) => break,
+                    Err(tungstenite::Error::Io(e)) if e.kind() == io::ErrorKind::WouldBlock => {
+                        std::thread::sleep(Duration::from_millis(1));
+                    }
+                    Err(_) => c.dead = true,
+                }
+            }
+        }
+    }
+
+    fn accept(&mut self) {
+        loop {
+            let stream = match self.listener.accept() {
+                Ok((s, _)) => s,
+                Err(_) => return,
+            };
+            if let Some(mut c) = handshake(stream) {
+                let info = serde_json::json!({
+                    "op": "serverInfo",
+                    "name": format!("ghv {}", env!("CARGO_PKG_VERSION")),
+                    "capabilities": ["time"],
+                    "metadata": {},
+                    "sessionId": format!("{}", std::process::id()),
+                });
+                send_text(&mut c, info.to_string());
+                self.clients.push(c);
+            }
+        }
+    }
+
+    /// Advertises the channels a viewer has not seen yet.
+    fn advertise_new(&mut self) {
+        let Ok(chans) = self.channels.lock() else {
+            return;
+        };
+        for c in self
+            .clients
+            .iter_mut()
+            .filter(|c| c.advertised < chans.len())
+        {
+            let list: Vec<serde_json::Value> = chans[c.advertised..].iter().map(advert).collect();
+            c.advertised = chans.len();
+            send_text(
+                c,
+                serde_json::json!({"op": "advertise", "channels": list}).to_string(),
+            );
+        }
+    }
+
+    fn forward(&mut self, f: &Frame) {
+        let tick = f.log_time_ns > self.newest_ns;
+        self.newest_ns = self.newest_ns.max(f.log_time_ns);
+        let mut time = [0u8; 9];
+        time[0] = 2;
+        time[1..].copy_from_slice(&self.newest_ns.to_le_bytes());
+        for c in &mut self.clients {
+            if tick && !c.subs.is_empty() {
+                send_binary(c, time.to_vec());
+            }
+            if let Some(&(_, sub)) = c.subs.iter().find(|s| s.0 == f.channel) {
+                let mut b = Vec::with_capacity(13 + f.data.len());
+                b.push(1);
+                b.extend_from_slice(&sub.to_le_bytes());
+                b.extend_from_slice(&f.log_time_ns.to_le_bytes());
+                b.extend_from_slice(&f.data);
+                send_binary(c, b);
+            }
+        }
+    }
+}
+
+/// The WebSocket handshake of a new viewer (blocking, at most 2 s), which must offer
+/// [`SUBPROTOCOL`].
+fn handshake(stream: TcpStream) -> Option<Client> {
+    stream.set_nonblocking(false).ok()?;
+    stream.set_read_timeout(Some(Duration::from_secs(2))).ok()?;
+    stream.set_nodelay(true).ok()?;
+    let cfg = WebSocketConfig::default().max_write_buffer_size(CLIENT_BUFFER_BYTES);
+    let pick = |req: &Request, mut resp: Response| -> Result<Response, ErrorResponse> {
+        let offered = req
+            .headers()
+            .get_all("Sec-WebSocket-Protocol")
+            .iter()
+            .filter_map(|v| v.to_str().ok())
+            .flat_map(|v| v.split(','))
+            .any(|p| p.trim() == SUBPROTOCOL);
+        if !offered {
+            let mut e = ErrorResponse::new(Some(format!("offer the {SUBPROTOCOL} subprotocol")));
+            *e.status_mut() = tungstenite::http::StatusCode::BAD_REQUEST;
+            return Err(e);
+        }
+        resp.headers_mut().insert(
+            "Sec-WebSocket-Protocol",
+            tungstenite::http::HeaderValue::from_static(SUBPROTOCOL),
+        );
+        Ok(resp)
+    };
+    let ws = tungstenite::accept_hdr_with_config(stream, pick, Some(cfg)).ok()?;
+    ws.get_ref().set_nonblocking(true).ok()?;
+    Some(Client {
+        ws,
+        subs: Vec::new(),
+        advertised: 0,
+        dead: false,
+        dropped: 0,
+    })
+}
+
+fn advert(c: &LiveChannel) -> serde_json::Value {
+    let schema = if c.schema_encoding == "protobuf" {
+        base64::engine::general_purpose::STANDARD.encode(&c.schema)
+    } else {
+        String::from_utf8_lossy(&c.schema).into_owned()
+    };
+    serde_json::json!({
+        "id": c.id,
+        "topic": c.topic,
+        "encoding": c.encoding,
+        "schemaName": c.schema_name,
+        "schema": schema,
+        "schemaEncoding": c.schema_encoding,
+    })
+}
+
+fn send_text(c: &mut Client, t: String) {
+    write(c, Message::Text(t.into()));
+}
+
+fn send_binary(c: &mut Client, b: Vec<u8>) {
+    write(c, Message::Binary(b.into()));
+}
+
+fn write(c: &mut Client, m: Message) {
+    if c.dead {
+        return;
+    }
+    match c.ws.write(m) {
+        Ok(()) => {}
+        // A viewer that does not keep up loses this frame, nothing else.
+        Err(tungstenite::Error::WriteBufferFull(_)) => c.dropped += 1,
+        Err(tungstenite::Error::Io(e)) if e.kind() == io::ErrorKind::WouldBlock => {}
+        Err(_) => c.dead = true,
+    }
+}
+
+fn flush(c: &mut Client) {
+    if c.dead {
+        return;
+    }
+    match c.ws.flush() {
+        Ok(()) => {}
+        Err(tungstenite::Error::Io(e)) if e.kind() == io::ErrorKind::WouldBlock => {}
+        Err(_) => c.dead = true,
+    }
+}
+
+/// Applies the viewer's `subscribe` / `unsubscribe` requests; anything else is ignored.
+fn read_requests(c: &mut Client) {
+    while !c.dead {
+        match c.ws.read() {
+            Ok(Message::Text(t)) => {
+                let Ok(v) = serde_json::from_str::<serde_json::Value>(t.as_ref()) else {
+                    continue;
+                };
+                match v["op"].as_str() {
+                    Some("subscribe") => {
+                        for s in v["subscriptions"].as_array().into_iter().flatten() {
+                            let (Some(id), Some(ch)) = (s["id"].as_u64(), s["channelId"].as_u64())
+                            else {
+                                continue;
+                            };
+                            let (Ok(id), Ok(ch)) = (u32::try_from(id), u16::try_from(ch)) else {
+                                continue;
+                            };
+                            if !c.subs.iter().any(|x| x.0 == ch || x.1 == id) {
+                                c.subs.push((ch, id));
+                            }
+                        }
+                    }
+                    Some("unsubscribe") => {
+                        for id in v["subscriptionIds"].as_array().into_iter().flatten() {
+                            if let Some(id) = id.as_u64() {
+                                c.subs.retain(|x| u64::from(x.1) != id);
+                            }
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            Ok(Message::Close(_)) => c.dead = true,
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e)) if e.kind() == io::ErrorKind::WouldBlock => return,
+            Err(_) => c.dead = true,
+        }
+    }
+}

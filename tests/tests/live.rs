@@ -1,0 +1,233 @@
+//! The live view (`ghv run --live`, `ghv replay --live`) against an independent client of
+//! the Foxglove WebSocket protocol (`tests/live/client.py`, written from the protocol's
+//! specification): what a viewer receives equals the log, byte for byte; a viewer that
+//! stops reading stalls nothing.
+
+use ghv_e2e::{hold_scenario, prefix, tmp, Flight};
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The URL a `... live view: ws://ADDR ...` line names.
+fn url_in(lines: &[String]) -> String {
+    let l = lines
+        .iter()
+        .find(|l| l.contains("live view: ws://"))
+        .expect("a live view line");
+    let at = l.find("ws://").expect("ws://");
+    l[at..].split_whitespace().next().expect("url").to_string()
+}
+
+fn client(url: &str, topics: &str, out: &Path, extra: &[&str]) -> Child {
+    Command::new("python3")
+        .arg(ghv_e2e::workspace().join("tests/live/client.py"))
+        .args([url, topics])
+        .arg(out)
+        .args(extra)
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("python3 starts")
+}
+
+fn wait(mut c: Child, within: Duration) -> String {
+    let end = Instant::now() + within;
+    loop {
+        if let Some(st) = c.try_wait().expect("wait") {
+            let mut err = String::new();
+            if let Some(mut e) = c.stderr.take() {
+                use std::io::Read as _;
+                let _ = e.read_to_string(&mut err);
+            }
+            assert!(st.success(), "the live client failed: {err}");
+            return err;
+        }
+        if Instant::now() > end {
+            let _ = c.kill();
+            panic!("the live client did not end within {within:?}");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Every message of the log by topic: log time -> data.
+fn log_messages(log: &Path) -> BTreeMap<String, BTreeMap<u64, Vec<u8>>> {
+    let (channels, msgs) = recorder::tools::messages(log).expect("the log reads");
+    let topic: BTreeMap<u16, String> = channels.into_iter().map(|c| (c.id, c.topic)).collect();
+    let mut out: BTreeMap<String, BTreeMap<u64, Vec<u8>>> = BTreeMap::new();
+    for (t, ch, data) in msgs {
+        out.entry(topic[&ch].clone()).or_default().insert(t, data);
+    }
+    out
+}
+
+fn hex(b: &[u8]) -> String {
+    b.iter().map(|x| format!("{x:02x}")).collect()
+}
+
+/// Checks what the client received on `topic` against the log: every message is the
+/// log's message of that log time, byte for byte; returns how many arrived.
+fn check_equal(
+    got: &serde_json::Value,
+    log: &BTreeMap<String, BTreeMap<u64, Vec<u8>>>,
+    topic: &str,
+) -> usize {
+    let rx = got["messages"][topic]
+        .as_array()
+        .expect("messages of the topic");
+    let want = &log[topic];
+    for m in rx {
+        let t = m[0].as_u64().expect("time");
+        let data = want
+            .get(&t)
+            .unwrap_or_else(|| panic!("{topic}: no message at log time {t} in the log"));
+        assert_eq!(m[1].as_str().unwrap(), hex(data), "{topic} at {t}");
+    }
+    rx.len()
+}
+
+#[test]
+fn a_real_time_flight_is_served_live_and_a_viewer_receives_what_the_log_holds() {
+    let _serial = ghv_e2e::serial();
+    let d = tmp("live-rt");
+    let scn = hold_scenario(&d, 12.0, "realtime");
+    let out = d.join("out");
+    let mut f = Flight::start(&scn, &prefix("livert"), &out, &["--live", "127.0.0.1:0"]);
+    f.wait_line("live view: ws://", Duration::from_secs(60));
+    let url = url_in(&f.seen);
+    let got_path = d.join("client.json");
+    let c = client(&url, "/plant_state,/tf", &got_path, &[]);
+    let (status, all) = f.finish();
+    assert!(status.success(), "{all}");
+    wait(c, Duration::from_secs(30));
+    let got: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&got_path).unwrap()).unwrap();
+    assert_eq!(got["server_info"]["op"], "serverInfo");
+    assert!(got["server_info"]["capabilities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|c| c == "time"));
+    let log = log_messages(&out.join("run.mcap"));
+    let n_state = check_equal(&got, &log, "/plant_state");
+    let n_tf = check_equal(&got, &log, "/tf");
+    let total = log["/plant_state"].len();
+    // The client connects within the first second or two of a 12 s flight.
+    assert!(
+        n_state * 10 >= total * 7 && n_tf * 10 >= total * 7,
+        "received {n_state} plant states and {n_tf} transforms of {total}"
+    );
+    // Decoded with the advertised schema alone: the fields are the log's.
+    let states: Vec<bus_schema::PlantState> =
+        recorder::tools::read_payloads(&out.join("run.mcap")).unwrap();
+    let by_t: BTreeMap<u64, &bus_schema::PlantState> =
+        states.iter().map(|s| (s.sim_time_ns, s)).collect();
+    for m in got["messages"]["/plant_state"].as_array().unwrap() {
+        let t = m[0].as_u64().unwrap();
+        let alt = m[2]["alt_ft"].as_f64().expect("alt_ft decoded");
+        assert_eq!(alt, by_t[&t].alt_ft, "alt_ft at {t}");
+    }
+    let newest = got["newest_time_ns"].as_u64().unwrap();
+    assert!(got["time_frames"].as_u64().unwrap() > 0 && newest > 10_000_000_000);
+    println!(
+        "live: {n_state} plant states and {n_tf} transforms of {total} received, equal to the log"
+    );
+}
+
+#[test]
+fn a_viewer_that_stops_reading_stalls_nothing_and_loses_only_its_own_frames() {
+    let _serial = ghv_e2e::serial();
+    let d = tmp("live-stall");
+    let scn = hold_scenario(&d, 12.0, "realtime");
+    // This VM stalls whole for up to ~100 ms now and then (BENCHMARKS.md, issue 4); a
+    // 30 ms deadline would make the verdict about the VM, not about the viewer.
+    let text = std::fs::read_to_string(&scn)
+        .unwrap()
+        .replace("deadline_periods = 3", "deadline_periods = 20");
+    std::fs::write(&scn, text).unwrap();
+    let out = d.join("out");
+    let mut f = Flight::start(&scn, &prefix("livestall"), &out, &["--live", "127.0.0.1:0"]);
+    f.wait_line("live view: ws://", Duration::from_secs(60));
+    let url = url_in(&f.seen);
+    // Every topic, then it stops reading after 200 messages and holds the socket open.
+    let topics =
+        "/plant_state,/tf,/measurement,/surface_cmd,/controller_status,/inner_ref,/location";
+    let stalled = client(
+        &url,
+        topics,
+        &d.join("stalled.json"),
+        &["--stop-after", "200"],
+    );
+    let t0 = Instant::now();
+    let (status, all) = f.finish();
+    let wall = t0.elapsed().as_secs_f64();
+    let _ = wait(stalled, Duration::from_secs(30));
+    assert!(status.success(), "{all}");
+    assert!(all.contains("pass criteria: PASS"), "{all}");
+    assert!(
+        all.contains(", 0 samples missed"),
+        "the log lost nothing: {all}"
+    );
+    assert!(wall < 12.0 + 10.0, "the flight took {wall:.1} s wall");
+    let line = all
+        .lines()
+        .find(|l| l.contains("frames dropped by viewers"))
+        .expect("the live view's drop line");
+    println!("{line}");
+}
+
+#[test]
+fn a_replay_serves_every_channel_of_the_log_on_the_recorded_clock() {
+    let _serial = ghv_e2e::serial();
+    let d = tmp("live-replay");
+    let scn = hold_scenario(&d, 5.0, "lockstep");
+    let out = d.join("out");
+    let o = ghv_e2e::run_ghv(&[
+        "run",
+        scn.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-report",
+    ]);
+    assert!(o.status.success(), "{}", ghv_e2e::text(&o));
+    let log = out.join("run.mcap");
+    let mut replay = ghv_e2e::ghv_cmd()
+        .arg("replay")
+        .arg(&log)
+        .args(["--speed", "2", "--prefix", &prefix("livereplay")])
+        .args(["--live", "127.0.0.1:0", "--live-wait-s", "3"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    {
+        use std::io::BufRead as _;
+        let mut r = std::io::BufReader::new(replay.stdout.as_mut().unwrap());
+        r.read_line(&mut first).unwrap();
+    }
+    let url = url_in(&[first.clone()]);
+    let got_path = d.join("client.json");
+    let c = client(&url, "/plant_state,/log,/vehicle_model", &got_path, &[]);
+    let t0 = Instant::now();
+    let st = replay.wait().unwrap();
+    let wall = t0.elapsed().as_secs_f64();
+    assert!(st.success());
+    wait(c, Duration::from_secs(30));
+    let got: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&got_path).unwrap()).unwrap();
+    let msgs = log_messages(&log);
+    // Subscribed before the replay started: every message of these topics, equal.
+    for t in ["/plant_state", "/log", "/vehicle_model"] {
+        let n = check_equal(&got, &msgs, t);
+        assert_eq!(n, msgs[t].len(), "{t}");
+    }
+    // 5 s of flight at 2x: about 2.5 s after the 3 s wait.
+    assert!(wall >= 3.0 + 2.0, "replayed in {wall:.2} s");
+    let advertised = got["channels"].as_object().unwrap().len();
+    assert_eq!(
+        advertised,
+        msgs.len(),
+        "every channel of the log is advertised"
+    );
+}
