@@ -50,13 +50,14 @@ fn wait(mut c: Child, within: Duration) -> String {
     }
 }
 
-/// Every message of the log by topic: log time -> data.
-fn log_messages(log: &Path) -> BTreeMap<String, BTreeMap<u64, Vec<u8>>> {
+/// Every message of the log by topic, in file order: (log time, data). Several messages
+/// of one topic may share a log time (the Log lines of one tick).
+fn log_messages(log: &Path) -> BTreeMap<String, Vec<(u64, Vec<u8>)>> {
     let (channels, msgs) = recorder::tools::messages(log).expect("the log reads");
     let topic: BTreeMap<u16, String> = channels.into_iter().map(|c| (c.id, c.topic)).collect();
-    let mut out: BTreeMap<String, BTreeMap<u64, Vec<u8>>> = BTreeMap::new();
+    let mut out: BTreeMap<String, Vec<(u64, Vec<u8>)>> = BTreeMap::new();
     for (t, ch, data) in msgs {
-        out.entry(topic[&ch].clone()).or_default().insert(t, data);
+        out.entry(topic[&ch].clone()).or_default().push((t, data));
     }
     out
 }
@@ -65,23 +66,30 @@ fn hex(b: &[u8]) -> String {
     b.iter().map(|x| format!("{x:02x}")).collect()
 }
 
-/// Checks what the client received on `topic` against the log: every message is the
-/// log's message of that log time, byte for byte; returns how many arrived.
+/// Checks what the client received on `topic` against the log: every message is one of
+/// the log's messages of that log time, byte for byte, and they arrive in the log's order;
+/// returns how many arrived.
 fn check_equal(
     got: &serde_json::Value,
-    log: &BTreeMap<String, BTreeMap<u64, Vec<u8>>>,
+    log: &BTreeMap<String, Vec<(u64, Vec<u8>)>>,
     topic: &str,
 ) -> usize {
     let rx = got["messages"][topic]
         .as_array()
         .expect("messages of the topic");
     let want = &log[topic];
+    // Received messages are a subsequence of the log's (a viewer may join late).
+    let mut at = 0;
     for m in rx {
         let t = m[0].as_u64().expect("time");
-        let data = want
-            .get(&t)
-            .unwrap_or_else(|| panic!("{topic}: no message at log time {t} in the log"));
-        assert_eq!(m[1].as_str().unwrap(), hex(data), "{topic} at {t}");
+        let data = m[1].as_str().expect("hex");
+        let found = want[at..]
+            .iter()
+            .position(|(wt, wd)| *wt == t && hex(wd) == data)
+            .unwrap_or_else(|| {
+                panic!("{topic}: message at log time {t} is not the log's next one")
+            });
+        at += found + 1;
     }
     rx.len()
 }
