@@ -226,11 +226,9 @@ fn run_list(runs: &[u64]) -> String {
     }
 }
 
-/// Merges shard folders into `out`: exactly the rows of the unsharded campaign, or an
-/// error naming every missing or incomplete shard (nothing is written then).
 /// The shards by index, refusing one of another campaign, of another shard count, or
 /// twice.
-fn index_shards<'a>(loaded: &'a [Loaded], count: u64) -> Result<BTreeMap<u64, &'a Loaded>, String> {
+fn index_shards(loaded: &[Loaded], count: u64) -> Result<BTreeMap<u64, &Loaded>, String> {
     let first = &loaded[0];
     let text0 = &first.text;
     let mut by_index: BTreeMap<u64, &Loaded> = BTreeMap::new();
@@ -301,6 +299,8 @@ fn collect_rows(
     (all, missing)
 }
 
+/// Merges shard folders into `out`: exactly the rows of the unsharded campaign, or an
+/// error naming every missing or incomplete shard (nothing is written then).
 pub fn merge(inputs: &[PathBuf], out: &Path, expect: Option<u64>) -> Result<Output, String> {
     let mut problems: Vec<String> = Vec::new();
     let mut loaded: Vec<Loaded> = Vec::new();

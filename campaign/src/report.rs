@@ -128,7 +128,6 @@ fn value(r: &Row, name: &str) -> f64 {
         .map_or(f64::NAN, |c| c.value)
 }
 
-/// Computes the summary of `rows` (sorted by run).
 /// Each criterion's statistics over the runs that evaluated it.
 fn criterion_stats(rows: &[Row], names: &[(String, f64)]) -> Vec<CriterionStats> {
     names
@@ -246,6 +245,7 @@ fn drivers(c: &Campaign, rows: &[Row], names: &[(String, f64)]) -> (Vec<Driver>,
     (failure_drivers, correlations)
 }
 
+/// Computes the summary of `rows` (sorted by run).
 pub fn summarize(
     c: &Campaign,
     rows: &[Row],

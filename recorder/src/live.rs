@@ -9,6 +9,9 @@
 //! advertises the channels, answers `subscribe`/`unsubscribe`, and writes each message to
 //! the viewers subscribed to its channel. A viewer that stops reading fills its own write
 //! buffer ([`CLIENT_BUFFER_BYTES`]) and loses its own frames; a vanished one is dropped.
+//! A viewer that subscribes mid-flight first gets the newest message of each channel it
+//! subscribed to (the log writes the vehicle model once, at the start, and a 3D view that
+//! joined later would otherwise never show the vehicle).
 //!
 //! Served: `serverInfo` (capability `time`), `advertise` (protobuf schemas base64-encoded,
 //! JSON schemas as text), binary message data (opcode 1: subscription id, log time in ns,
@@ -16,6 +19,7 @@
 //! flight's simulation time).
 
 use base64::Engine as _;
+use std::collections::BTreeMap;
 use std::io;
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -86,6 +90,7 @@ impl LiveServer {
             rx,
             channels: channels.clone(),
             clients: Vec::new(),
+            latest: BTreeMap::new(),
             newest_ns: 0,
             done: false,
         };
@@ -172,6 +177,8 @@ struct Serve {
     rx: Receiver<Frame>,
     channels: Arc<Mutex<Vec<LiveChannel>>>,
     clients: Vec<Client>,
+    /// The newest message of each channel, for viewers that subscribe later.
+    latest: BTreeMap<u16, Frame>,
     newest_ns: u64,
     done: bool,
     viewer_dropped: Arc<AtomicU64>,
@@ -184,11 +191,11 @@ impl Serve {
             self.advertise_new();
             match self.rx.recv_timeout(Duration::from_millis(5)) {
                 Ok(f) => {
-                    self.forward(&f);
+                    self.forward(f);
                     // Whatever else is queued, in one go (bounded, so viewers get read).
                     for _ in 0..4096 {
                         match self.rx.try_recv() {
-                            Ok(f) => self.forward(&f),
+                            Ok(f) => self.forward(f),
                             Err(_) => break,
                         }
                     }
@@ -197,7 +204,11 @@ impl Serve {
                 Err(RecvTimeoutError::Disconnected) => self.done = true,
             }
             for c in &mut self.clients {
-                read_requests(c);
+                for (ch, sub) in read_requests(c) {
+                    if let Some(f) = self.latest.get(&ch) {
+                        send_binary(c, message_frame(sub, f));
+                    }
+                }
                 flush(c);
                 if c.dropped > 0 {
                     self.viewer_dropped.fetch_add(c.dropped, Ordering::Relaxed);
@@ -261,7 +272,7 @@ impl Serve {
         }
     }
 
-    fn forward(&mut self, f: &Frame) {
+    fn forward(&mut self, f: Frame) {
         let tick = f.log_time_ns > self.newest_ns;
         self.newest_ns = self.newest_ns.max(f.log_time_ns);
         let mut time = [0u8; 9];
@@ -272,15 +283,21 @@ impl Serve {
                 send_binary(c, time.to_vec());
             }
             if let Some(&(_, sub)) = c.subs.iter().find(|s| s.0 == f.channel) {
-                let mut b = Vec::with_capacity(13 + f.data.len());
-                b.push(1);
-                b.extend_from_slice(&sub.to_le_bytes());
-                b.extend_from_slice(&f.log_time_ns.to_le_bytes());
-                b.extend_from_slice(&f.data);
-                send_binary(c, b);
+                send_binary(c, message_frame(sub, &f));
             }
         }
+        self.latest.insert(f.channel, f);
     }
+}
+
+/// A message data frame (opcode 1) of subscription `sub`.
+fn message_frame(sub: u32, f: &Frame) -> Vec<u8> {
+    let mut b = Vec::with_capacity(13 + f.data.len());
+    b.push(1);
+    b.extend_from_slice(&sub.to_le_bytes());
+    b.extend_from_slice(&f.log_time_ns.to_le_bytes());
+    b.extend_from_slice(&f.data);
+    b
 }
 
 /// The WebSocket handshake of a new viewer (blocking, at most 2 s), which must offer
@@ -368,8 +385,10 @@ fn flush(c: &mut Client) {
     }
 }
 
-/// Applies the viewer's `subscribe` / `unsubscribe` requests; anything else is ignored.
-fn read_requests(c: &mut Client) {
+/// Applies the viewer's `subscribe` / `unsubscribe` requests (anything else is ignored);
+/// returns the new `(channel, subscription)` pairs.
+fn read_requests(c: &mut Client) -> Vec<(u16, u32)> {
+    let mut added = Vec::new();
     while !c.dead {
         match c.ws.read() {
             Ok(Message::Text(t)) => {
@@ -388,6 +407,7 @@ fn read_requests(c: &mut Client) {
                             };
                             if !c.subs.iter().any(|x| x.0 == ch || x.1 == id) {
                                 c.subs.push((ch, id));
+                                added.push((ch, id));
                             }
                         }
                     }
@@ -403,8 +423,9 @@ fn read_requests(c: &mut Client) {
             }
             Ok(Message::Close(_)) => c.dead = true,
             Ok(_) => {}
-            Err(tungstenite::Error::Io(e)) if e.kind() == io::ErrorKind::WouldBlock => return,
+            Err(tungstenite::Error::Io(e)) if e.kind() == io::ErrorKind::WouldBlock => break,
             Err(_) => c.dead = true,
         }
     }
+    added
 }

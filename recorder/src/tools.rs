@@ -90,9 +90,12 @@ fn for_each_message(
     scan::scan(buf, Mode::Strict, &mut visit).map_err(|e| err(path, e.to_string()))
 }
 
+/// One message of a log: `(log time ns, channel id, data)`.
+pub type LogMessage = (u64, u16, Vec<u8>);
+
 /// Every message of a complete, verified log in log-time order (stable: file order at
-/// equal times), as `(log time ns, channel id, data)`, with the channels they are on.
-pub type LogMessages = (Vec<crate::live::LiveChannel>, Vec<(u64, u16, Vec<u8>)>);
+/// equal times), with the channels they are on.
+pub type LogMessages = (Vec<crate::live::LiveChannel>, Vec<LogMessage>);
 
 /// Reads a whole log for replay: its channels and every message in time order.
 pub fn messages(path: &Path) -> Result<LogMessages, LogError> {

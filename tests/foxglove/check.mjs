@@ -1,10 +1,12 @@
 #!/usr/bin/env node
-// Opens one MCAP flight log in the real Foxglove Studio 1.48 web bundle (headless Chromium,
+// Opens one MCAP flight log, or a live flight served by `ghv run --live` (the Foxglove
+// WebSocket protocol), in the real Foxglove Studio 1.48 web bundle (headless Chromium,
 // puppeteer-core) with a given layout and checks what a person would see: Foxglove's Problems
 // list, console errors, the Plot panels' curves, the Map panel's track, the 3D panel's vehicle.
 //
 //   node tests/foxglove/check.mjs --mcap RUN.mcap --layout configs/foxglove/ghv_flight.json \
 //        --out DIR [--timeout-s 180] [--preload-s 45]
+//   node tests/foxglove/check.mjs --ws ws://127.0.0.1:8765 --layout ... --out DIR [--live-s 20]
 //
 // Exit codes: 0 every check passed; 1 at least one finding failed; 2 usage error;
 // 3 the harness itself could not finish (time-out, browser or page failure).
@@ -21,7 +23,7 @@ import { startServer } from "./serve.mjs";
 
 const HERE = path.dirname(fileURLToPath(import.meta.url));
 const USAGE =
-  "usage: node tests/foxglove/check.mjs --mcap RUN.mcap --layout LAYOUT.json --out DIR " +
+  "usage: node tests/foxglove/check.mjs (--mcap RUN.mcap | --ws ws://HOST:PORT [--live-s 20]) --layout LAYOUT.json --out DIR " +
   "[--timeout-s 180] [--preload-s TIMEOUT/4] [--chromium /usr/bin/chromium] [--width 1600 --height 1000] " +
   "[--allow-console-error REGEX]...";
 
@@ -39,7 +41,7 @@ const MIN_VEHICLE_PIXELS = 150; // vehicle-coloured pixels in the 3D panel
 const MIN_VEHICLE_DIFF_PIXELS = 150; // pixels that change when the vehicle topic is hidden
 
 function parseArgs(argv) {
-  const o = { timeoutS: 180, preloadS: undefined, chromium: "/usr/bin/chromium", width: 1600, height: 1000, allow: [] };
+  const o = { timeoutS: 180, preloadS: undefined, liveS: 20, chromium: "/usr/bin/chromium", width: 1600, height: 1000, allow: [] };
   for (let i = 0; i < argv.length; i++) {
     const k = argv[i];
     const v = argv[i + 1];
@@ -50,6 +52,8 @@ function parseArgs(argv) {
     };
     switch (k) {
       case "--mcap": o.mcap = need(); break;
+      case "--ws": o.ws = need(); break;
+      case "--live-s": o.liveS = Number(need()); break;
       case "--layout": o.layout = need(); break;
       case "--out": o.out = need(); break;
       case "--timeout-s": o.timeoutS = Number(need()); break;
@@ -62,10 +66,13 @@ function parseArgs(argv) {
       default: throw new Error(`unknown argument ${k}`);
     }
   }
-  if (!o.mcap || !o.layout || !o.out) throw new Error("--mcap, --layout and --out are required");
+  if (!o.mcap === !o.ws) throw new Error("give one of --mcap and --ws");
+  if (o.ws && !/^wss?:\/\//.test(o.ws)) throw new Error(`--ws wants a ws:// URL, not ${o.ws}`);
+  if (!(o.liveS > 0)) throw new Error("--live-s must be a positive number");
+  if (!o.layout || !o.out) throw new Error("--layout and --out are required");
   if (!(o.timeoutS > 0)) throw new Error("--timeout-s must be a positive number");
   o.preloadS ??= Math.round(0.25 * o.timeoutS);
-  for (const f of [o.mcap, o.layout, o.chromium]) {
+  for (const f of [o.mcap, o.layout, o.chromium].filter((x) => x != undefined)) {
     if (!fs.existsSync(f)) throw new Error(`no such file: ${f}`);
   }
   return o;
@@ -88,7 +95,8 @@ const layoutJson = JSON.parse(fs.readFileSync(opts.layout, "utf8"));
 /** Every finding: {check, ok, message, ...details}. `ok: false` fails the run. */
 const findings = [];
 const report = {
-  mcap: path.resolve(opts.mcap),
+  mcap: opts.mcap && path.resolve(opts.mcap),
+  ws: opts.ws,
   layout: path.resolve(opts.layout),
   foxglove: "@foxglove/studio-base@" + JSON.parse(fs.readFileSync(path.join(HERE, "node_modules/@foxglove/studio-base/package.json"), "utf8")).version,
   chromium: undefined,
@@ -418,10 +426,14 @@ async function shot(page, name, clip) {
 
 async function main() {
   stage("server");
-  server = (await startServer({ routes: { "/run.mcap": path.resolve(opts.mcap), "/layout.json": path.resolve(opts.layout), "/favicon.ico": path.join(HERE, "host.html") } })).server;
+  const routes = { "/layout.json": path.resolve(opts.layout), "/favicon.ico": path.join(HERE, "host.html") };
+  if (opts.mcap) routes["/run.mcap"] = path.resolve(opts.mcap);
+  server = (await startServer({ routes })).server;
   const port = server.address().port;
   const base = `http://127.0.0.1:${port}`;
-  const deepLink = `${base}/?ds=remote-file&ds.url=${encodeURIComponent(base + "/run.mcap")}`;
+  const deepLink = opts.ws
+    ? `${base}/?ds=foxglove-websocket&ds.url=${encodeURIComponent(opts.ws)}`
+    : `${base}/?ds=remote-file&ds.url=${encodeURIComponent(base + "/run.mcap")}`;
   report.deep_link = deepLink;
 
   stage("browser");
@@ -498,41 +510,59 @@ async function main() {
   report.source = { presence: snap.presence, name: snap.name, start_s: snap.start_s, end_s: snap.end_s, topics: snap.topics };
   finding({ check: "data source", ok: snap.presence !== "ERROR", message: `presence ${snap.presence}, ${snap.topics.length} topics, ${(snap.end_s - snap.start_s).toFixed(1)} s of log` });
 
-  stage("preload");
-  // Plots and the map draw from the block cache that Foxglove preloads in the background. Wait
-  // for all of it, but no longer than --preload-s: on a busy 2-core machine 1.48 preloads a
-  // 60 s log in about a minute (each block re-renders every Plot), and curves drawn from part of
-  // the log still prove the panel works. The fraction reached is reported.
-  const preloadUntil = Date.now() + opts.preloadS * 1000;
-  let covered = 0;
-  for (;;) {
-    const s = await page.evaluate(() => window.__ghvProbe.snapshot());
-    covered = s.loaded.reduce((acc, [a, b]) => acc + (b - a), 0);
-    if (process.env.GHV_DEBUG) console.error("preload", covered.toFixed(3), s.presence);
-    if (covered >= 0.999 || Date.now() > preloadUntil || remainingMs() < 70000) break;
-    await sleep(1000);
-  }
-  report.preloaded_fraction = Number(covered.toFixed(3));
-  finding({
-    check: "preload",
-    ok: covered > 0,
-    message: covered >= 0.999 ? "the whole log is in the block cache" : `${(100 * covered).toFixed(1)} % of the log preloaded after ${opts.preloadS} s (curves and track drawn from that part)`,
-    fraction: report.preloaded_fraction,
-  });
+  let after;
+  if (opts.ws) {
+    stage("live");
+    // A live source has no preload and no seeking: watch the flight arrive for --live-s and
+    // check that Foxglove's clock follows the flight's.
+    const first = snap.end_s;
+    await sleep(opts.liveS * 1000);
+    const now = await page.evaluate(() => window.__ghvProbe.snapshot());
+    const advanced = (now.end_s ?? first) - first;
+    report.live = { first_s: first, last_s: now.end_s, advanced_s: Number(advanced.toFixed(3)) };
+    finding({
+      check: "live data",
+      ok: advanced > 0.5 * opts.liveS,
+      message: `the flight's clock advanced ${advanced.toFixed(1)} s in Foxglove over ${opts.liveS} s of wall time (need more than ${(0.5 * opts.liveS).toFixed(1)} s)`,
+    });
+    after = now;
+  } else {
+    stage("preload");
+    // Plots and the map draw from the block cache that Foxglove preloads in the background. Wait
+    // for all of it, but no longer than --preload-s: on a busy 2-core machine 1.48 preloads a
+    // 60 s log in about a minute (each block re-renders every Plot), and curves drawn from part of
+    // the log still prove the panel works. The fraction reached is reported.
+    const preloadUntil = Date.now() + opts.preloadS * 1000;
+    let covered = 0;
+    for (;;) {
+      const s = await page.evaluate(() => window.__ghvProbe.snapshot());
+      covered = s.loaded.reduce((acc, [a, b]) => acc + (b - a), 0);
+      if (process.env.GHV_DEBUG) console.error("preload", covered.toFixed(3), s.presence);
+      if (covered >= 0.999 || Date.now() > preloadUntil || remainingMs() < 70000) break;
+      await sleep(1000);
+    }
+    report.preloaded_fraction = Number(covered.toFixed(3));
+    finding({
+      check: "preload",
+      ok: covered > 0,
+      message: covered >= 0.999 ? "the whole log is in the block cache" : `${(100 * covered).toFixed(1)} % of the log preloaded after ${opts.preloadS} s (curves and track drawn from that part)`,
+      fraction: report.preloaded_fraction,
+    });
 
-  stage("playback");
-  // Show the flight: seek near the end, play a few seconds (messages flow to every panel), pause.
-  const dur = snap.end_s - snap.start_s;
-  const seekTo = snap.start_s + Math.max(0, dur - Math.min(10, 0.2 * dur));
-  await page.evaluate((t) => window.__ghvProbe.seek(t), seekTo);
-  await sleep(1500);
-  await page.evaluate(() => window.__ghvProbe.play());
-  await sleep(3000);
-  await page.evaluate(() => window.__ghvProbe.pause());
-  await sleep(1500);
-  const after = await page.evaluate(() => window.__ghvProbe.snapshot());
-  const moved = after.current_s != undefined && after.current_s > seekTo - 0.5;
-  finding({ check: "playback", ok: moved, message: `seeked to ${(seekTo - snap.start_s).toFixed(1)} s, played and paused at ${(after.current_s - snap.start_s).toFixed(2)} s` });
+    stage("playback");
+    // Show the flight: seek near the end, play a few seconds (messages flow to every panel), pause.
+    const dur = snap.end_s - snap.start_s;
+    const seekTo = snap.start_s + Math.max(0, dur - Math.min(10, 0.2 * dur));
+    await page.evaluate((t) => window.__ghvProbe.seek(t), seekTo);
+    await sleep(1500);
+    await page.evaluate(() => window.__ghvProbe.play());
+    await sleep(3000);
+    await page.evaluate(() => window.__ghvProbe.pause());
+    await sleep(1500);
+    after = await page.evaluate(() => window.__ghvProbe.snapshot());
+    const moved = after.current_s != undefined && after.current_s > seekTo - 0.5;
+    finding({ check: "playback", ok: moved, message: `seeked to ${(seekTo - snap.start_s).toFixed(1)} s, played and paused at ${(after.current_s - snap.start_s).toFixed(2)} s` });
+  }
 
   stage("problems");
   // The Problems list as a person sees it: Data source sidebar > Problems tab.

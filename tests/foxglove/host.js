@@ -1,7 +1,8 @@
 // Renders Foxglove Studio's App from the prebuilt bundle with an in-memory layout storage that
 // holds one layout (fetched from /layout.json, the file given to check.mjs) and selects it, an
-// in-memory app configuration, and the remote-file data source (opened by the page's own URL,
-// `?ds=remote-file&ds.url=...`, the same deep link Foxglove's web app takes).
+// in-memory app configuration, and the remote-file and Foxglove WebSocket data sources (opened
+// by the page's own URL, `?ds=remote-file&ds.url=...` or `?ds=foxglove-websocket&ds.url=ws://...`,
+// the same deep links Foxglove's web app takes).
 /* global React, ReactDOM */
 "use strict";
 (function () {
@@ -91,7 +92,7 @@
     const app = React.createElement(window.App, {
       deepLinks: [window.location.href],
       appConfiguration: new MemoryAppConfiguration(CONFIG_DEFAULTS),
-      dataSources: [new window.RemoteDataSourceFactory()],
+      dataSources: [new window.RemoteDataSourceFactory(), new window.FoxgloveWebSocketDataSourceFactory()],
       layoutStorage: new MemoryLayoutStorage([layout]),
       extensionLoaders: [],
       enableGlobalCss: true,

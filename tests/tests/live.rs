@@ -104,7 +104,7 @@ fn a_real_time_flight_is_served_live_and_a_viewer_receives_what_the_log_holds() 
     f.wait_line("live view: ws://", Duration::from_secs(60));
     let url = url_in(&f.seen);
     let got_path = d.join("client.json");
-    let c = client(&url, "/plant_state,/tf", &got_path, &[]);
+    let c = client(&url, "/plant_state,/tf,/vehicle_model", &got_path, &[]);
     let (status, all) = f.finish();
     assert!(status.success(), "{all}");
     wait(c, Duration::from_secs(30));
@@ -119,6 +119,12 @@ fn a_real_time_flight_is_served_live_and_a_viewer_receives_what_the_log_holds() 
     let log = log_messages(&out.join("run.mcap"));
     let n_state = check_equal(&got, &log, "/plant_state");
     let n_tf = check_equal(&got, &log, "/tf");
+    // Written once, at the start, before the viewer joined: served on subscribing.
+    assert_eq!(
+        check_equal(&got, &log, "/vehicle_model"),
+        1,
+        "the vehicle model"
+    );
     let total = log["/plant_state"].len();
     // The client connects within the first second or two of a 12 s flight.
     assert!(

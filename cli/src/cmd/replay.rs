@@ -140,7 +140,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
 fn serve_log(
     a: &ReplayArgs,
     addr: &str,
-) -> Result<(recorder::live::LiveServer, Vec<(u64, u16, Vec<u8>)>)> {
+) -> Result<(recorder::live::LiveServer, Vec<recorder::tools::LogMessage>)> {
     if !(a.live_wait_s.is_finite() && (0.0..=3600.0).contains(&a.live_wait_s)) {
         bail!(
             "--live-wait-s: must be in [0, 3600] s, got {}",
