@@ -37,6 +37,9 @@ const TILE_PNG = Buffer.from(
 // Pixel thresholds (see README.md, "What it checks").
 const MIN_PLOT_PIXELS = 20; // saturated pixels drawn by the curves of one Plot panel (a flat line 10 px long)
 const MIN_MAP_PIXELS = 40; // saturated pixels of the track on the (grey) map
+// A live source has no block cache, and Foxglove 1.48's Map panel draws the track only from
+// preloaded blocks: live, it shows the newest fix, a marker of about 36 pixels.
+const MIN_MAP_MARKER_PIXELS = 20;
 const MIN_VEHICLE_PIXELS = 150; // vehicle-coloured pixels in the 3D panel
 const MIN_VEHICLE_DIFF_PIXELS = 150; // pixels that change when the vehicle topic is hidden
 
@@ -654,7 +657,9 @@ async function main() {
       }
       const res = await count(area, geo.controls.map(clipOf), "saturated");
       entry.track_pixels = res.pixels;
-      finding({ check: `map ${id}`, ok: res.pixels >= MIN_MAP_PIXELS, message: `${res.pixels} track pixels on the map (need ${MIN_MAP_PIXELS})`, pixels: res.pixels });
+      const need = opts.ws ? MIN_MAP_MARKER_PIXELS : MIN_MAP_PIXELS;
+      const what = opts.ws ? "position-marker" : "track";
+      finding({ check: `map ${id}`, ok: res.pixels >= need, message: `${res.pixels} ${what} pixels on the map (need ${need})`, pixels: res.pixels });
     } else if (type === "3D") {
       const view = geo.canvas;
       if (!view) {
