@@ -8,7 +8,8 @@
 //! back to the bus. One server thread owns the sockets (non-blocking): it accepts viewers,
 //! advertises the channels, answers `subscribe`/`unsubscribe`, and writes each message to
 //! the viewers subscribed to its channel. A viewer that stops reading fills its own write
-//! buffer ([`CLIENT_BUFFER_BYTES`]) and loses its own frames; a vanished one is dropped.
+//! buffer ([`CLIENT_BUFFER_BYTES`], behind a kernel send buffer capped at
+//! [`SOCKET_SEND_BYTES`]) and loses its own frames; a vanished one is dropped.
 //! A viewer that subscribes mid-flight first gets the newest message of each channel it
 //! subscribed to (the log writes the vehicle model once, at the start, and a 3D view that
 //! joined later would otherwise never show the vehicle).
@@ -39,6 +40,9 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 pub const QUEUE_MESSAGES: usize = 16_384;
 /// Bytes a viewer may have pending before its frames are dropped.
 pub const CLIENT_BUFFER_BYTES: usize = 1 << 20;
+/// The kernel's send buffer of a viewer's socket (without a cap Linux grows it to 4 MiB,
+/// half a minute of flight a slow viewer would see late instead of losing).
+pub const SOCKET_SEND_BYTES: usize = 64 << 10;
 
 /// A channel as the log declares it.
 #[derive(Debug, Clone)]
@@ -142,9 +146,11 @@ impl LiveServer {
         self.viewer_dropped.load(Ordering::Relaxed)
     }
 
-    /// Sends what is queued, closes every viewer and stops the thread.
-    pub fn shutdown(mut self) {
+    /// Sends what is queued, closes every viewer and stops the thread; returns the final
+    /// [`dropped`](Self::dropped) and [`viewer_dropped`](Self::viewer_dropped) counts.
+    pub fn shutdown(mut self) -> (u64, u64) {
         self.stop();
+        (self.dropped(), self.viewer_dropped())
     }
 
     fn stop(&mut self) {
@@ -306,6 +312,7 @@ fn handshake(stream: TcpStream) -> Option<Client> {
     stream.set_nonblocking(false).ok()?;
     stream.set_read_timeout(Some(Duration::from_secs(2))).ok()?;
     stream.set_nodelay(true).ok()?;
+    ghv_sys::set_send_buffer(std::os::fd::AsFd::as_fd(&stream), SOCKET_SEND_BYTES).ok()?;
     let cfg = WebSocketConfig::default().max_write_buffer_size(CLIENT_BUFFER_BYTES);
     let pick = |req: &Request, mut resp: Response| -> Result<Response, ErrorResponse> {
         let offered = req

@@ -139,8 +139,14 @@ impl McapRecorder {
         self.live = Some(live);
     }
 
-    /// Messages the live view dropped: from its queue, and frames viewers that did not keep
-    /// up lost (0 without a live view).
+    /// Ends the live view (what is queued is sent first) and returns what it dropped: from
+    /// its queue, and frames viewers that did not keep up lost (0 without a live view).
+    pub fn stop_live(&mut self) -> (u64, u64) {
+        self.live.take().map_or((0, 0), LiveServer::shutdown)
+    }
+
+    /// Messages the live view dropped so far: from its queue, and frames viewers that did
+    /// not keep up lost (0 without a live view).
     pub fn live_dropped(&self) -> (u64, u64) {
         self.live
             .as_ref()

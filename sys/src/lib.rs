@@ -60,6 +60,12 @@ pub fn wait_readable(fd: BorrowedFd<'_>, timeout: Duration) -> std::io::Result<b
     }
 }
 
+/// Caps the kernel's send buffer of socket `fd` at `bytes` (Linux doubles it, and turns
+/// its autotuning, up to 4 MiB, off): what a slow peer can leave queued stays small.
+pub fn set_send_buffer(fd: BorrowedFd<'_>, bytes: usize) -> std::io::Result<()> {
+    rustix::net::sockopt::set_socket_send_buffer_size(fd, bytes).map_err(Into::into)
+}
+
 /// Sets this thread's timer slack to 1 ns (default 50 us), so absolute-deadline sleeps wake
 /// on time rather than being batched with other timers.
 pub fn set_min_timer_slack() {

@@ -7,19 +7,21 @@ Connects with the `foxglove.websocket.v1` subprotocol, waits for the server's se
 advertisements, subscribes to the named topics once all are advertised, and collects every
 message data frame (opcode 1) and time frame (opcode 2) until the server closes the
 connection (or N messages arrived, when --stop-after is given: then it stops reading, to
-play a viewer that falls behind, and exits after 15 s without closing, past the end of
-the test's flight). Protobuf messages are
-decoded with the advertised schema (a base64 FileDescriptorSet); JSON messages are parsed.
+play a viewer on a slow link that falls behind (a 16 KiB receive buffer), and exits after
+15 s without closing, past the end of the test's flight). Protobuf messages are decoded with the advertised schema (a base64 FileDescriptorSet); JSON messages are parsed.
 Writes OUT.json: per topic, [log_time_ns, hex of the payload, decoded fields] triples; the
 serverInfo; the advertised channels; the count of time frames and the newest time.
 """
 import base64
 import json
+import socket
 import struct
 import sys
 import time
 
 from google.protobuf import descriptor_pb2, descriptor_pool, json_format, message_factory
+from urllib.parse import urlparse
+
 from websockets.sync.client import connect
 
 
@@ -40,8 +42,16 @@ def main():
     deadline = time.time() + 60
     while True:  # the server may not be listening yet
         try:
-            ws = connect(url, subprotocols=["foxglove.websocket.v1"], max_size=None,
-                         open_timeout=10)
+            sock = None
+            if stop_after is not None:
+                # A viewer on a slow link: a small receive buffer, so that once it stops
+                # reading the server's side fills up within seconds, not after megabytes.
+                u = urlparse(url)
+                sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+                sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 16384)
+                sock.connect((u.hostname, u.port))
+            ws = connect(url, sock=sock, subprotocols=["foxglove.websocket.v1"], max_size=None,
+                         open_timeout=10, max_queue=4)
             break
         except OSError:
             if time.time() > deadline:

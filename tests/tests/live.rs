@@ -188,6 +188,15 @@ fn a_viewer_that_stops_reading_stalls_nothing_and_loses_only_its_own_frames() {
         .find(|l| l.contains("frames dropped by viewers"))
         .expect("the live view's drop line");
     println!("{line}");
+    // The viewer did fall behind (its 16 KiB receive buffer and the server's 1 MiB are
+    // full within seconds): it lost frames, the log lost none.
+    let before = line.split(" frames dropped by viewers").next().unwrap();
+    let n: u64 = before
+        .rsplit(' ')
+        .next()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("a count in {line}"));
+    assert!(n > 0, "the stalled viewer lost no frame: {line}");
 }
 
 #[test]

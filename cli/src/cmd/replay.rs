@@ -90,9 +90,8 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
                 }
                 server.send(*ch, *t, data);
             }
-            let dropped = server.dropped();
-            server.shutdown();
-            (msgs.len(), dropped)
+            let (dropped, viewer_dropped) = server.shutdown();
+            (msgs.len(), dropped, viewer_dropped)
         })
     });
     let mut counts = [0u64; 3];
@@ -127,10 +126,12 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
         a.prefix
     );
     if let Some(t) = live_thread {
-        let (n, dropped) = t
+        let (n, dropped, viewer_dropped) = t
             .join()
             .map_err(|_| anyhow!("the live view thread failed"))?;
-        println!("live view: {n} messages served, {dropped} dropped from the live view");
+        println!(
+            "live view: {n} messages served, {dropped} dropped from its queue, {viewer_dropped} frames dropped by viewers that did not keep up"
+        );
     }
     Ok(())
 }

@@ -204,147 +204,22 @@ pub fn campaign_plant(seed: u64, index: usize) -> CampaignPlant {
     let class = PlantClass::ALL[index % PlantClass::ALL.len()];
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(index as u64);
-    let mut modes = Vec::new();
-    // States and channel counts (outputs ny, inputs nu).
-    let (n, ny, nu) = match class {
-        PlantClass::Issue18 => (9, 4, 4),
-        PlantClass::NonSquare => {
-            let n = rng.gen_range(2..=12usize);
-            let ny = rng.gen_range(2..=n.min(4));
-            (n, ny, rng.gen_range(1..ny))
-        }
-        PlantClass::TwoUnstable | PlantClass::LightlyDamped => {
-            let n = rng.gen_range(2..=12usize);
-            let k = rng.gen_range(1..=n.min(4));
-            (n, k, k)
-        }
-        _ => {
-            let n = rng.gen_range(1..=12usize);
-            let k = rng.gen_range(1..=n.min(4));
-            (n, k, k)
-        }
-    };
+    // The draws happen in this order (sizes, B, C, A, scaling, weights): the stored plants
+    // and their references depend on it.
+    let (n, ny, nu) = dimensions(class, &mut rng);
     let mut description = format!("{}: {n} states, {ny} outputs, {nu} inputs", class.name());
     let mut b = random_matrix(&mut rng, n, nu);
     let mut c = random_matrix(&mut rng, ny, n);
-    let mut a = match class {
-        PlantClass::ImaginaryAxis => {
-            // x_n' = (row of A) x + B u with a zero column n: eigenvalue 0 exactly.
-            let mut a = DMatrix::zeros(n, n);
-            if n > 1 {
-                fill_stable(&mut rng, &mut modes, n - 1);
-                let a11 = mixed_modal(&mut rng, &modes);
-                a.view_mut((0, 0), (n - 1, n - 1)).copy_from(&a11);
-                for j in 0..n - 1 {
-                    a[(n - 1, j)] = rng.gen_range(-1.0..1.0);
-                }
-            }
-            description += ", exact integrator";
-            a
-        }
-        PlantClass::Unstabilizable => {
-            // [A11 a12; 0 p] with B = [B1; 0]: the unstable mode p is out of reach of u.
-            let p = log_uniform(&mut rng, 0.1, 2.0);
-            let mut a = DMatrix::zeros(n, n);
-            if n > 1 {
-                fill_stable(&mut rng, &mut modes, n - 1);
-                let a11 = mixed_modal(&mut rng, &modes);
-                a.view_mut((0, 0), (n - 1, n - 1)).copy_from(&a11);
-                for i in 0..n - 1 {
-                    a[(i, n - 1)] = rng.gen_range(-1.0..1.0);
-                }
-            }
-            a[(n - 1, n - 1)] = p;
-            b.row_mut(n - 1).fill(0.0);
-            description += &format!(", uncontrollable pole {p:.3}");
-            a
-        }
-        _ => {
-            match class {
-                PlantClass::OneUnstable => modes.push(Mode::Real(log_uniform(&mut rng, 0.05, 3.0))),
-                PlantClass::TwoUnstable => {
-                    for _ in 0..2 {
-                        modes.push(Mode::Real(log_uniform(&mut rng, 0.05, 3.0)));
-                    }
-                }
-                PlantClass::UnstableNearOrigin => {
-                    modes.push(Mode::Real(log_uniform(&mut rng, 1e-4, 1e-2)))
-                }
-                PlantClass::AltitudeLike => modes.push(Mode::Real(-1e-3 * rng.gen_range(0.5..2.0))),
-                PlantClass::LightlyDamped => {
-                    let wn = log_uniform(&mut rng, 0.3, 5.0);
-                    let zeta = rng.gen_range(0.01..0.1);
-                    modes.push(pair(wn, zeta));
-                }
-                // Half of them with one unstable pole (the guard draws once either way).
-                PlantClass::BadlyScaled | PlantClass::NonSquare if rng.gen_bool(0.5) => {
-                    modes.push(Mode::Real(log_uniform(&mut rng, 0.05, 3.0)));
-                }
-                PlantClass::Issue18 => {
-                    modes.push(Mode::Real(1.2 * rng.gen_range(0.8..1.2)));
-                    modes.push(Mode::Real(-1e-3 * rng.gen_range(0.8..1.2)));
-                    modes.push(pair(
-                        1.5 * rng.gen_range(0.9..1.1),
-                        0.05 * rng.gen_range(0.8..1.2),
-                    ));
-                }
-                _ => {}
-            }
-            fill_stable(&mut rng, &mut modes, n);
-            mixed_modal(&mut rng, &modes)
-        }
-    };
+    let mut a = state_matrix(class, &mut rng, n, &mut b, &mut description);
     if class == PlantClass::BadlyScaled {
-        // x = S x_new with S = diag(10^U(-4, 4)).
-        let s: Vec<f64> = (0..n)
-            .map(|_| 10f64.powf(rng.gen_range(-4.0..4.0)))
-            .collect();
-        for j in 0..n {
-            for i in 0..n {
-                a[(i, j)] *= s[j] / s[i];
-            }
-            for k in 0..nu {
-                b[(j, k)] /= s[j];
-            }
-            for k in 0..ny {
-                c[(k, j)] *= s[j];
-            }
-        }
+        scale_states(&mut rng, &mut a, &mut b, &mut c);
         description += ", states scaled 1e-4..1e4";
     }
     let round = |m: &mut DMatrix<f64>| m.apply(|v| *v = round_sig(*v, 8));
     round(&mut a);
     round(&mut b);
     round(&mut c);
-    let w1 = (0..ny)
-        .map(|_| {
-            let wb = round_sig(log_uniform(&mut rng, 0.3, 3.0), 3);
-            let eps = [1e-4, 1e-3, 1e-2][rng.gen_range(0..3usize)];
-            if rng.gen_bool(0.15) {
-                // Strictly proper, like p5.
-                let k = round_sig(rng.gen_range(0.3..1.0), 3);
-                Tf::new(vec![k], vec![1.0, round_sig(eps * wb, 3)])
-            } else {
-                let inv_m = round_sig(1.0 / rng.gen_range(1.5..2.5), 3);
-                Tf::new(vec![inv_m, wb], vec![1.0, round_sig(eps * wb, 3)])
-            }
-        })
-        .collect();
-    let w2 = (0..nu)
-        .map(|_| {
-            Tf::new(
-                vec![round_sig(log_uniform(&mut rng, 0.05, 1.0), 3)],
-                vec![1.0],
-            )
-        })
-        .collect();
-    let w3 = (0..ny)
-        .map(|_| {
-            let wt = round_sig(log_uniform(&mut rng, 5.0, 50.0), 3);
-            let tau = round_sig(rng.gen_range(0.005..0.05), 3);
-            Tf::new(vec![1.0, wt], vec![tau, round_sig(2.0 * wt, 3)])
-        })
-        .collect();
+    let (w1, w2, w3) = weights(&mut rng, ny, nu);
     let g = StateSpace {
         a,
         b,
@@ -364,6 +239,162 @@ pub fn campaign_plant(seed: u64, index: usize) -> CampaignPlant {
             expected: None,
         },
     }
+}
+
+/// States and channel counts `(n, outputs ny, inputs nu)` of a plant of `class`.
+fn dimensions(class: PlantClass, rng: &mut ChaCha8Rng) -> (usize, usize, usize) {
+    match class {
+        PlantClass::Issue18 => (9, 4, 4),
+        PlantClass::NonSquare => {
+            let n = rng.gen_range(2..=12usize);
+            let ny = rng.gen_range(2..=n.min(4));
+            (n, ny, rng.gen_range(1..ny))
+        }
+        PlantClass::TwoUnstable | PlantClass::LightlyDamped => {
+            let n = rng.gen_range(2..=12usize);
+            let k = rng.gen_range(1..=n.min(4));
+            (n, k, k)
+        }
+        _ => {
+            let n = rng.gen_range(1..=12usize);
+            let k = rng.gen_range(1..=n.min(4));
+            (n, k, k)
+        }
+    }
+}
+
+/// The state matrix of a plant of `class` with the class's modes (and, for the
+/// unstabilizable class, the row of `b` that makes its unstable mode unreachable).
+fn state_matrix(
+    class: PlantClass,
+    rng: &mut ChaCha8Rng,
+    n: usize,
+    b: &mut DMatrix<f64>,
+    description: &mut String,
+) -> DMatrix<f64> {
+    let mut modes = Vec::new();
+    match class {
+        PlantClass::ImaginaryAxis => {
+            // x_n' = (row of A) x + B u with a zero column n: eigenvalue 0 exactly.
+            let mut a = DMatrix::zeros(n, n);
+            if n > 1 {
+                fill_stable(rng, &mut modes, n - 1);
+                let a11 = mixed_modal(rng, &modes);
+                a.view_mut((0, 0), (n - 1, n - 1)).copy_from(&a11);
+                for j in 0..n - 1 {
+                    a[(n - 1, j)] = rng.gen_range(-1.0..1.0);
+                }
+            }
+            *description += ", exact integrator";
+            a
+        }
+        PlantClass::Unstabilizable => {
+            // [A11 a12; 0 p] with B = [B1; 0]: the unstable mode p is out of reach of u.
+            let p = log_uniform(rng, 0.1, 2.0);
+            let mut a = DMatrix::zeros(n, n);
+            if n > 1 {
+                fill_stable(rng, &mut modes, n - 1);
+                let a11 = mixed_modal(rng, &modes);
+                a.view_mut((0, 0), (n - 1, n - 1)).copy_from(&a11);
+                for i in 0..n - 1 {
+                    a[(i, n - 1)] = rng.gen_range(-1.0..1.0);
+                }
+            }
+            a[(n - 1, n - 1)] = p;
+            b.row_mut(n - 1).fill(0.0);
+            *description += &format!(", uncontrollable pole {p:.3}");
+            a
+        }
+        _ => {
+            match class {
+                PlantClass::OneUnstable => modes.push(Mode::Real(log_uniform(rng, 0.05, 3.0))),
+                PlantClass::TwoUnstable => {
+                    for _ in 0..2 {
+                        modes.push(Mode::Real(log_uniform(rng, 0.05, 3.0)));
+                    }
+                }
+                PlantClass::UnstableNearOrigin => {
+                    modes.push(Mode::Real(log_uniform(rng, 1e-4, 1e-2)))
+                }
+                PlantClass::AltitudeLike => modes.push(Mode::Real(-1e-3 * rng.gen_range(0.5..2.0))),
+                PlantClass::LightlyDamped => {
+                    let wn = log_uniform(rng, 0.3, 5.0);
+                    let zeta = rng.gen_range(0.01..0.1);
+                    modes.push(pair(wn, zeta));
+                }
+                // Half of them with one unstable pole (the guard draws once either way).
+                PlantClass::BadlyScaled | PlantClass::NonSquare if rng.gen_bool(0.5) => {
+                    modes.push(Mode::Real(log_uniform(rng, 0.05, 3.0)));
+                }
+                PlantClass::Issue18 => {
+                    modes.push(Mode::Real(1.2 * rng.gen_range(0.8..1.2)));
+                    modes.push(Mode::Real(-1e-3 * rng.gen_range(0.8..1.2)));
+                    modes.push(pair(
+                        1.5 * rng.gen_range(0.9..1.1),
+                        0.05 * rng.gen_range(0.8..1.2),
+                    ));
+                }
+                _ => {}
+            }
+            fill_stable(rng, &mut modes, n);
+            mixed_modal(rng, &modes)
+        }
+    }
+}
+
+/// Scales the states of `(a, b, c)` by `x = S x_new`, `S = diag(10^U(-4, 4))`.
+fn scale_states(
+    rng: &mut ChaCha8Rng,
+    a: &mut DMatrix<f64>,
+    b: &mut DMatrix<f64>,
+    c: &mut DMatrix<f64>,
+) {
+    let (n, nu, ny) = (a.nrows(), b.ncols(), c.nrows());
+    // x = S x_new with S = diag(10^U(-4, 4)).
+    let s: Vec<f64> = (0..n)
+        .map(|_| 10f64.powf(rng.gen_range(-4.0..4.0)))
+        .collect();
+    for j in 0..n {
+        for i in 0..n {
+            a[(i, j)] *= s[j] / s[i];
+        }
+        for k in 0..nu {
+            b[(j, k)] /= s[j];
+        }
+        for k in 0..ny {
+            c[(k, j)] *= s[j];
+        }
+    }
+}
+
+/// Mixed-sensitivity weights of the shared cases' shape: `W1` and `W3` per output, `W2`
+/// per input.
+fn weights(rng: &mut ChaCha8Rng, ny: usize, nu: usize) -> (Vec<Tf>, Vec<Tf>, Vec<Tf>) {
+    let w1 = (0..ny)
+        .map(|_| {
+            let wb = round_sig(log_uniform(rng, 0.3, 3.0), 3);
+            let eps = [1e-4, 1e-3, 1e-2][rng.gen_range(0..3usize)];
+            if rng.gen_bool(0.15) {
+                // Strictly proper, like p5.
+                let k = round_sig(rng.gen_range(0.3..1.0), 3);
+                Tf::new(vec![k], vec![1.0, round_sig(eps * wb, 3)])
+            } else {
+                let inv_m = round_sig(1.0 / rng.gen_range(1.5..2.5), 3);
+                Tf::new(vec![inv_m, wb], vec![1.0, round_sig(eps * wb, 3)])
+            }
+        })
+        .collect();
+    let w2 = (0..nu)
+        .map(|_| Tf::new(vec![round_sig(log_uniform(rng, 0.05, 1.0), 3)], vec![1.0]))
+        .collect();
+    let w3 = (0..ny)
+        .map(|_| {
+            let wt = round_sig(log_uniform(rng, 5.0, 50.0), 3);
+            let tau = round_sig(rng.gen_range(0.005..0.05), 3);
+            Tf::new(vec![1.0, wt], vec![tau, round_sig(2.0 * wt, 3)])
+        })
+        .collect();
+    (w1, w2, w3)
 }
 
 /// The first `count` plants of the campaign with this `seed`.

@@ -390,7 +390,7 @@ pub fn record(
         )?;
     }
     let _ = beat(bus_schema::hb_state::STOPPING);
-    let live_dropped = rec.live_dropped();
+    let live_dropped = rec.stop_live();
     let counts = rec.finish()?;
     Ok(RecordSummary {
         counts,
