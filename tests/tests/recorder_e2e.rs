@@ -424,3 +424,56 @@ fn replay_republishes_the_recorded_measurements_on_the_recorded_clock() {
         .unwrap();
     assert!(!bad.status.success() && String::from_utf8_lossy(&bad.stderr).contains("--speed"));
 }
+
+/// What Foxglove showed wrong before (issue 17), on a real process-set flight: the log
+/// names its flight (wall-clock start, scenario, controller, schedule inputs, program) in
+/// a metadata record that `ghv log info` prints, and holds no iceoryx2 start-up noise.
+#[test]
+fn a_flight_log_names_its_flight_and_holds_no_transport_noise() {
+    let d = ghv_e2e::tmp("recorder-metadata");
+    let scn = ghv_e2e::hold_scenario(&d, 5.0, "lockstep");
+    let out = d.join("out");
+    let o = ghv_e2e::run_ghv(&[
+        "run",
+        scn.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-report",
+        "--prefix",
+        &ghv_e2e::prefix("meta"),
+    ]);
+    assert!(o.status.success(), "{}", ghv_e2e::text(&o));
+    let log = out.join("run.mcap");
+    let o = ghv_e2e::run_ghv(&["log", "info", log.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", ghv_e2e::text(&o));
+    let info = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(info.contains("metadata ghv.flight:"), "{info}");
+    for key in [
+        "wall_clock_start: 20",
+        "scenario: hold_m6",
+        "controller: lqr-point",
+        "program: ghv ",
+        "schema_version: ",
+        "mode: lockstep",
+    ] {
+        assert!(
+            info.contains(key),
+            "`{key}` missing from `ghv log info`:\n{info}"
+        );
+    }
+    let csv = d.join("csv");
+    let o = ghv_e2e::run_ghv(&[
+        "log",
+        "export",
+        log.to_str().unwrap(),
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", ghv_e2e::text(&o));
+    let lines = std::fs::read_to_string(csv.join("log.csv")).unwrap();
+    assert!(lines.lines().count() > 3, "{lines}");
+    assert!(
+        !lines.to_lowercase().contains("config file"),
+        "iceoryx2's config warning reached the log:\n{lines}"
+    );
+}
