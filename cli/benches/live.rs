@@ -11,17 +11,28 @@ fn arg(name: &str) -> Option<String> {
     std::env::args().skip_while(|a| a != name).nth(1)
 }
 
+/// The value of `--name`, or `default`; a value that does not parse or is below `min` ends
+/// the bench with a one-line error.
+fn num<T: std::str::FromStr + PartialOrd + std::fmt::Display + Copy>(
+    name: &str,
+    default: T,
+    min: T,
+) -> T {
+    let Some(v) = arg(name) else { return default };
+    match v.parse::<T>() {
+        Ok(x) if x >= min => x,
+        _ => {
+            eprintln!("live bench: {name}: want a number of at least {min}, got `{v}`");
+            std::process::exit(2);
+        }
+    }
+}
+
 const TOPICS: &str = "/plant_state,/tf,/measurement,/surface_cmd,/controller_status,/inner_ref,/guidance_cmd,/location,/log";
 
 fn main() {
-    let seconds: f64 = arg("--seconds")
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(30.0_f64)
-        .max(1.0);
-    let rounds: usize = arg("--rounds")
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(2)
-        .max(1);
+    let seconds: f64 = num("--seconds", 30.0, 1.0);
+    let rounds: usize = num("--rounds", 2, 1);
     let base = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../configs/scenarios/realtime_10min.toml"

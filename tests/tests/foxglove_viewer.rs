@@ -30,6 +30,20 @@ fn viewer_missing(root: &Path) -> Option<String> {
     None
 }
 
+/// True when the real-viewer check can run here; otherwise says why it is skipped (and
+/// fails under CI, which must have it).
+fn viewer_here(root: &Path) -> bool {
+    let Some(why) = viewer_missing(root) else {
+        return true;
+    };
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "real-viewer test cannot run in CI: {why}"
+    );
+    println!("skipped: {why}");
+    false
+}
+
 /// Runs `check.mjs ARGS --layout <shipped> --out REPORT` to its end (420 s at most);
 /// returns its output and its JSON report.
 fn check(root: &Path, args: &[&str], report: &Path) -> (bool, String, serde_json::Value) {
@@ -107,12 +121,7 @@ fn assert_clean(ok: bool, all: &str, j: &serde_json::Value, report: &Path) {
 fn a_flight_log_opens_in_foxglove_studio_with_no_problem_and_the_vehicle_in_3d() {
     let _serial = ghv_e2e::serial();
     let root = workspace();
-    if let Some(why) = viewer_missing(&root) {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "real-viewer test cannot run in CI: {why}"
-        );
-        println!("skipped: {why}");
+    if !viewer_here(&root) {
         return;
     }
     let d = tmp("foxglove");
@@ -142,12 +151,7 @@ fn a_flight_log_opens_in_foxglove_studio_with_no_problem_and_the_vehicle_in_3d()
 fn a_live_flight_shows_in_foxglove_studio_over_the_websocket() {
     let _serial = ghv_e2e::serial();
     let root = workspace();
-    if let Some(why) = viewer_missing(&root) {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "real-viewer test cannot run in CI: {why}"
-        );
-        println!("skipped: {why}");
+    if !viewer_here(&root) {
         return;
     }
     let d = tmp("foxglove-live");
