@@ -1,6 +1,6 @@
 //! Property-test fuzz harness of issue 16 for the four input parsers: the scenario parser,
-//! the operating-point parser (and the linearization of what it accepts), the MCAP scanner
-//! and recovery, and the schedule artifact decoder. Arbitrary bytes and mutations of valid
+//! the operating-point parser (and the linearization of what it accepts), the MCAP scanner,
+//! recovery and replay reader, and the schedule artifact decoder. Arbitrary bytes and mutations of valid
 //! inputs must never panic (or hang): each parser returns `Ok` or a one-line `Err`, and what
 //! is accepted is within its documented ranges.
 //!
@@ -287,6 +287,23 @@ proptest! {
             // What was recovered reads back in strict mode.
             Ok(_) => {
                 recorder::tools::info(&out).expect("a recovered log is complete");
+            }
+            Err(e) => one_line(&e.to_string()),
+        }
+    }
+
+    #[test]
+    fn fuzz_mcap_messages_mutated(o in ops()) {
+        // The reader behind `ghv replay --live`: every message it returns is on a channel
+        // it returns.
+        let d = tmp_dir();
+        let i = d.join("messages.mcap");
+        std::fs::write(&i, mutate(mcap_base(), &o)).expect("write");
+        match recorder::tools::messages(&i) {
+            Ok((channels, msgs)) => {
+                for (_, ch, _) in &msgs {
+                    assert!(channels.iter().any(|c| c.id == *ch), "message on undeclared channel {ch}");
+                }
             }
             Err(e) => one_line(&e.to_string()),
         }
