@@ -1,6 +1,7 @@
 //! The live view's cost to the control loops (`cargo bench -p ghv --bench live --
-//! [--seconds N] [--rounds R]`; defaults 30 s, 2 rounds): the real-time process set, in
-//! interleaved runs, without a live view, with `--live` and a viewer subscribed to every
+//! [--seconds N] [--rounds R]`; defaults 30 s, 2 rounds): the climb (the gain schedule,
+//! `configs/scenarios/climb_m5_m7.toml` in real time, its first N s) through the process
+//! set, in interleaved runs, without a live view, with `--live` and a viewer subscribed to every
 //! topic that keeps up (`tests/live/client.py`), and with a viewer that stops reading after
 //! 200 messages. Prints each loop's overruns and jitter, and what the viewers lost.
 
@@ -35,7 +36,7 @@ fn main() {
     let rounds: usize = num("--rounds", 2, 1);
     let base = concat!(
         env!("CARGO_MANIFEST_DIR"),
-        "/../configs/scenarios/realtime_10min.toml"
+        "/../configs/scenarios/climb_m5_m7.toml"
     );
     let mut doc: toml::Table = std::fs::read_to_string(base)
         .expect("read the real-time scenario")
@@ -43,6 +44,7 @@ fn main() {
         .expect("the shipped scenario parses");
     doc.insert("duration_s".into(), toml::Value::Float(seconds));
     doc.insert("name".into(), toml::Value::String("live_bench".into()));
+    doc.insert("mode".into(), toml::Value::String("realtime".into()));
     let dir = std::env::temp_dir().join(format!("ghv-live-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
     let scn = dir.join("live_bench.toml");
