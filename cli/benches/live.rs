@@ -3,7 +3,8 @@
 //! `configs/scenarios/climb_m5_m7.toml` in real time, its first N s) through the process
 //! set, in interleaved runs, without a live view, with `--live` and a viewer subscribed to every
 //! topic that keeps up (`tests/live/client.py`), and with a viewer that stops reading after
-//! 200 messages. Prints each loop's overruns and jitter, and what the viewers lost.
+//! 200 messages; each round starts with the next case. Prints each loop's overruns and
+//! jitter, and what the viewers lost.
 
 use ghv_runtime::node::rt::LoopSummary;
 use std::process::{Command, Stdio};
@@ -53,14 +54,15 @@ fn main() {
     println!("live view cost, real time, {seconds} s per run, {rounds} rounds");
     for r in 0..rounds {
         println!("round {}:", r + 1);
-        for (k, case) in [
+        // Each round starts with another case, so that no case always runs first (the first
+        // run of a round measured worst in two sittings).
+        const CASES: [&str; 3] = [
             "no live view",
             "--live, a viewer that keeps up",
             "--live, a viewer that stops reading",
-        ]
-        .iter()
-        .enumerate()
-        {
+        ];
+        for k in (0..CASES.len()).map(|i| (i + r) % CASES.len()) {
+            let case = CASES[k];
             let out = dir.join(format!("run{r}-{k}"));
             let addr = format!("127.0.0.1:{}", 18765 + k);
             let mut cmd = Command::new(env!("CARGO_BIN_EXE_ghv"));
