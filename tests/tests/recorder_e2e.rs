@@ -426,8 +426,8 @@ fn replay_republishes_the_recorded_measurements_on_the_recorded_clock() {
 }
 
 /// What Foxglove showed wrong before (issue 17), on a real process-set flight: the log
-/// names its flight (wall-clock start, scenario, controller, schedule inputs, program) in
-/// a metadata record that `ghv log info` prints, and holds no iceoryx2 start-up noise.
+/// names its flight (wall-clock start, scenario, controller, mode, program, schema) in a
+/// metadata record that `ghv log info` prints, and holds no iceoryx2 start-up noise.
 #[test]
 fn a_flight_log_names_its_flight_and_holds_no_transport_noise() {
     let d = ghv_e2e::tmp("recorder-metadata");
