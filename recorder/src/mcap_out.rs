@@ -156,6 +156,19 @@ impl McapOut {
     }
 
     /// Writes bytes of the data section.
+    /// Encodes one data-section record with `build` into the scratch buffer and emits it
+    /// (the buffer is kept for the next record, also when encoding fails).
+    fn emit_record(
+        &mut self,
+        build: impl FnOnce(&Self, &mut Vec<u8>) -> io::Result<()>,
+    ) -> io::Result<()> {
+        let mut b = std::mem::take(&mut self.rec);
+        b.clear();
+        let r = build(self, &mut b).and_then(|()| self.emit_data(&b));
+        self.rec = b;
+        r
+    }
+
     fn emit_data(&mut self, b: &[u8]) -> io::Result<()> {
         self.data_crc.update(b);
         self.out.write_all(b)?;
@@ -180,12 +193,8 @@ impl McapOut {
             encoding: encoding.into(),
             data: data.into(),
         });
-        let mut b = std::mem::take(&mut self.rec);
-        b.clear();
-        schema_record(&mut b, id, &self.schemas[id as usize - 1])?;
-        let r = self.emit_data(&b);
-        self.rec = b;
-        r.map(|()| id)
+        self.emit_record(|w, b| schema_record(b, id, &w.schemas[id as usize - 1]))
+            .map(|()| id)
     }
 
     /// Channel id of a new channel on `topic` (ids start at 0; `schema_id` 0 means none).
@@ -211,12 +220,8 @@ impl McapOut {
             count: 0,
             index: Vec::new(),
         });
-        let mut b = std::mem::take(&mut self.rec);
-        b.clear();
-        channel_record(&mut b, id, &self.channels[id as usize])?;
-        let r = self.emit_data(&b);
-        self.rec = b;
-        r.map(|()| id)
+        self.emit_record(|w, b| channel_record(b, id, &w.channels[id as usize]))
+            .map(|()| id)
     }
 
     /// Appends a message on channel `channel_id` to the open chunk.

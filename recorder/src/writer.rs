@@ -145,14 +145,6 @@ impl McapRecorder {
         self.live.take().map_or((0, 0), LiveServer::shutdown)
     }
 
-    /// Messages the live view dropped so far: from its queue, and frames viewers that did
-    /// not keep up lost (0 without a live view).
-    pub fn live_dropped(&self) -> (u64, u64) {
-        self.live
-            .as_ref()
-            .map_or((0, 0), |l| (l.dropped(), l.viewer_dropped()))
-    }
-
     fn err(&self, source: std::io::Error) -> RecordError {
         RecordError::Io {
             path: self.path.clone(),

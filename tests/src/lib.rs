@@ -96,6 +96,17 @@ pub fn hold_scenario(dir: &Path, duration_s: f64, mode: &str) -> PathBuf {
     p
 }
 
+/// Flies the LQR hold for `duration_s` in lockstep through the process set into
+/// `dir/out` (no report) and returns that folder; panics if the flight fails.
+pub fn fly_hold(dir: &Path, duration_s: f64, pfx: &str) -> PathBuf {
+    let scn = hold_scenario(dir, duration_s, "lockstep");
+    let out = dir.join("out");
+    let (scn_s, out_s) = (scn.to_str().expect("utf-8"), out.to_str().expect("utf-8"));
+    let o = run_ghv(&["run", scn_s, "--out", out_s, "--no-report", "--prefix", pfx]);
+    assert!(o.status.success(), "{}", text(&o));
+    out
+}
+
 /// Stdout and stderr of a finished process, for assertion messages.
 pub fn text(o: &Output) -> String {
     format!(

@@ -203,16 +203,7 @@ fn a_viewer_that_stops_reading_stalls_nothing_and_loses_only_its_own_frames() {
 fn a_replay_serves_every_channel_of_the_log_on_the_recorded_clock() {
     let _serial = ghv_e2e::serial();
     let d = tmp("live-replay");
-    let scn = hold_scenario(&d, 5.0, "lockstep");
-    let out = d.join("out");
-    let o = ghv_e2e::run_ghv(&[
-        "run",
-        scn.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--no-report",
-    ]);
-    assert!(o.status.success(), "{}", ghv_e2e::text(&o));
+    let out = ghv_e2e::fly_hold(&d, 5.0, &prefix("liverec"));
     let log = out.join("run.mcap");
     let mut replay = ghv_e2e::ghv_cmd()
         .arg("replay")

@@ -431,18 +431,7 @@ fn replay_republishes_the_recorded_measurements_on_the_recorded_clock() {
 #[test]
 fn a_flight_log_names_its_flight_and_holds_no_transport_noise() {
     let d = ghv_e2e::tmp("recorder-metadata");
-    let scn = ghv_e2e::hold_scenario(&d, 5.0, "lockstep");
-    let out = d.join("out");
-    let o = ghv_e2e::run_ghv(&[
-        "run",
-        scn.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--no-report",
-        "--prefix",
-        &ghv_e2e::prefix("meta"),
-    ]);
-    assert!(o.status.success(), "{}", ghv_e2e::text(&o));
+    let out = ghv_e2e::fly_hold(&d, 5.0, &ghv_e2e::prefix("meta"));
     let log = out.join("run.mcap");
     let o = ghv_e2e::run_ghv(&["log", "info", log.to_str().unwrap()]);
     assert!(o.status.success(), "{}", ghv_e2e::text(&o));
