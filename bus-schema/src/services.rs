@@ -72,9 +72,13 @@ pub struct ServiceSpec {
 }
 
 /// Largest per-subscriber queue a service allows: sized for the recorder, which must keep
-/// every sample while it compresses; a lockstep plant stays within
-/// [`RECORDER_MAX_LAG_TICKS`] of it, half this queue.
-pub const RECORDER_BUFFER: usize = 8192;
+/// every sample while it compresses (10 s of a 100 Hz topic in real time); a lockstep plant
+/// stays within [`RECORDER_MAX_LAG_TICKS`] of it, half this queue. iceoryx2 sizes each
+/// publisher's shared-memory pool from it (`max_subscribers` times this, plus history),
+/// and the pages of that pool become resident as samples first use them: a larger queue
+/// made every process's memory creep up for hours as rare recorder stalls reached new
+/// slots (BENCHMARKS.md, "Memory").
+pub const RECORDER_BUFFER: usize = 1024;
 
 impl ServiceSpec {
     /// `subscriber_max_buffer_size` of the service: room for a recorder-sized queue.
@@ -246,7 +250,7 @@ pub const RECORDER_PROGRESS: ServiceSpec = ServiceSpec {
 };
 
 /// Ticks a lockstep plant may run ahead of the recorder's progress (half its queue).
-pub const RECORDER_MAX_LAG_TICKS: u64 = 4096;
+pub const RECORDER_MAX_LAG_TICKS: u64 = 512;
 
 /// How often the recorder drains its per-tick queues. Polling keeps it off the control
 /// chain (no listener to signal); at 500x real time 5 ms is 250 ticks, far below

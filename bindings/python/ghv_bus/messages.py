@@ -64,9 +64,9 @@ class PlantState(ctypes.Structure):
         ("applied_equivalence_ratio", ctypes.c_double),  # -
     ]
     SIZE = 264
-    SERVICE = Service(topic="plant_state", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1)
+    SERVICE = Service(topic="plant_state", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=1)
     SERVICES = (
-        Service(topic="plant_state", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1),
+        Service(topic="plant_state", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=1),
     )
 
     @staticmethod
@@ -110,9 +110,9 @@ class Measurement(ctypes.Structure):
         ("active_slot", ctypes.c_uint64),  # -
     ]
     SIZE = 232
-    SERVICE = Service(topic="measurement", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1)
+    SERVICE = Service(topic="measurement", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=1)
     SERVICES = (
-        Service(topic="measurement", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1),
+        Service(topic="measurement", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=1),
     )
 
     @staticmethod
@@ -134,9 +134,9 @@ class GuidanceCommand(ctypes.Structure):
         ("heading_cmd_rad", ctypes.c_double),  # rad
     ]
     SIZE = 56
-    SERVICE = Service(topic="guidance_cmd", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1)
+    SERVICE = Service(topic="guidance_cmd", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=1)
     SERVICES = (
-        Service(topic="guidance_cmd", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1),
+        Service(topic="guidance_cmd", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=1),
     )
 
     @staticmethod
@@ -159,9 +159,9 @@ class InnerLoopRef(ctypes.Structure):
         ("mach_ref", ctypes.c_double),  # -
     ]
     SIZE = 64
-    SERVICE = Service(topic="inner_ref", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=0)
+    SERVICE = Service(topic="inner_ref", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=0)
     SERVICES = (
-        Service(topic="inner_ref", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=0),
+        Service(topic="inner_ref", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=0),
     )
 
     @staticmethod
@@ -186,10 +186,10 @@ class SurfaceCommand(ctypes.Structure):
         ("right_elevon_deg", ctypes.c_double),  # deg
     ]
     SIZE = 80
-    SERVICE = Service(topic="surface_cmd", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=0)
+    SERVICE = Service(topic="surface_cmd", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=0)
     SERVICES = (
-        Service(topic="surface_cmd", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=0),
-        Service(topic="surface_cmd_backup", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=0),
+        Service(topic="surface_cmd", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=0),
+        Service(topic="surface_cmd_backup", kind="command", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=0),
     )
 
     @staticmethod
@@ -218,10 +218,10 @@ class ControllerStatus(ctypes.Structure):
         ("nearest_gamma", ctypes.c_double),  # -
     ]
     SIZE = 112
-    SERVICE = Service(topic="controller_status", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1)
+    SERVICE = Service(topic="controller_status", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=1)
     SERVICES = (
-        Service(topic="controller_status", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1),
-        Service(topic="controller_status_backup", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1),
+        Service(topic="controller_status", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=1),
+        Service(topic="controller_status_backup", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=1),
     )
 
     @staticmethod
@@ -248,9 +248,9 @@ class Arbitration(ctypes.Structure):
         ("request_result", ctypes.c_uint64),  # -
     ]
     SIZE = 96
-    SERVICE = Service(topic="arbitration", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1)
+    SERVICE = Service(topic="arbitration", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=1)
     SERVICES = (
-        Service(topic="arbitration", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1),
+        Service(topic="arbitration", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=1),
     )
 
     @staticmethod
@@ -270,9 +270,9 @@ class SwitchRequest(ctypes.Structure):
         ("target_slot", ctypes.c_uint64),  # -
     ]
     SIZE = 40
-    SERVICE = Service(topic="switch_request", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=16, history_size=0)
+    SERVICE = Service(topic="switch_request", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=16, history_size=0)
     SERVICES = (
-        Service(topic="switch_request", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=16, history_size=0),
+        Service(topic="switch_request", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=16, history_size=0),
     )
 
     @staticmethod
@@ -294,9 +294,9 @@ class Heartbeat(ctypes.Structure):
         ("schema_version", ctypes.c_uint64),  # -
     ]
     SIZE = 56
-    SERVICE = Service(topic="heartbeat", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=16, history_size=0)
+    SERVICE = Service(topic="heartbeat", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=16, history_size=0)
     SERVICES = (
-        Service(topic="heartbeat", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=16, history_size=0),
+        Service(topic="heartbeat", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=16, history_size=0),
     )
 
     @staticmethod
@@ -319,9 +319,9 @@ class Fault(ctypes.Structure):
         ("text", ctypes.c_uint8 * 160),  # -
     ]
     SIZE = 216
-    SERVICE = Service(topic="fault", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=32, history_size=0)
+    SERVICE = Service(topic="fault", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=32, history_size=0)
     SERVICES = (
-        Service(topic="fault", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=32, history_size=0),
+        Service(topic="fault", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=32, history_size=0),
     )
 
     @staticmethod
@@ -342,9 +342,9 @@ class LogLine(ctypes.Structure):
         ("text", ctypes.c_uint8 * 160),  # -
     ]
     SIZE = 200
-    SERVICE = Service(topic="log", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=256, history_size=0)
+    SERVICE = Service(topic="log", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=256, history_size=0)
     SERVICES = (
-        Service(topic="log", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=256, history_size=0),
+        Service(topic="log", kind="broadcast", max_publishers=8, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=256, history_size=0),
     )
 
     @staticmethod
@@ -364,9 +364,9 @@ class RecorderProgress(ctypes.Structure):
         ("missed", ctypes.c_uint64),  # -
     ]
     SIZE = 40
-    SERVICE = Service(topic="recorder_progress", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1)
+    SERVICE = Service(topic="recorder_progress", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=1)
     SERVICES = (
-        Service(topic="recorder_progress", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=8192, subscriber_buffer_size=4, history_size=1),
+        Service(topic="recorder_progress", kind="telemetry", max_publishers=1, max_subscribers=8, subscriber_max_buffer_size=1024, subscriber_buffer_size=4, history_size=1),
     )
 
     @staticmethod
