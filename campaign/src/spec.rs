@@ -7,6 +7,7 @@
 //! runs = 1000
 //! seed = 19
 //! # duration_s = 300.0                         # optional: shorten the base scenario
+//! # plant_integration_hz = 100                 # optional: the base's [rates] value
 //! # [controller] kind = "lqr-point" ...        # optional: replaces the scenario's slot
 //!
 //! [dispersions.aero]
@@ -93,12 +94,13 @@ pub const SENSOR_FIELDS: [(&str, f64, f64); 3] = [
 ];
 
 /// Keys of the campaign file's top level.
-const TOP_KEYS: [&str; 8] = [
+const TOP_KEYS: [&str; 9] = [
     "name",
     "scenario",
     "runs",
     "seed",
     "duration_s",
+    "plant_integration_hz",
     "controller",
     "dispersions",
     "trace_hz",
@@ -496,8 +498,8 @@ fn float_field(t: &toml::Table, k: &str, file: &str) -> Result<Option<f64>, Stri
 }
 
 /// The scenario table every run of the campaign starts from: the named (or embedded)
-/// scenario with its relative paths made absolute and the campaign's `duration_s` and
-/// `[controller]` applied, checked to be a valid scenario that flies in-process.
+/// scenario with its relative paths made absolute and the campaign's `duration_s`,
+/// `plant_integration_hz` and `[controller]` applied, checked to be a valid scenario that flies in-process.
 fn base_table(t: &toml::Table, file: &str, dir: &Path) -> Result<toml::Table, String> {
     let bad = |field: &str, msg: String| format!("{file}: {field}: {msg}");
     let float = |k: &str| float_field(t, k, file);
@@ -534,6 +536,20 @@ fn base_table(t: &toml::Table, file: &str, dir: &Path) -> Result<toml::Table, St
         }
         base.insert("duration_s".into(), toml::Value::Float(d));
     }
+    let plant_hz = int_field(t, "plant_integration_hz", file)?;
+    if let Some(hz) = plant_hz {
+        // Range and the bus-rate multiple are the scenario's own check, below.
+        let rates = base
+            .entry("rates")
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let toml::Value::Table(rates) = rates else {
+            return Err(bad(
+                "scenario",
+                format!("{base_name}: rates: must be a table"),
+            ));
+        };
+        rates.insert("plant_integration_hz".into(), toml::Value::Integer(hz));
+    }
     if let Some(c) = t.get("controller") {
         let toml::Value::Table(ct) = c else {
             return Err(bad(
@@ -560,7 +576,13 @@ fn base_table(t: &toml::Table, file: &str, dir: &Path) -> Result<toml::Table, St
         &toml::to_string(&base).map_err(|e| e.to_string())?,
         &base_name,
     )
-    .map_err(|e| format!("{file}: scenario: {e}"))?;
+    .map_err(|e| match plant_hz {
+        Some(hz) if e.contains("plant_integration_hz") => {
+            let why = e.rsplit(": ").next().unwrap_or(&e);
+            bad("plant_integration_hz", format!("{hz}: {why}"))
+        }
+        _ => format!("{file}: scenario: {e}"),
+    })?;
     if let Err(e) = scn.controller().builtin() {
         return Err(bad(
             "controller",

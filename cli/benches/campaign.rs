@@ -4,7 +4,9 @@
 //! job array of 2 and of 4 tasks (submit, tasks, merge job, `sbatch --wait`), all against
 //! the same local run: `cargo bench -p ghv --bench campaign` (`GHV_BENCH_RUNS`, default
 //! 40 runs; the 1 vs 2 thread figures need an otherwise idle machine). Every variant's
-//! rows.csv is checked equal to the local one.
+//! rows.csv is checked equal to the local one. Then the same campaign at a 100 Hz plant step
+//! (the campaign's `plant_integration_hz`) on 2 threads, its rows checked within 1e-6 of
+//! the 1 kHz ones.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -39,6 +41,28 @@ fn flight_s(dir: &Path) -> f64 {
 
 fn rows(dir: &Path) -> String {
     std::fs::read_to_string(dir.join("rows.csv")).expect("rows.csv")
+}
+
+/// Largest relative difference between the numeric cells of two `rows.csv` texts (the
+/// history digests left out; every other cell must be equal).
+fn worst_difference(a: &str, b: &str) -> f64 {
+    let header: Vec<&str> = a.lines().next().unwrap_or("").split(',').collect();
+    let mut worst = 0.0f64;
+    for (x, y) in a.lines().zip(b.lines()).skip(1) {
+        for (j, (u, v)) in x.split(',').zip(y.split(',')).enumerate() {
+            if header.get(j) == Some(&"history_digest") {
+                continue;
+            }
+            match (u.parse::<f64>(), v.parse::<f64>()) {
+                (Ok(p), Ok(q)) => {
+                    worst = worst.max((p - q).abs() / (p.abs().max(q.abs()) + 1e-3));
+                }
+                _ => assert_eq!(u, v, "column {}", header.get(j).unwrap_or(&"?")),
+            }
+        }
+    }
+    assert_eq!(a.lines().count(), b.lines().count(), "row counts");
+    worst
 }
 
 fn loadavg() -> String {
@@ -152,6 +176,46 @@ fn main() {
         sharded + merge,
         sharded + merge - local,
         100.0 * (sharded + merge - local) / local
+    );
+
+    // The same runs at a 100 Hz plant step: the campaign file with its base scenario's
+    // path made absolute (the copy lives in the bench folder) and the rate set.
+    let shipped = std::fs::read_to_string(file).expect("the shipped campaign");
+    let scenarios = root.join("configs/scenarios");
+    let coarse = dir.join("climb_aero_mass_100hz.toml");
+    std::fs::write(
+        &coarse,
+        format!(
+            "plant_integration_hz = 100\n{}",
+            shipped.replace(
+                "scenario = \"../scenarios/",
+                &format!("scenario = \"{}/", scenarios.display())
+            )
+        ),
+    )
+    .expect("write the 100 Hz campaign");
+    let o = out("hz100");
+    let wall = ghv(
+        &[
+            s(&coarse).as_str(),
+            "--runs",
+            &n,
+            "--out",
+            &s(&o),
+            "--no-progress",
+        ],
+        &schedule,
+    );
+    let worst = worst_difference(&reference, &rows(&o));
+    assert!(
+        worst <= 1e-6,
+        "100 Hz rows differ from 1 kHz by {worst:.3e}"
+    );
+    println!(
+        "  100 Hz plant step, 2 threads: {wall:.1} s wall ({:.0} flights per hour, {:.2}x the 1 kHz run), flights alone {:.1} s; rows within {worst:.1e} of 1 kHz",
+        fph(wall),
+        local / wall,
+        flight_s(&o)
     );
 
     if !slurm_answers() {

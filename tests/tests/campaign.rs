@@ -294,6 +294,77 @@ fn bad(dir: &Path, name: &str, body: &str) -> (bool, String, String) {
     )
 }
 
+/// The test campaign flown with `[rates] plant_integration_hz = HZ` (set by the campaign).
+fn campaign_at(hz: u32) -> PathBuf {
+    let dir = tmp(&format!("plant_{hz}hz"));
+    let file = campaign_file(&dir);
+    let t = read(&file);
+    let t: String = t
+        .lines()
+        .filter(|l| !l.starts_with("plant_integration_hz"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(&file, format!("plant_integration_hz = {hz}\n{t}")).unwrap();
+    let out = dir.join("out");
+    let o = campaign(&[s(&file), "--out", s(&out), "--no-progress"]);
+    assert!(o.status.success(), "{}", text(&o));
+    out
+}
+
+/// Every numeric cell of two `rows.csv` or `traces.csv` tables within `rel` of the larger
+/// magnitude (plus 1e-9 for values at zero); every other cell equal; `skip` columns left out.
+fn assert_close_tables(a: &Path, b: &Path, name: &str, rel: f64, skip: &[&str]) {
+    let (ta, tb) = (read(&a.join(name)), read(&b.join(name)));
+    let (la, lb): (Vec<&str>, Vec<&str>) = (ta.lines().collect(), tb.lines().collect());
+    assert_eq!(la.len(), lb.len(), "{name}: row counts");
+    let header: Vec<&str> = la[0].split(',').collect();
+    assert_eq!(la[0], lb[0], "{name}: headers");
+    let mut worst = (0.0f64, String::new());
+    for (i, (x, y)) in la.iter().zip(&lb).enumerate().skip(1) {
+        for (j, (u, v)) in x.split(',').zip(y.split(',')).enumerate() {
+            if skip.contains(&header[j]) {
+                continue;
+            }
+            match (u.parse::<f64>(), v.parse::<f64>()) {
+                (Ok(p), Ok(q)) => {
+                    let d = (p - q).abs() / (p.abs().max(q.abs()) + 1e-9 / rel);
+                    if d > worst.0 {
+                        worst = (
+                            d,
+                            format!("line {} column {}: {p} vs {q}", i + 1, header[j]),
+                        );
+                    }
+                }
+                _ => assert_eq!(u, v, "{name} line {} column {}", i + 1, header[j]),
+            }
+        }
+    }
+    assert!(
+        worst.0 <= rel,
+        "{name}: worst relative difference {:.3e} at {}",
+        worst.0,
+        worst.1
+    );
+}
+
+#[test]
+fn a_campaign_at_a_100_hz_plant_flies_the_1_khz_flights_to_1e_6() {
+    // The campaign-level rate is the speed lever of BENCHMARKS.md ("Monte Carlo campaigns"):
+    // it must not change what the runs say. Same draws, same verdicts, every criterion and
+    // every envelope sample within 1e-6.
+    let (fine, coarse) = (campaign_at(1000), campaign_at(100));
+    assert_close_tables(&fine, &coarse, "rows.csv", 1e-6, &["history_digest"]);
+    assert_close_tables(&fine, &coarse, "traces.csv", 1e-6, &[]);
+    let (h, r) = rows(&coarse);
+    assert!(r.iter().all(|row| cell(&h, row, "status") == "ok"), "{r:?}");
+    // And the rate really changed: the flights are not bit-identical.
+    let (hf, rf) = rows(&fine);
+    assert_ne!(
+        cell(&hf, &rf[0], "history_digest"),
+        cell(&h, &r[0], "history_digest")
+    );
+}
+
 #[test]
 fn bad_campaign_files_give_one_line_errors_naming_file_and_field() {
     let dir = tmp("bad");
@@ -344,6 +415,16 @@ fn bad_campaign_files_give_one_line_errors_naming_file_and_field() {
             "duration.toml",
             "duration_s = -1.0\n",
             "duration.toml: duration_s: must be a positive number",
+        ),
+        (
+            "hz.toml",
+            "plant_integration_hz = 250\n",
+            "hz.toml: plant_integration_hz: 250: plant_integration_hz (250) must be a whole multiple of bus_hz (100)",
+        ),
+        (
+            "hz_type.toml",
+            "plant_integration_hz = 100.5\n",
+            "hz_type.toml: plant_integration_hz: must be a whole number",
         ),
         (
             "scenario.toml",
