@@ -23,7 +23,9 @@ With a `ghv` binary it also trims and linearizes at the design point
 open-loop and closed-loop eigenvalues of the design model, A - B K on the design states,
 refusing to fly (exit 1) if the closed loop is not stable.
 
-Then `ghv_bus.peer.run_controller(step)` does the bus (bus-schema/README.md). Needs
+Then `ghv_bus.peer.run_controller(step)` does the bus (bus-schema/README.md); with
+`--native`, `ghv_bus.native.run_controller(step)` does (the runtime's controller node,
+in Rust, calls `step` once a tick; `hold_m6_python_native.toml`). Needs
 `pip install iceoryx2==0.10.0 numpy`.
 """
 
@@ -173,6 +175,8 @@ def main():
     ap.add_argument("--mach", type=float, default=6.0)
     ap.add_argument("--alt-ft", type=float, default=80000.0)
     ap.add_argument("--weight-lb", type=float, default=200000.0)
+    ap.add_argument("--native", action="store_true",
+                    help="fly through ghv_bus.native (the runtime's controller node hosts step)")
     args = ap.parse_args()
     design_file = args.design or (None if args.ghv else os.environ.get("GHV_LQR_DESIGN"))
     ghv = args.ghv or os.environ.get("GHV_BIN")
@@ -196,6 +200,13 @@ def main():
         sanity_check(ghv, law)
     else:
         print("WARN no ghv binary given: eigenvalue check skipped", flush=True)
+    if args.native:
+        try:
+            from ghv_bus import native
+        except ImportError:
+            sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bindings" / "python"))
+            from ghv_bus import native
+        native.run_controller(law.step)
     run_controller(law.step)
 
 

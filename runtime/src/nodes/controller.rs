@@ -237,8 +237,33 @@ impl Step for ControllerNode {
     }
 }
 
-/// Runs the controller node (of the slot `args.slot`).
+/// Runs the controller node (of the slot `args.slot`) with the slot's built-in controller.
 pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
+    run_with(args, |scn, nominal| {
+        let slot = match args.slot {
+            Slot::Primary => scn.controller(),
+            Slot::Backup => scn.backup().ok_or_else(|| {
+                NodeError::Config("--slot backup: the scenario has no [backup_controller]".into())
+            })?,
+        };
+        slot.builtin()
+            .map_err(NodeError::Config)?
+            .build(nominal)
+            .map_err(|e| NodeError::Setup(e.to_string()))
+    })
+}
+
+/// Runs the controller node (of the slot `args.slot`) around the controller `build` makes
+/// from the scenario and the nominal plant: the same ports, heartbeats, lockstep and
+/// real-time loops, failsafe and shutdown for every law (`ghv_bus_native` hosts a Python
+/// `step` this way).
+pub fn run_with(
+    args: &NodeArgs,
+    build: impl FnOnce(
+        &crate::scenario::Scenario,
+        &plant::Plant,
+    ) -> Result<Box<dyn Controller>, NodeError>,
+) -> Result<(), NodeError> {
     let (role_code, cmd_spec, status_spec) = match args.slot {
         Slot::Primary => (role::CONTROLLER, SURFACE_CMD, CONTROLLER_STATUS),
         Slot::Backup => (
@@ -250,17 +275,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     let mut node = Node::open(role_code, args)?;
     let scn = node.scn.clone();
     let s = setup_plant(&scn).map_err(NodeError::Setup)?;
-    let slot = match args.slot {
-        Slot::Primary => scn.controller(),
-        Slot::Backup => scn.backup().ok_or_else(|| {
-            NodeError::Config("--slot backup: the scenario has no [backup_controller]".into())
-        })?,
-    };
-    let ctrl = slot
-        .builtin()
-        .map_err(NodeError::Config)?
-        .build(&s.nominal)
-        .map_err(|e| NodeError::Setup(e.to_string()))?;
+    let ctrl = build(&scn, &s.nominal)?;
     // The command publisher first: a second controller must be refused before it does
     // anything else.
     let cmd_pub = node.bus.publisher_on::<SurfaceCommand>(&cmd_spec)?;

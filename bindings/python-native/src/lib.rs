@@ -1,0 +1,293 @@
+//! `ghv_bus_native`: a Python controller's `step(measurement, reference)` hosted by the
+//! runtime's own controller node (`ghv_runtime::nodes::controller::run_with`). The ports,
+//! heartbeats, lockstep waits, real-time deadlines, failsafe and shutdown are the Rust
+//! node's; Python runs only the law, once a tick. It reads the `GHV_*` variables the
+//! launcher hands an external process (bus-schema/README.md, "External processes"), so a
+//! script switches from the pure-Python helper (`ghv_bus.peer.run_controller`) to this one
+//! without other changes (`ghv_bus.native.run_controller`, bindings/python/README.md).
+//!
+//! `step` gets `ghv_bus.messages.Measurement` and `InnerLoopRef` ctypes structures, the
+//! same two objects every tick, refilled in place (copy one to keep it past the call) and
+//! returns what the pure-Python helper accepts: `(aileron_deg, elevator_deg,
+//! rudder_deg, equivalence_ratio[, saturation_flags])` or a `SurfaceCommand`.
+
+use bus_schema::{health, ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
+use controller::law::Controller;
+use ghv_runtime::arbiter::Slot;
+use ghv_runtime::node::{init_tracing, NodeArgs, NodeError};
+use ghv_runtime::scenario::{Mode, Scenario};
+use plant::eom::{Input, State};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError};
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+/// A launcher variable, or a one-line error naming it.
+fn var(name: &str) -> Result<String, String> {
+    std::env::var(name).map_err(|_| {
+        format!("{name} is not set: start this controller through `ghv run` (kind = \"process\")")
+    })
+}
+
+/// The node arguments the launcher's variables describe.
+fn node_args() -> Result<NodeArgs, String> {
+    let role = var("GHV_ROLE")?;
+    if role != "controller" && role != "backup" {
+        return Err(format!(
+            "GHV_ROLE is `{role}`: ghv_bus_native hosts controllers only"
+        ));
+    }
+    let schema: u32 = var("GHV_SCHEMA_VERSION")?
+        .parse()
+        .map_err(|_| "GHV_SCHEMA_VERSION: not a whole number".to_string())?;
+    if schema != bus_schema::SCHEMA_VERSION {
+        return Err(format!(
+            "GHV_SCHEMA_VERSION is {schema}, this module speaks schema {}: rebuild it with the runtime",
+            bus_schema::SCHEMA_VERSION
+        ));
+    }
+    let mode: Mode = var("GHV_MODE")?
+        .parse()
+        .map_err(|e| format!("GHV_MODE: {e}"))?;
+    let slot: Slot = match std::env::var("GHV_SLOT") {
+        Ok(s) => s.parse().map_err(|e| format!("GHV_SLOT: {e}"))?,
+        Err(_) => Slot::Primary,
+    };
+    Ok(NodeArgs {
+        config: Some(PathBuf::from(var("GHV_SCENARIO")?)),
+        mode: Some(mode),
+        controller: None,
+        prefix: var("GHV_PREFIX")?,
+        out: std::env::var_os("GHV_OUT").map(PathBuf::from),
+        wait_start: false,
+        recorder: false,
+        start_timeout_s: 30.0,
+        slot,
+    })
+}
+
+/// The Python law as a [`Controller`]: each step converts the samples to the
+/// `ghv_bus.messages` structures, calls `step` under the GIL and reads its answer.
+struct PyLaw {
+    step: Py<PyAny>,
+    /// The `Measurement` and `InnerLoopRef` structures handed to `step`, refilled in place
+    /// each tick (no Python call, no allocation), and their buffers' addresses.
+    measurement: Py<PyAny>,
+    reference: Py<PyAny>,
+    measurement_at: usize,
+    reference_at: usize,
+    surface_command_type: Py<PyAny>,
+    x_trim: State,
+    u_trim: Input,
+    status: ControllerStatus,
+    /// The first error `step` raised (the node is stopped; `run_controller` raises it).
+    error: Arc<Mutex<Option<String>>>,
+}
+
+impl PyLaw {
+    fn call(
+        &self,
+        py: Python<'_>,
+        m: &Measurement,
+        r: &InnerLoopRef,
+    ) -> PyResult<(SurfaceCommand, u64)> {
+        // SAFETY: each address is the start of a live ctypes structure of exactly that
+        // payload's size (checked when it was made; `self` keeps the object alive), and
+        // the GIL is held, so no Python code reads it meanwhile.
+        unsafe {
+            std::ptr::copy_nonoverlapping(
+                (m as *const Measurement).cast::<u8>(),
+                self.measurement_at as *mut u8,
+                std::mem::size_of::<Measurement>(),
+            );
+            std::ptr::copy_nonoverlapping(
+                (r as *const InnerLoopRef).cast::<u8>(),
+                self.reference_at as *mut u8,
+                std::mem::size_of::<InnerLoopRef>(),
+            );
+        }
+        let out = self.step.call1(
+            py,
+            (self.measurement.clone_ref(py), self.reference.clone_ref(py)),
+        )?;
+        let out = out.bind(py);
+        let st = self.surface_command_type.bind(py);
+        if out.is_instance(st)? {
+            let f = |n: &str| -> PyResult<f64> { out.getattr(n)?.extract() };
+            let mut c = SurfaceCommand::mixed(
+                m.source_seq,
+                f("aileron_deg")?,
+                f("elevator_deg")?,
+                f("rudder_deg")?,
+                f("equivalence_ratio")?,
+            );
+            c.left_elevon_deg = f("left_elevon_deg")?;
+            c.right_elevon_deg = f("right_elevon_deg")?;
+            return Ok((c, 0));
+        }
+        let values: Vec<Bound<'_, PyAny>> = if let Ok(t) = out.downcast::<PyTuple>() {
+            t.iter().collect()
+        } else {
+            out.try_iter()
+                .map_err(|_| {
+                    PyTypeError::new_err(
+                        "step must return a tuple of 4 or 5 values or a SurfaceCommand",
+                    )
+                })?
+                .collect::<PyResult<_>>()?
+        };
+        if values.len() != 4 && values.len() != 5 {
+            return Err(PyTypeError::new_err(format!(
+                "step returned {} values; expected 4 or 5",
+                values.len()
+            )));
+        }
+        let v = |i: usize| -> PyResult<f64> { values[i].extract() };
+        let sat = if values.len() == 5 {
+            values[4].extract::<u64>()?
+        } else {
+            0
+        };
+        Ok((
+            SurfaceCommand::mixed(m.source_seq, v(0)?, v(1)?, v(2)?, v(3)?),
+            sat,
+        ))
+    }
+}
+
+impl Controller for PyLaw {
+    fn name(&self) -> &'static str {
+        "python (ghv_bus_native)"
+    }
+
+    fn trim(&self) -> (&State, &Input) {
+        (&self.x_trim, &self.u_trim)
+    }
+
+    fn step(&mut self, m: &Measurement, r: &InnerLoopRef, _dt_s: f64) -> SurfaceCommand {
+        let answer = Python::with_gil(|py| {
+            self.call(py, m, r).map_err(|e| {
+                let where_ = e
+                    .traceback(py)
+                    .and_then(|t| t.format().ok())
+                    .and_then(|t| t.lines().rev().nth(1).map(|l| format!(" ({})", l.trim())))
+                    .unwrap_or_default();
+                format!("step raised {e}{where_}")
+            })
+        });
+        let (mut c, sat, ok) = match answer {
+            Ok((c, sat)) => (c, sat, true),
+            Err(e) => {
+                // A law that fails flies no more: a non-finite command and a FAILED health
+                // make the plant's arbiter drop it at once, and the node stops.
+                if let Ok(mut g) = self.error.lock() {
+                    g.get_or_insert(e);
+                }
+                ghv_sys::request_stop();
+                let nan = f64::NAN;
+                (
+                    SurfaceCommand::mixed(m.source_seq, nan, nan, nan, nan),
+                    0,
+                    false,
+                )
+            }
+        };
+        c.seq = m.seq;
+        c.sim_time_ns = m.sim_time_ns;
+        let s = &mut self.status;
+        s.seq = m.seq;
+        s.sim_time_ns = m.sim_time_ns;
+        s.plant_seq = m.source_seq;
+        s.sched_mach = m.mach;
+        s.sched_weight_lb = m.weight_lb;
+        s.sched_alt_ft = m.alt_ft;
+        s.sched_index = u64::MAX;
+        s.saturation_flags = sat;
+        let finite = [
+            c.aileron_deg,
+            c.elevator_deg,
+            c.rudder_deg,
+            c.equivalence_ratio,
+        ]
+        .iter()
+        .all(|v| v.is_finite());
+        s.health = if ok && finite {
+            health::OK
+        } else {
+            health::FAILED
+        };
+        c
+    }
+
+    fn status(&self) -> ControllerStatus {
+        self.status
+    }
+}
+
+/// Flies `step` as the controller of the run that started this process; returns when
+/// the flight ends (raises `RuntimeError` with the node's one-line error, or
+/// `KeyboardInterrupt` when stopped by SIGINT/SIGTERM).
+#[pyfunction]
+fn run_controller(py: Python<'_>, step: Py<PyAny>) -> PyResult<()> {
+    let args = node_args().map_err(PyRuntimeError::new_err)?;
+    let messages = py.import("ghv_bus.messages")?;
+    let ctypes = py.import("ctypes")?;
+    // A structure of `name`, checked to have the compiled payload's size, and its address.
+    let structure = |name: &str, size: usize| -> PyResult<(Py<PyAny>, usize)> {
+        let obj = messages.getattr(name)?.call0()?;
+        let n: usize = ctypes.call_method1("sizeof", (&obj,))?.extract()?;
+        if n != size {
+            return Err(PyRuntimeError::new_err(format!(
+                "ghv_bus.messages.{name} is {n} bytes, the runtime's is {size}: bindings and module are from different builds"
+            )));
+        }
+        let at: usize = ctypes.call_method1("addressof", (&obj,))?.extract()?;
+        Ok((obj.unbind(), at))
+    };
+    let (measurement, measurement_at) =
+        structure("Measurement", std::mem::size_of::<Measurement>())?;
+    let (reference, reference_at) = structure("InnerLoopRef", std::mem::size_of::<InnerLoopRef>())?;
+    let surface_command_type = messages.getattr("SurfaceCommand")?.unbind();
+    init_tracing();
+    ghv_sys::install_stop_signals()
+        .map_err(|e| PyRuntimeError::new_err(format!("installing signal handlers: {e}")))?;
+    let error = Arc::new(Mutex::new(None));
+    let law_error = error.clone();
+    let result = py.allow_threads(move || {
+        ghv_runtime::nodes::controller::run_with(&args, move |scn: &Scenario, nominal| {
+            let i = &scn.initial;
+            let t = plant::trim::trim(nominal, i.mach, i.alt_ft, i.weight_lb, &Default::default())
+                .map_err(|e| NodeError::Setup(format!("trim at the initial condition: {e}")))?;
+            Ok(Box::new(PyLaw {
+                step,
+                measurement,
+                reference,
+                measurement_at,
+                reference_at,
+                surface_command_type,
+                x_trim: t.state,
+                u_trim: t.input,
+                status: ControllerStatus::default(),
+                error: law_error,
+            }) as Box<dyn Controller>)
+        })
+    });
+    if let Some(e) = error.lock().ok().and_then(|mut g| g.take()) {
+        return Err(PyRuntimeError::new_err(e));
+    }
+    match result {
+        Ok(()) => Ok(()),
+        Err(NodeError::Interrupted) => Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(
+            "stopped by signal",
+        )),
+        Err(e) => Err(PyRuntimeError::new_err(e.to_string())),
+    }
+}
+
+/// The module.
+#[pymodule]
+fn ghv_bus_native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("SCHEMA_VERSION", bus_schema::SCHEMA_VERSION)?;
+    m.add_function(wrap_pyfunction!(run_controller, m)?)
+}

@@ -1,0 +1,64 @@
+"""The native fast path: a controller's ``step`` hosted by the runtime's own controller node.
+
+``run_controller(step)`` has the signature and the exit statuses of
+``ghv_bus.peer.run_controller``, but the ports, heartbeats, lockstep waits, real-time
+deadlines, failsafe and shutdown run in Rust (``ghv_runtime::nodes::controller``, through
+the ``ghv_bus_native`` extension built with the workspace: ``cargo build --release`` makes
+``target/release/libghv_bus_native.so``); Python runs only ``step``, once a tick.
+
+The pure-Python helper (``ghv_bus.peer``) is the reference implementation of the bus
+contract (bus-schema/README.md); this one exists for speed (BENCHMARKS.md, "A controller
+in Python"). Where the extension is looked for: the ``library`` argument, else
+``$GHV_BUS_NATIVE``, else the release build of the checkout this file is in.
+"""
+
+import importlib.machinery
+import importlib.util
+import os
+import sys
+from pathlib import Path
+
+__all__ = ["load", "run_controller"]
+
+
+def _default_library():
+    env = os.environ.get("GHV_BUS_NATIVE")
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parents[3] / "target" / "release" / "libghv_bus_native.so"
+
+
+def load(library=None):
+    """The ``ghv_bus_native`` extension module (``ImportError`` naming the file if absent)."""
+    path = Path(library) if library else _default_library()
+    if not path.is_file():
+        raise ImportError(f"ghv_bus_native: {path} not found (build it with "
+                          "`cargo build --release`, or set GHV_BUS_NATIVE to the .so)")
+    loader = importlib.machinery.ExtensionFileLoader("ghv_bus_native", str(path))
+    spec = importlib.util.spec_from_file_location("ghv_bus_native", str(path), loader=loader)
+    module = importlib.util.module_from_spec(spec)
+    loader.exec_module(module)
+    return module
+
+
+def run_controller(step, library=None):
+    """Run the controller role with ``step`` until the flight ends; never returns.
+
+    Exit status: 0 after the last tick, 130 on SIGINT/SIGTERM, 1 on a failure (the node's
+    one-line error, or the exception ``step`` raised, on stderr).
+    """
+    try:
+        module = load(library)
+    except ImportError as e:
+        print(f"error: {e}", file=sys.stderr, flush=True)
+        sys.exit(1)
+    status = 0
+    try:
+        module.run_controller(step)
+    except KeyboardInterrupt:
+        status = 130
+    except RuntimeError as e:
+        print(f"error: {e}", file=sys.stderr, flush=True)
+        status = 1
+    sys.stdout.flush()
+    sys.exit(status)
