@@ -17,7 +17,7 @@ use ghv_runtime::arbiter::Slot;
 use ghv_runtime::node::{init_tracing, NodeArgs, NodeError};
 use ghv_runtime::scenario::{Mode, Scenario};
 use plant::eom::{Input, State};
-use pyo3::exceptions::{PyRuntimeError, PyTypeError};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use std::path::PathBuf;
@@ -226,11 +226,12 @@ impl Controller for PyLaw {
 }
 
 /// Flies `step` as the controller of the run that started this process; returns when
-/// the flight ends (raises `RuntimeError` with the node's one-line error, or
-/// `KeyboardInterrupt` when stopped by SIGINT/SIGTERM).
+/// the flight ends (raises `ValueError` for a bad `GHV_*` environment, `RuntimeError` with
+/// the node's one-line error, or `KeyboardInterrupt` when stopped by SIGINT/SIGTERM).
 #[pyfunction]
 fn run_controller(py: Python<'_>, step: Py<PyAny>) -> PyResult<()> {
-    let args = node_args().map_err(PyRuntimeError::new_err)?;
+    // A bad environment is a ValueError (the helpers' exit status 2), the rest RuntimeError.
+    let args = node_args().map_err(PyValueError::new_err)?;
     let messages = py.import("ghv_bus.messages")?;
     let ctypes = py.import("ctypes")?;
     // A structure of `name`, checked to have the compiled payload's size, and its address.

@@ -45,7 +45,8 @@ def run_controller(step, library=None):
     """Run the controller role with ``step`` until the flight ends; never returns.
 
     Exit status: 0 after the last tick, 130 on SIGINT/SIGTERM, 1 on a failure (the node's
-    one-line error, or the exception ``step`` raised, on stderr).
+    one-line error, or the exception ``step`` raised), 2 on a bad environment; the error is
+    one line on stderr.
     """
     try:
         module = load(library)
@@ -57,6 +58,9 @@ def run_controller(step, library=None):
         module.run_controller(step)
     except KeyboardInterrupt:
         status = 130
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr, flush=True)
+        status = 2
     except RuntimeError as e:
         print(f"error: {e}", file=sys.stderr, flush=True)
         status = 1
