@@ -808,6 +808,19 @@ impl SurfaceCommand {
         }
     }
 
+    /// Whether the four commanded inputs are finite (a non-finite command marks a failed
+    /// controller).
+    pub fn inputs_finite(&self) -> bool {
+        [
+            self.aileron_deg,
+            self.elevator_deg,
+            self.rudder_deg,
+            self.equivalence_ratio,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+    }
+
     /// Largest deviation of the elevon fields from the mixing law, deg; a receiver can
     /// refuse a command whose elevons disagree with its aileron/elevator.
     pub fn mixing_error_deg(&self) -> f64 {

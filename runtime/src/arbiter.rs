@@ -209,14 +209,7 @@ impl Arbiter {
             Answer::Command(c, status) => {
                 st.lost = false;
                 st.last_health = status.health;
-                let finite = [
-                    c.aileron_deg,
-                    c.elevator_deg,
-                    c.rudder_deg,
-                    c.equivalence_ratio,
-                ]
-                .iter()
-                .all(|v| v.is_finite());
+                let finite = c.inputs_finite();
                 st.saturated_ticks = if status.saturation_flags != 0 {
                     st.saturated_ticks + 1
                 } else {

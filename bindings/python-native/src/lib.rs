@@ -204,15 +204,7 @@ impl Controller for PyLaw {
         s.sched_alt_ft = m.alt_ft;
         s.sched_index = u64::MAX;
         s.saturation_flags = sat;
-        let finite = [
-            c.aileron_deg,
-            c.elevator_deg,
-            c.rudder_deg,
-            c.equivalence_ratio,
-        ]
-        .iter()
-        .all(|v| v.is_finite());
-        s.health = if ok && finite {
+        s.health = if ok && c.inputs_finite() {
             health::OK
         } else {
             health::FAILED
