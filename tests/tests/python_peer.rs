@@ -14,9 +14,24 @@ use ghv_e2e::{ghv_cmd, prefix, text, tmp, workspace};
 use ghv_runtime::scenario::HOLD_SCENARIO;
 use std::process::Command;
 
-/// The `ghv_bus_native` extension of this build (the workspace builds it with the tests).
+/// The `ghv_bus_native` extension of this build: every build writes it to `deps/` (`cargo
+/// test --workspace` builds the library for its doctests), `cargo build` also links it
+/// beside the binaries; `deps/` is the newest.
 fn native_library() -> std::path::PathBuf {
-    ghv_e2e::bin("libghv_bus_native.so")
+    let me = std::env::current_exe().expect("own path");
+    let deps = me.parent().expect("target/<profile>/deps");
+    let found = [
+        deps.join("libghv_bus_native.so"),
+        deps.join("../libghv_bus_native.so"),
+    ]
+    .into_iter()
+    .find(|p| p.is_file());
+    found.unwrap_or_else(|| {
+        panic!(
+            "libghv_bus_native.so is in neither {} nor its parent: build the workspace (`cargo build --release`)",
+            deps.display()
+        )
+    })
 }
 
 /// Whether python3 with iceoryx2 and numpy is here (required under CI).
