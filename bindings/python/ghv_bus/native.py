@@ -9,7 +9,8 @@ the ``ghv_bus_native`` extension built with the workspace: ``cargo build --relea
 The pure-Python helper (``ghv_bus.peer``) is the reference implementation of the bus
 contract (bus-schema/README.md); this one exists for speed (BENCHMARKS.md, "A controller
 in Python"). Where the extension is looked for: the ``library`` argument, else
-``$GHV_BUS_NATIVE``, else the release build of the checkout this file is in.
+``$GHV_BUS_NATIVE``, else the release build of the checkout this file is in
+(``target/release``, or ``target/release/deps`` after a ``cargo test`` alone).
 """
 
 import importlib.machinery
@@ -25,7 +26,11 @@ def _default_library():
     env = os.environ.get("GHV_BUS_NATIVE")
     if env:
         return Path(env)
-    return Path(__file__).resolve().parents[3] / "target" / "release" / "libghv_bus_native.so"
+    # `cargo build --release` links it beside the binaries; `cargo test` leaves it in deps/.
+    release = Path(__file__).resolve().parents[3] / "target" / "release"
+    built = release / "libghv_bus_native.so"
+    tested = release / "deps" / "libghv_bus_native.so"
+    return built if built.is_file() or not tested.is_file() else tested
 
 
 def load(library=None):
