@@ -165,6 +165,47 @@ pub fn parse_rows(c: &Campaign, text: &str, file: &str) -> Result<Vec<Row>, Stri
     Ok(rows)
 }
 
+/// Largest relative difference between the numeric cells of two tables of one shape
+/// (`rows.csv`, `traces.csv`), `|a - b| / (max(|a|, |b|) + 1e-3)` (values near zero compare
+/// absolutely), and where it is; columns in `skip` are left out, and every other cell that
+/// is not a number must be equal. How a campaign at another plant step is held to the
+/// 1 kHz one.
+pub fn max_relative_difference(a: &str, b: &str, skip: &[&str]) -> Result<(f64, String), String> {
+    let (la, lb): (Vec<&str>, Vec<&str>) = (a.lines().collect(), b.lines().collect());
+    if la.len() != lb.len() {
+        return Err(format!("{} lines against {}", la.len(), lb.len()));
+    }
+    let (Some(ha), Some(hb)) = (la.first(), lb.first()) else {
+        return Ok((0.0, String::new()));
+    };
+    if ha != hb {
+        return Err("the headers differ".into());
+    }
+    let header = split(ha);
+    let mut worst = (0.0f64, String::new());
+    for (i, (x, y)) in la.iter().zip(&lb).enumerate().skip(1) {
+        let (x, y) = (split(x), split(y));
+        for (j, (u, v)) in x.iter().zip(&y).enumerate() {
+            let column = header.get(j).map_or("?", String::as_str);
+            if skip.contains(&column) {
+                continue;
+            }
+            let at = || format!("line {} column {column}: {u} vs {v}", i + 1);
+            match (u.parse::<f64>(), v.parse::<f64>()) {
+                (Ok(p), Ok(q)) => {
+                    let d = (p - q).abs() / (p.abs().max(q.abs()) + 1e-3);
+                    if d > worst.0 {
+                        worst = (d, at());
+                    }
+                }
+                _ if u != v => return Err(at()),
+                _ => {}
+            }
+        }
+    }
+    Ok(worst)
+}
+
 /// `traces.csv` of `(run, trace)` pairs (sorted by run).
 pub fn traces_csv<'a>(traces: impl Iterator<Item = (u64, &'a Trace)>) -> String {
     let mut s = String::from("run,t_s,mach,alt_ft,theta_deg,elevator_deg\n");

@@ -43,28 +43,6 @@ fn rows(dir: &Path) -> String {
     std::fs::read_to_string(dir.join("rows.csv")).expect("rows.csv")
 }
 
-/// Largest relative difference between the numeric cells of two `rows.csv` texts (the
-/// history digests left out; every other cell must be equal).
-fn worst_difference(a: &str, b: &str) -> f64 {
-    let header: Vec<&str> = a.lines().next().unwrap_or("").split(',').collect();
-    let mut worst = 0.0f64;
-    for (x, y) in a.lines().zip(b.lines()).skip(1) {
-        for (j, (u, v)) in x.split(',').zip(y.split(',')).enumerate() {
-            if header.get(j) == Some(&"history_digest") {
-                continue;
-            }
-            match (u.parse::<f64>(), v.parse::<f64>()) {
-                (Ok(p), Ok(q)) => {
-                    worst = worst.max((p - q).abs() / (p.abs().max(q.abs()) + 1e-3));
-                }
-                _ => assert_eq!(u, v, "column {}", header.get(j).unwrap_or(&"?")),
-            }
-        }
-    }
-    assert_eq!(a.lines().count(), b.lines().count(), "row counts");
-    worst
-}
-
 fn loadavg() -> String {
     std::fs::read_to_string("/proc/loadavg")
         .map(|l| l.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
@@ -206,10 +184,12 @@ fn main() {
         ],
         &schedule,
     );
-    let worst = worst_difference(&reference, &rows(&o));
+    let (worst, at) =
+        ghv_campaign::rows::max_relative_difference(&reference, &rows(&o), &["history_digest"])
+            .unwrap_or_else(|e| panic!("100 Hz rows against 1 kHz: {e}"));
     assert!(
         worst <= 1e-6,
-        "100 Hz rows differ from 1 kHz by {worst:.3e}"
+        "100 Hz rows differ from 1 kHz by {worst:.3e} at {at}"
     );
     println!(
         "  100 Hz plant step, 2 threads: {wall:.1} s wall ({:.0} flights per hour, {:.2}x the 1 kHz run), flights alone {:.1} s; rows within {worst:.1e} of 1 kHz",

@@ -312,38 +312,15 @@ fn campaign_at(hz: u32) -> PathBuf {
 }
 
 /// Every numeric cell of two `rows.csv` or `traces.csv` tables within `rel` of the larger
-/// magnitude (plus 1e-9 for values at zero); every other cell equal; `skip` columns left out.
+/// magnitude (`ghv_campaign::rows::max_relative_difference`); every other cell equal; `skip`
+/// columns left out.
 fn assert_close_tables(a: &Path, b: &Path, name: &str, rel: f64, skip: &[&str]) {
     let (ta, tb) = (read(&a.join(name)), read(&b.join(name)));
-    let (la, lb): (Vec<&str>, Vec<&str>) = (ta.lines().collect(), tb.lines().collect());
-    assert_eq!(la.len(), lb.len(), "{name}: row counts");
-    let header: Vec<&str> = la[0].split(',').collect();
-    assert_eq!(la[0], lb[0], "{name}: headers");
-    let mut worst = (0.0f64, String::new());
-    for (i, (x, y)) in la.iter().zip(&lb).enumerate().skip(1) {
-        for (j, (u, v)) in x.split(',').zip(y.split(',')).enumerate() {
-            if skip.contains(&header[j]) {
-                continue;
-            }
-            match (u.parse::<f64>(), v.parse::<f64>()) {
-                (Ok(p), Ok(q)) => {
-                    let d = (p - q).abs() / (p.abs().max(q.abs()) + 1e-9 / rel);
-                    if d > worst.0 {
-                        worst = (
-                            d,
-                            format!("line {} column {}: {p} vs {q}", i + 1, header[j]),
-                        );
-                    }
-                }
-                _ => assert_eq!(u, v, "{name} line {} column {}", i + 1, header[j]),
-            }
-        }
-    }
+    let (worst, at) = ghv_campaign::rows::max_relative_difference(&ta, &tb, skip)
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
     assert!(
-        worst.0 <= rel,
-        "{name}: worst relative difference {:.3e} at {}",
-        worst.0,
-        worst.1
+        worst <= rel,
+        "{name}: worst relative difference {worst:.3e} at {at}"
     );
 }
 
