@@ -126,26 +126,29 @@ impl PyLaw {
             c.right_elevon_deg = f("right_elevon_deg")?;
             return Ok((c, 0));
         }
-        let values: Vec<Bound<'_, PyAny>> = if let Ok(t) = out.downcast::<PyTuple>() {
-            t.iter().collect()
-        } else {
-            out.try_iter()
+        // A tuple is read in place (no allocation on this side of the call); anything else
+        // iterable goes through `tuple(...)` first.
+        let values = match out.downcast::<PyTuple>() {
+            Ok(t) => t.clone(),
+            Err(_) => py
+                .get_type::<PyTuple>()
+                .call1((out,))
+                .and_then(|t| Ok(t.downcast_into::<PyTuple>()?))
                 .map_err(|_| {
                     PyTypeError::new_err(
                         "step must return a tuple of 4 or 5 values or a SurfaceCommand",
                     )
-                })?
-                .collect::<PyResult<_>>()?
+                })?,
         };
-        if values.len() != 4 && values.len() != 5 {
+        let n = values.len();
+        if n != 4 && n != 5 {
             return Err(PyTypeError::new_err(format!(
-                "step returned {} values; expected 4 or 5",
-                values.len()
+                "step returned {n} values; expected 4 or 5"
             )));
         }
-        let v = |i: usize| -> PyResult<f64> { values[i].extract() };
-        let sat = if values.len() == 5 {
-            values[4].extract::<u64>()?
+        let v = |i: usize| -> PyResult<f64> { values.get_item(i)?.extract() };
+        let sat = if n == 5 {
+            values.get_item(4)?.extract::<u64>()?
         } else {
             0
         };
