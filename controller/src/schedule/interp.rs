@@ -3,7 +3,9 @@
 //! per entry of `A_k` (289), `B_k` (68) and `C_k` (68), plus the trim inputs and outputs
 //! (8). The basis weights are computed once per axis and shared by all 433 splines, and
 //! the splines are evaluated together as one [`SplineBundle`] (one pass over contiguous
-//! coefficients instead of 433 scattered tables; the same values bit for bit).
+//! coefficients instead of 433 scattered tables; the same values bit for bit). Entries that
+//! are zero at every node (64 of `A_k` in the shipped schedule: the weight filters' rows)
+//! are not evaluated: their spline is +0.0 everywhere, which is what they get.
 
 use super::artifact::Schedule;
 use super::grid::Grid;
@@ -13,6 +15,22 @@ use plant::spline::{Axis, AxisWeights, Spline3, SplineBundle};
 
 /// Splines per schedule: `A_k`, `B_k`, `C_k`, trim inputs and trim outputs, in that order.
 const ENTRIES: usize = NK * NK + 2 * NK * NIO + 8;
+
+/// Entry `e` of a node, in [`ENTRIES`] order.
+fn entry(n: &super::ScheduleNode, e: usize) -> f64 {
+    let (a, b, c) = (NK * NK, NK * NIO, NIO * NK);
+    if e < a {
+        n.ak[e]
+    } else if e < a + b {
+        n.bk[e - a]
+    } else if e < a + b + c {
+        n.ck[e - a - b]
+    } else if e < a + b + c + 4 {
+        n.trim_u[e - a - b - c]
+    } else {
+        n.trim_y[e - a - b - c - 4]
+    }
+}
 
 /// Interpolated controller and trim values at one point (scaled units, like the nodes).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,6 +75,8 @@ pub struct SchedulePoint {
 pub struct Interpolator {
     grid: Grid,
     axes: [Axis; 3],
+    /// The [`ENTRIES`] index of each evaluated spline, in `entries` order.
+    live: Vec<usize>,
     entries: Entries,
 }
 
@@ -78,13 +98,22 @@ impl Interpolator {
     fn from_nodes(g: &Grid, nodes: &[super::ScheduleNode]) -> Result<Self, ScheduleError> {
         let splines = Self::splines(g, nodes)?;
         let axes = splines[0].axes().clone();
-        let entries = match SplineBundle::new(&splines.iter().collect::<Vec<_>>()) {
+        // A spline through zeros has +/-0 coefficients, and every sum of its products
+        // starts from +0.0, so it is +0.0 wherever it is evaluated: skipping it changes no
+        // bit (the test below compares with all 433 evaluated).
+        let live: Vec<usize> = (0..ENTRIES)
+            .filter(|&e| nodes.iter().any(|n| entry(n, e) != 0.0))
+            .collect();
+        let mut splines: Vec<Option<Spline3>> = splines.into_iter().map(Some).collect();
+        let kept: Vec<Spline3> = live.iter().filter_map(|&e| splines[e].take()).collect();
+        let entries = match SplineBundle::new(&kept.iter().collect::<Vec<_>>()) {
             Some(b) => Entries::Bundle(b),
-            None => Entries::Singles(splines),
+            None => Entries::Singles(kept),
         };
         Ok(Self {
             grid: g.clone(),
             axes,
+            live,
             entries,
         })
     }
@@ -99,23 +128,7 @@ impl Interpolator {
             }
             Spline3::new(sites, &data).map_err(|e| ScheduleError::Spline(e.to_string()))
         };
-        let mut splines = Vec::with_capacity(ENTRIES);
-        for e in 0..NK * NK {
-            splines.push(make(&|n| n.ak[e])?);
-        }
-        for e in 0..NK * NIO {
-            splines.push(make(&|n| n.bk[e])?);
-        }
-        for e in 0..NIO * NK {
-            splines.push(make(&|n| n.ck[e])?);
-        }
-        for e in 0..4 {
-            splines.push(make(&|n| n.trim_u[e])?);
-        }
-        for e in 0..4 {
-            splines.push(make(&|n| n.trim_y[e])?);
-        }
-        Ok(splines)
+        (0..ENTRIES).map(|e| make(&|n| entry(n, e))).collect()
     }
 
     /// The grid.
@@ -137,14 +150,18 @@ impl Interpolator {
             self.axes[1].weights(p[1]),
             self.axes[2].weights(p[2]),
         ];
-        let mut v = [0.0; ENTRIES];
+        let mut packed = [0.0; ENTRIES];
         match &self.entries {
-            Entries::Bundle(b) => b.eval_weights(&w, &mut v),
+            Entries::Bundle(b) => b.eval_weights(&w, &mut packed),
             Entries::Singles(s) => {
-                for (v, s) in v.iter_mut().zip(s) {
+                for (v, s) in packed.iter_mut().zip(s) {
                     *v = s.eval_weights(&w);
                 }
             }
+        }
+        let mut v = [0.0; ENTRIES];
+        for (&e, &x) in self.live.iter().zip(&packed) {
+            v[e] = x;
         }
         let (a, rest) = v.split_at(NK * NK);
         let (b, rest) = rest.split_at(NK * NIO);
@@ -185,7 +202,9 @@ mod tests {
 
     #[test]
     fn bundled_evaluation_equals_spline_by_spline() {
-        // 5 x 4 x 4: every axis cubic, so the 433 splines form one bundle.
+        // 5 x 4 x 4: every axis cubic, so the splines form one bundle. Row 9 of A_k is zero
+        // at every node but its diagonal (like the weight filters' rows), and one entry of
+        // B_k is zero at all nodes but one: 16 entries are skipped, the rest evaluated.
         let g =
             Grid::from_specs("4.9:7.1:0.55", "160000:220000:20000", "68000:92000:8000").unwrap();
         let mut nodes = Vec::new();
@@ -200,8 +219,18 @@ mod tests {
                         trim_u: [f(1), f(2), f(3), f(4)],
                         trim_y: [f(5), f(6), f(7), f(8)],
                         trim_alpha_deg: 0.0,
-                        ak: (0..NK * NK).map(f).collect(),
-                        bk: (0..NK * NIO).map(|e| f(e + 400)).collect(),
+                        ak: (0..NK * NK)
+                            .map(|e| {
+                                if e / NK == 9 && e % NK != 9 {
+                                    0.0
+                                } else {
+                                    f(e)
+                                }
+                            })
+                            .collect(),
+                        bk: (0..NK * NIO)
+                            .map(|e| if e == 5 && k != 17.0 { 0.0 } else { f(e + 400) })
+                            .collect(),
                         ck: (0..NIO * NK).map(|e| f(e + 500)).collect(),
                         gamma: 1.0,
                         gamma_opt: 1.0,
@@ -215,10 +244,12 @@ mod tests {
         let Entries::Bundle(b) = &bundled.entries else {
             unreachable!()
         };
-        assert_eq!(b.members(), ENTRIES);
+        assert_eq!(b.members(), ENTRIES - 16);
+        assert_eq!(bundled.live.len(), ENTRIES - 16);
         let one_by_one = Interpolator {
             grid: g.clone(),
             axes: bundled.axes.clone(),
+            live: (0..ENTRIES).collect(),
             entries: Entries::Singles(Interpolator::splines(&g, &nodes).unwrap()),
         };
         for i in 0..200 {
