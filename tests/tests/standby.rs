@@ -150,7 +150,9 @@ fn killing_the_primary_in_real_time_hands_over_within_the_deadline() {
         &d,
         "s.toml",
         &[
-            ("duration_s = 700.0", "duration_s = 132.0"),
+            // Real time costs the suite wall-clock seconds: 30 s of climb, then the kill and
+            // 12 s more (the 10 s compared with the no-fault flight).
+            ("duration_s = 700.0", "duration_s = 42.0"),
             ("mode = \"lockstep\"", "mode = \"realtime\""),
             // This VM stalls whole for up to ~100 ms now and then (BENCHMARKS.md, issue 4):
             // with a 30 ms deadline such a stall is a "loss" of both controllers and a
@@ -166,7 +168,7 @@ fn killing_the_primary_in_real_time_hands_over_within_the_deadline() {
     let out = d.join("out");
     std::env::set_var(controller::schedule::SCHEDULE_ENV, schedule());
     let mut f = Flight::start(&scn, &pfx, &out, &[]);
-    let (kill_ns, at_s) = kill_primary_at(&mut f, &pfx, 120.0);
+    let (kill_ns, at_s) = kill_primary_at(&mut f, &pfx, 30.0);
     let (_, all) = f.finish();
     assert!(all.contains("switch at t = "), "{all}");
     assert!(
