@@ -96,16 +96,21 @@ impl Interpolator {
 
     /// Builds the splines from `nodes` in `g`'s order.
     fn from_nodes(g: &Grid, nodes: &[super::ScheduleNode]) -> Result<Self, ScheduleError> {
-        let splines = Self::splines(g, nodes)?;
-        let axes = splines[0].axes().clone();
         // A spline through zeros has +/-0 coefficients, and every sum of its products
         // starts from +0.0, so it is +0.0 wherever it is evaluated: skipping it changes no
         // bit (the test below compares with all 433 evaluated).
         let live: Vec<usize> = (0..ENTRIES)
             .filter(|&e| nodes.iter().any(|n| entry(n, e) != 0.0))
             .collect();
-        let mut splines: Vec<Option<Spline3>> = splines.into_iter().map(Some).collect();
-        let kept: Vec<Spline3> = live.iter().filter_map(|&e| splines[e].take()).collect();
+        let axis = |sites: &[f64], d| {
+            Axis::new(sites, d).map_err(|e| ScheduleError::Spline(e.to_string()))
+        };
+        let axes = [
+            axis(&g.mach, 0)?,
+            axis(&g.weight_lb, 1)?,
+            axis(&g.alt_ft, 2)?,
+        ];
+        let kept = Self::splines(g, nodes, &live)?;
         let entries = match SplineBundle::new(&kept.iter().collect::<Vec<_>>()) {
             Some(b) => Entries::Bundle(b),
             None => Entries::Singles(kept),
@@ -118,8 +123,12 @@ impl Interpolator {
         })
     }
 
-    /// One spline per entry, in [`ENTRIES`] order.
-    fn splines(g: &Grid, nodes: &[super::ScheduleNode]) -> Result<Vec<Spline3>, ScheduleError> {
+    /// The splines of `entries` (indices in [`ENTRIES`] order), in that order.
+    fn splines(
+        g: &Grid,
+        nodes: &[super::ScheduleNode],
+        entries: &[usize],
+    ) -> Result<Vec<Spline3>, ScheduleError> {
         let sites: [&[f64]; 3] = [&g.mach, &g.weight_lb, &g.alt_ft];
         let mut data = vec![0.0; nodes.len()];
         let mut make = |f: &dyn Fn(&super::ScheduleNode) -> f64| -> Result<Spline3, ScheduleError> {
@@ -128,7 +137,7 @@ impl Interpolator {
             }
             Spline3::new(sites, &data).map_err(|e| ScheduleError::Spline(e.to_string()))
         };
-        (0..ENTRIES).map(|e| make(&|n| entry(n, e))).collect()
+        entries.iter().map(|&e| make(&|n| entry(n, e))).collect()
     }
 
     /// The grid.
@@ -250,7 +259,9 @@ mod tests {
             grid: g.clone(),
             axes: bundled.axes.clone(),
             live: (0..ENTRIES).collect(),
-            entries: Entries::Singles(Interpolator::splines(&g, &nodes).unwrap()),
+            entries: Entries::Singles(
+                Interpolator::splines(&g, &nodes, &(0..ENTRIES).collect::<Vec<_>>()).unwrap(),
+            ),
         };
         for i in 0..200 {
             let t = i as f64 / 199.0;
