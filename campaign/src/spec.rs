@@ -576,12 +576,20 @@ fn base_table(t: &toml::Table, file: &str, dir: &Path) -> Result<toml::Table, St
         &toml::to_string(&base).map_err(|e| e.to_string())?,
         &base_name,
     )
-    .map_err(|e| match plant_hz {
-        Some(hz) if e.contains("plant_integration_hz") => {
-            let why = e.rsplit(": ").next().unwrap_or(&e);
-            bad("plant_integration_hz", format!("{hz}: {why}"))
+    .map_err(|e| {
+        // An error in the campaign's own [controller] table is the campaign file's.
+        let own_controller = e
+            .find(": controller")
+            .filter(|_| t.contains_key("controller"))
+            .map(|i| &e[i + 2..]);
+        match (plant_hz, own_controller) {
+            (Some(hz), _) if e.contains("plant_integration_hz") => {
+                let why = e.rsplit(": ").next().unwrap_or(&e);
+                bad("plant_integration_hz", format!("{hz}: {why}"))
+            }
+            (_, Some(rest)) => format!("{file}: {rest}"),
+            _ => format!("{file}: scenario: {e}"),
         }
-        _ => format!("{file}: scenario: {e}"),
     })?;
     if let Err(e) = scn.controller().builtin() {
         return Err(bad(

@@ -5,8 +5,9 @@
 //! the same local run: `cargo bench -p ghv --bench campaign` (`GHV_BENCH_RUNS`, default
 //! 40 runs; the 1 vs 2 thread figures need an otherwise idle machine). Every variant's
 //! rows.csv is checked equal to the local one. Then the same campaign at a 100 Hz plant step
-//! (the campaign's `plant_integration_hz`) on 2 threads, its rows checked within 1e-6 of
-//! the 1 kHz ones.
+//! (the campaign's `plant_integration_hz`), and at 100 Hz with the schedule evaluated every
+//! other tick (`[controller] schedule_every_ticks = 2`), on 2 threads, their rows checked
+//! within 1e-6 of the 1 kHz ones.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -156,47 +157,58 @@ fn main() {
         100.0 * (sharded + merge - local) / local
     );
 
-    // The same runs at a 100 Hz plant step: the campaign file with its base scenario's
-    // path made absolute (the copy lives in the bench folder) and the rate set.
+    // The same runs with the speed levers (README, "Monte Carlo campaigns"): a 100 Hz plant
+    // step, then also the schedule evaluated every other tick with the gains predicted in
+    // between. The campaign file with its base scenario's path made absolute (the copy
+    // lives in the bench folder) and the settings added; rows within 1e-6 of 1 kHz.
     let shipped = std::fs::read_to_string(file).expect("the shipped campaign");
     let scenarios = root.join("configs/scenarios");
-    let coarse = dir.join("climb_aero_mass_100hz.toml");
-    std::fs::write(
-        &coarse,
-        format!(
-            "plant_integration_hz = 100\n{}",
-            shipped.replace(
-                "scenario = \"../scenarios/",
-                &format!("scenario = \"{}/", scenarios.display())
-            )
+    let shipped = shipped.replace(
+        "scenario = \"../scenarios/",
+        &format!("scenario = \"{}/", scenarios.display()),
+    );
+    for (name, label, controller) in [
+        ("hz100", "100 Hz plant step", ""),
+        (
+            "hz100_every2",
+            "100 Hz plant step, schedule every 2 ticks",
+            "schedule_every_ticks = 2\n",
         ),
-    )
-    .expect("write the 100 Hz campaign");
-    let o = out("hz100");
-    let wall = ghv(
-        &[
-            s(&coarse).as_str(),
-            "--runs",
-            &n,
-            "--out",
-            &s(&o),
-            "--no-progress",
-        ],
-        &schedule,
-    );
-    let (worst, at) =
-        ghv_campaign::rows::max_relative_difference(&reference, &rows(&o), &["history_digest"])
-            .unwrap_or_else(|e| panic!("100 Hz rows against 1 kHz: {e}"));
-    assert!(
-        worst <= 1e-6,
-        "100 Hz rows differ from 1 kHz by {worst:.3e} at {at}"
-    );
-    println!(
-        "  100 Hz plant step, 2 threads: {wall:.1} s wall ({:.0} flights per hour, {:.2}x the 1 kHz run), flights alone {:.1} s; rows within {worst:.1e} of 1 kHz",
-        fph(wall),
-        local / wall,
-        flight_s(&o)
-    );
+    ] {
+        let variant = dir.join(format!("climb_aero_mass_{name}.toml"));
+        let body = shipped.replace(
+            "kind = \"hinf-schedule\"\n",
+            &format!("kind = \"hinf-schedule\"\n{controller}"),
+        );
+        std::fs::write(&variant, format!("plant_integration_hz = 100\n{body}"))
+            .expect("write the variant campaign");
+        let o = out(name);
+        let wall = ghv(
+            &[
+                s(&variant).as_str(),
+                "--runs",
+                &n,
+                "--out",
+                &s(&o),
+                "--no-progress",
+            ],
+            &schedule,
+        );
+        let (worst, at) =
+            ghv_campaign::rows::max_relative_difference(&reference, &rows(&o), &["history_digest"])
+                .unwrap_or_else(|e| panic!("{label}: rows against 1 kHz: {e}"));
+        assert!(
+            worst <= 1e-6,
+            "{label}: rows differ from 1 kHz by {worst:.3e} at {at}"
+        );
+        let fl = flight_s(&o);
+        println!(
+            "  {label}, 2 threads: {wall:.1} s wall ({:.0} flights per hour, {:.2}x the 1 kHz run), flights alone {fl:.1} s ({:.0} per hour); rows within {worst:.1e} of 1 kHz",
+            fph(wall),
+            local / wall,
+            fph(fl)
+        );
+    }
 
     if !slurm_answers() {
         println!("  Slurm: skipped (sinfo does not answer; as root: scripts/slurm-local.sh start)");

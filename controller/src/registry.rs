@@ -285,6 +285,18 @@ mod tests {
                 "kind = \"hinf-schedule\"\nweights = \"no/such/weights.toml\"",
                 "s.toml: controller.weights: ",
             ),
+            (
+                "kind = \"hinf-schedule\"\nschedule_every_ticks = 0",
+                "s.toml: controller.schedule_every_ticks: must be within [1, 100] ticks (got 0)",
+            ),
+            (
+                "kind = \"hinf-schedule\"\nschedule_every_ticks = 101",
+                "s.toml: controller.schedule_every_ticks: must be within [1, 100] ticks (got 101)",
+            ),
+            (
+                "kind = \"hinf-schedule\"\nschedule_every_ticks = 2.5",
+                "s.toml: controller: invalid type",
+            ),
         ] {
             let e = r.configure(&table(text), &ctx()).unwrap_err();
             assert!(e.starts_with(needle), "{text:?}: {e}");

@@ -2,6 +2,7 @@
 //! verification of the default weights on a reduced grid, Tustin stability, the controller.
 
 use bus_schema::{health, InnerLoopRef, Measurement};
+use controller::law::Controller;
 use controller::registry::{build_controller, Spec};
 use controller::schedule::artifact::{self, decode, encode};
 use controller::schedule::design::{build_schedule, BuildOptions};
@@ -296,6 +297,7 @@ fn controller_holds_trim_flags_clamping_and_survives_nan() {
     let spec = ScheduleSpec {
         path: p.clone(),
         weights: None,
+        every_ticks: 1,
     };
     let mut c = spec.build(plant()).unwrap();
     assert_eq!(c.name(), "hinf-schedule");
@@ -345,6 +347,72 @@ fn controller_holds_trim_flags_clamping_and_survives_nan() {
         e.contains("hinf-schedule") && e.contains("lqr-point"),
         "{e}"
     );
+}
+
+#[test]
+fn gains_between_schedule_evaluations_are_predicted_from_the_last_two() {
+    let s = schedule();
+    let it = Interpolator::new(s).unwrap();
+    let mut exact = HinfSchedule::new(s, plant()).unwrap();
+    let mut every3 = HinfSchedule::new(s, plant()).unwrap();
+    every3.set_schedule_every_ticks(3);
+    let (m0, r) = trim_measurement(s, 13);
+    // Climbing, accelerating and burning fuel: every entry moves from tick to tick.
+    let at = |k: u64| Measurement {
+        seq: k,
+        mach: m0.mach + 0.004 * k as f64,
+        weight_lb: m0.weight_lb - 40.0 * k as f64,
+        alt_ft: m0.alt_ft + 30.0 * k as f64,
+        ..m0
+    };
+    let mut evals: Vec<(u64, controller::schedule::NodeMatrices)> = Vec::new();
+    let (mut predicted, mut held) = (0.0f64, 0.0f64);
+    for k in 0..14 {
+        let m = at(k);
+        exact.step(&m, &r, 0.01);
+        every3.step(&m, &r, 0.01);
+        let truth = it.eval(m.mach, m.weight_lb, m.alt_ft).0;
+        assert_eq!(
+            *exact.gains(),
+            truth,
+            "every tick flies the schedule itself"
+        );
+        let g = *every3.gains();
+        if k % 3 == 0 {
+            assert_eq!(g, truth, "tick {k} evaluates the schedule");
+            evals.push((k, truth));
+            continue;
+        }
+        let [.., (p_seq, p), (c_seq, c)] = evals[..] else {
+            assert_eq!(g, evals[0].1, "tick {k}: held until a second evaluation");
+            continue;
+        };
+        let f = (k - c_seq) as f64 / (c_seq - p_seq) as f64;
+        let line = |c: f64, p: f64| c + (c - p) * f;
+        for i in 0..NK {
+            for j in 0..NK {
+                assert_eq!(g.a[(i, j)], line(c.a[(i, j)], p.a[(i, j)]), "tick {k}");
+            }
+            for j in 0..4 {
+                assert_eq!(g.b[(i, j)], line(c.b[(i, j)], p.b[(i, j)]), "tick {k}");
+                assert_eq!(g.c[(j, i)], line(c.c[(j, i)], p.c[(j, i)]), "tick {k}");
+            }
+        }
+        for j in 0..4 {
+            assert_eq!(g.trim_u[j], line(c.trim_u[j], p.trim_u[j]), "tick {k}");
+        }
+        predicted = predicted.max((g.a - truth.a).amax());
+        held = held.max((c.a - truth.a).amax());
+    }
+    // The prediction's error is second order in the update interval, holding's first.
+    assert!(
+        held > 0.0 && predicted < 0.01 * held,
+        "prediction error {predicted:e} against holding's {held:e}"
+    );
+    // A gap in the sequence (a restarted or late controller) evaluates at once.
+    every3.step(&at(20), &r, 0.01);
+    let m = at(20);
+    assert_eq!(*every3.gains(), it.eval(m.mach, m.weight_lb, m.alt_ft).0);
 }
 
 #[test]

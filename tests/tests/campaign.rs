@@ -296,13 +296,25 @@ fn bad(dir: &Path, name: &str, body: &str) -> (bool, String, String) {
 
 /// The test campaign flown with `[rates] plant_integration_hz = HZ` (set by the campaign).
 fn campaign_at(hz: u32) -> PathBuf {
-    let dir = tmp(&format!("plant_{hz}hz"));
+    campaign_with(&format!("plant_{hz}hz"), hz, "")
+}
+
+/// The test campaign in folder `name`, at `plant_integration_hz = HZ`, with `controller`
+/// lines added to its `[controller]` table.
+fn campaign_with(name: &str, hz: u32, controller: &str) -> PathBuf {
+    let dir = tmp(name);
     let file = campaign_file(&dir);
     let t = read(&file);
     let t: String = t
         .lines()
         .filter(|l| !l.starts_with("plant_integration_hz"))
-        .map(|l| format!("{l}\n"))
+        .map(|l| {
+            if l == "[controller]" {
+                format!("{l}\n{controller}\n")
+            } else {
+                format!("{l}\n")
+            }
+        })
         .collect();
     std::fs::write(&file, format!("plant_integration_hz = {hz}\n{t}")).unwrap();
     let out = dir.join("out");
@@ -340,6 +352,47 @@ fn a_campaign_at_a_100_hz_plant_flies_the_1_khz_flights_to_1e_6() {
         cell(&hf, &rf[0], "history_digest"),
         cell(&h, &r[0], "history_digest")
     );
+}
+
+#[test]
+fn gains_predicted_between_schedule_evaluations_fly_the_1_khz_flights_to_1e_6_and_rerun_bit_for_bit(
+) {
+    // The second speed lever (BENCHMARKS.md, "Monte Carlo campaigns"): the schedule evaluated
+    // every other 100 Hz tick, the gains predicted in between. Same verdicts, every
+    // criterion and envelope sample within the 1e-6 of the plant-rate lever ...
+    let fine = campaign_at(1000);
+    let fast = campaign_with("every2", 100, "schedule_every_ticks = 2");
+    assert_close_tables(&fine, &fast, "rows.csv", 1e-6, &["history_digest"]);
+    assert_close_tables(&fine, &fast, "traces.csv", 1e-6, &[]);
+    let (h, r) = rows(&fast);
+    assert!(r.iter().all(|row| cell(&h, row, "status") == "ok"), "{r:?}");
+    // ... and not the per-tick schedule's flights: the setting took effect ...
+    let (h1, r1) = rows(&campaign_at(100));
+    assert_ne!(
+        cell(&h1, &r1[0], "history_digest"),
+        cell(&h, &r[0], "history_digest")
+    );
+    // ... in the process set too: a run flown again there is its row, bit for bit.
+    let k = 3u64;
+    let out = tmp("every2_rerun");
+    let o = campaign(&[
+        "rerun",
+        s(&fast),
+        "--run",
+        &k.to_string(),
+        "--out",
+        s(&out),
+        "--no-report",
+    ]);
+    let t = text(&o);
+    assert!(o.status.success(), "{t}");
+    assert!(
+        t.contains(&format!("history identical to the campaign's row {k}")),
+        "{t}"
+    );
+    let hist = read(&out.join("history.csv"));
+    let digest = format!("{:016x}", ghv_campaign::history_csv_digest(&hist).unwrap());
+    assert_eq!(cell(&h, &r[k as usize], "history_digest"), digest);
 }
 
 #[test]
@@ -412,6 +465,16 @@ fn bad_campaign_files_give_one_line_errors_naming_file_and_field() {
             "controller.toml",
             "[controller]\nkind = \"process\"\ncommand = [\"/bin/true\"]\n",
             "controller.toml: controller: ",
+        ),
+        (
+            "every.toml",
+            "[controller]\nkind = \"hinf-schedule\"\nschedule_every_ticks = 0\n",
+            "every.toml: controller.schedule_every_ticks: must be within [1, 100] ticks (got 0)",
+        ),
+        (
+            "weights.toml",
+            "[controller]\nkind = \"hinf-schedule\"\nweights = 3\n",
+            "weights.toml: controller: invalid type",
         ),
     ];
     for (name, body, needle) in cases {

@@ -294,6 +294,10 @@ fn scenario_cases(c: &mut Corpus) {
         ("kind = 7", Expect::Fail),
         ("kind = \"hinf-schedule\"\nschedule = 3", Expect::Fail),
         (
+            "kind = \"hinf-schedule\"\nschedule_every_ticks = 0",
+            Expect::Fail,
+        ),
+        (
             "kind = \"hinf-schedule\"\nweights = \"/nonexistent.toml\"",
             Expect::Fail,
         ),

@@ -59,6 +59,27 @@ impl Default for NodeMatrices {
     }
 }
 
+/// The evaluated entries of one point, in the interpolator's order (its live entries
+/// first, the rest +0.0): what [`Interpolator::unpack`] turns into matrices.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PackedEntries([f64; ENTRIES]);
+
+impl Default for PackedEntries {
+    fn default() -> Self {
+        Self([0.0; ENTRIES])
+    }
+}
+
+impl PackedEntries {
+    /// The first-order prediction `cur + f (cur - prev)` of every entry: `f` is the time
+    /// since `cur` was evaluated over the time from `prev` to `cur`.
+    pub fn extrapolate(&mut self, cur: &Self, prev: &Self, f: f64) {
+        for ((o, &c), &p) in self.0.iter_mut().zip(&cur.0).zip(&prev.0) {
+            *o = c + (c - p) * f;
+        }
+    }
+}
+
 /// Where an evaluation happened.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SchedulePoint {
@@ -153,23 +174,46 @@ impl Interpolator {
         alt_ft: f64,
         out: &mut NodeMatrices,
     ) -> SchedulePoint {
+        let mut packed = PackedEntries::default();
+        let p = self.eval_packed(mach, weight_lb, alt_ft, &mut packed);
+        self.unpack(&packed, out);
+        p
+    }
+
+    /// [`Interpolator::eval_into`] without the unpacking: the evaluated entries, for
+    /// [`PackedEntries::extrapolate`] between evaluations.
+    pub fn eval_packed(
+        &self,
+        mach: f64,
+        weight_lb: f64,
+        alt_ft: f64,
+        out: &mut PackedEntries,
+    ) -> SchedulePoint {
         let (p, clamped) = self.grid.clamp(mach, weight_lb, alt_ft);
         let w: [AxisWeights; 3] = [
             self.axes[0].weights(p[0]),
             self.axes[1].weights(p[1]),
             self.axes[2].weights(p[2]),
         ];
-        let mut packed = [0.0; ENTRIES];
         match &self.entries {
-            Entries::Bundle(b) => b.eval_weights(&w, &mut packed),
+            Entries::Bundle(b) => b.eval_weights(&w, &mut out.0),
             Entries::Singles(s) => {
-                for (v, s) in packed.iter_mut().zip(s) {
+                for (v, s) in out.0.iter_mut().zip(s) {
                     *v = s.eval_weights(&w);
                 }
             }
         }
+        SchedulePoint {
+            at: p,
+            clamped,
+            nearest: self.grid.nearest(p),
+        }
+    }
+
+    /// The matrices of packed entries (the skipped entries are +0.0).
+    pub fn unpack(&self, packed: &PackedEntries, out: &mut NodeMatrices) {
         let mut v = [0.0; ENTRIES];
-        for (&e, &x) in self.live.iter().zip(&packed) {
+        for (&e, &x) in self.live.iter().zip(&packed.0) {
             v[e] = x;
         }
         let (a, rest) = v.split_at(NK * NK);
@@ -189,11 +233,6 @@ impl Interpolator {
             }
             out.trim_u[i] = trim[i];
             out.trim_y[i] = trim[4 + i];
-        }
-        SchedulePoint {
-            at: p,
-            clamped,
-            nearest: self.grid.nearest(p),
         }
     }
 

@@ -29,7 +29,7 @@ pub mod weights;
 pub use artifact::{Schedule, ScheduleNode};
 pub use design::{build_schedule, BuildOptions};
 pub use grid::Grid;
-pub use interp::{Interpolator, NodeMatrices};
+pub use interp::{Interpolator, NodeMatrices, PackedEntries};
 pub use scheduled::HinfSchedule;
 pub use weights::{Formulation, Weights};
 

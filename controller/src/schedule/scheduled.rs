@@ -9,6 +9,15 @@
 //! any rate: a 1,000 rad/s pole at 100 Hz lands at -0.67. One 17x17 LU per tick, on the
 //! stack; the loop does not allocate.
 //!
+//! With `schedule_every_ticks = N` (> 1) the schedule is evaluated only on the ticks whose
+//! bus sequence number is a multiple of `N`, and every entry of `A_k`, `B_k`, `C_k` and the
+//! trim is predicted in between from the last two evaluations (`cur + f (cur - prev)`, `f`
+//! the ticks since `cur` over the ticks from `prev` to `cur`): a first-order hold whose
+//! error is second order in the update interval. It trades the schedule's cost (a third of
+//! a 100 Hz campaign flight) for a flight that is no longer bit-identical to the per-tick one
+//! (BENCHMARKS.md, "Monte Carlo campaigns"); both paths of a run, in-process and the process
+//! set, predict alike, since the update ticks come from the bus sequence number.
+//!
 //! The error is `e = (r - y) / output_scale` with `y = [phi, theta, beta, mach]` measured and
 //! `r` the inner-loop references; the command is `u_trim(point) + input_scale * u`, then
 //! optional rate limits and the position limits ([`crate::law::limit_command`]).
@@ -17,7 +26,7 @@
 //! the controller state.
 
 use super::artifact::{self, Schedule};
-use super::interp::{Interpolator, NodeMatrices, SchedulePoint};
+use super::interp::{Interpolator, NodeMatrices, PackedEntries, SchedulePoint};
 use super::weights::Weights;
 use super::{Grid, ScheduleError, NIO, NK};
 use crate::law::{limit_command, Controller};
@@ -34,9 +43,10 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 /// `[controller] kind = "hinf-schedule"`: optional `schedule` (the artifact, relative to the
-/// scenario) and `weights` (a weights file like `configs/weights/thesis.toml`: the artifact
+/// scenario), `weights` (a weights file like `configs/weights/thesis.toml`: the artifact
 /// is built from them; without `schedule` it lives beside the default one as
-/// `ghv_schedule_<name>.bin`).
+/// `ghv_schedule_<name>.bin`) and `schedule_every_ticks` (1 to 100, default 1: the gains
+/// are interpolated every that many ticks and predicted in between).
 pub const KIND: Kind = Kind {
     name: "hinf-schedule",
     about: "the gain-scheduled H-infinity inner loop (thesis chapters 5 and 6)",
@@ -50,7 +60,13 @@ struct ScheduleParams {
     schedule: Option<PathBuf>,
     #[serde(default)]
     weights: Option<PathBuf>,
+    #[serde(default)]
+    schedule_every_ticks: Option<i64>,
 }
+
+/// Most ticks between two schedule evaluations: 1 s at the default 100 Hz bus, beyond which
+/// a first-order prediction of the gains is no longer a small error.
+pub const MAX_SCHEDULE_EVERY_TICKS: u64 = 100;
 
 /// The gain schedule a flight flies: its artifact and, when given, the weights it must be
 /// built from.
@@ -60,10 +76,22 @@ pub struct ScheduleSpec {
     pub path: PathBuf,
     /// Weights the artifact must have been built from (`None`: its own, or the default).
     pub weights: Option<Weights>,
+    /// Ticks between schedule evaluations (1: every tick).
+    pub every_ticks: u64,
 }
 
 fn configure(t: &toml::Table, ctx: &ParamCtx) -> Result<Arc<dyn Spec>, String> {
     let p: ScheduleParams = ctx.parse(t)?;
+    let every_ticks = match p.schedule_every_ticks {
+        None => 1,
+        Some(n) if (1..=MAX_SCHEDULE_EVERY_TICKS as i64).contains(&n) => n as u64,
+        Some(n) => {
+            return Err(ctx.err(
+                "schedule_every_ticks",
+                format!("must be within [1, {MAX_SCHEDULE_EVERY_TICKS}] ticks (got {n})"),
+            ))
+        }
+    };
     let weights = match &p.weights {
         Some(w) => {
             let path = ctx.path(w);
@@ -78,7 +106,11 @@ fn configure(t: &toml::Table, ctx: &ParamCtx) -> Result<Arc<dyn Spec>, String> {
         }
         (None, None) => super::store::default_path().map_err(|e| ctx.err("schedule", e))?,
     };
-    Ok(Arc::new(ScheduleSpec { path, weights }))
+    Ok(Arc::new(ScheduleSpec {
+        path,
+        weights,
+        every_ticks,
+    }))
 }
 
 impl ScheduleSpec {
@@ -99,14 +131,19 @@ impl Spec for ScheduleSpec {
 
     fn describe(&self) -> String {
         format!(
-            "hinf-schedule ({}, artifact {})",
+            "hinf-schedule ({}, artifact {}{})",
             self.weights
                 .as_ref()
                 .map_or("weights of the artifact".to_string(), |w| format!(
                     "weights `{}`",
                     w.name
                 )),
-            self.path.display()
+            self.path.display(),
+            if self.every_ticks > 1 {
+                format!(", evaluated every {} ticks", self.every_ticks)
+            } else {
+                String::new()
+            }
         )
     }
 
@@ -116,7 +153,9 @@ impl Spec for ScheduleSpec {
 
     fn build(&self, plant: &Plant) -> Result<Box<dyn Controller>, ControlError> {
         let s = self.load(plant, true)?;
-        Ok(Box::new(HinfSchedule::new(&s, plant)?))
+        let mut c = HinfSchedule::new(&s, plant)?;
+        c.set_schedule_every_ticks(self.every_ticks);
+        Ok(Box::new(c))
     }
 
     fn schedule_grid(&self) -> Result<Option<Grid>, ControlError> {
@@ -126,6 +165,7 @@ impl Spec for ScheduleSpec {
     fn metadata(&self) -> BTreeMap<String, String> {
         let mut m = BTreeMap::new();
         m.insert("schedule".into(), self.path.display().to_string());
+        m.insert("schedule_every_ticks".into(), self.every_ticks.to_string());
         if let Ok(s) = artifact::load(&self.path, None) {
             m.insert("schedule_input_hash".into(), artifact::hex(&s.input_hash));
             m.insert("schedule_weights".into(), s.weights.name.clone());
@@ -141,6 +181,7 @@ impl Spec for ScheduleSpec {
 #[derive(Debug, Clone)]
 pub struct HinfSchedule {
     interp: Interpolator,
+    predictor: Option<Box<GainPredictor>>,
     m: Box<NodeMatrices>,
     x: SVector<f64, NK>,
     input_scale: [f64; 4],
@@ -176,6 +217,7 @@ impl HinfSchedule {
         let t = super::design::trim_point(plant, centre.0, centre.1, centre.2, None)?;
         Ok(Self {
             interp,
+            predictor: None,
             m: Box::default(),
             x: SVector::zeros(),
             input_scale: s.weights.input_scale,
@@ -217,6 +259,22 @@ impl HinfSchedule {
         Self::new(&s, plant)
     }
 
+    /// Evaluates the schedule every `n` ticks and predicts the gains in between (1 or 0:
+    /// every tick, the exact schedule).
+    pub fn set_schedule_every_ticks(&mut self, n: u64) {
+        self.predictor = (n > 1).then(|| {
+            Box::new(GainPredictor {
+                every_ticks: n,
+                cur: PackedEntries::default(),
+                prev: PackedEntries::default(),
+                now: PackedEntries::default(),
+                cur_seq: None,
+                prev_seq: None,
+                point: self.point,
+            })
+        });
+    }
+
     /// Sets per-channel rate limits (units per second) or removes them.
     pub fn set_rate_limits(&mut self, r: Option<[f64; 4]>) {
         self.rate_limit = r;
@@ -233,6 +291,12 @@ impl HinfSchedule {
     /// The last scheduling point (clamped) and whether it was clamped.
     pub fn schedule_point(&self) -> SchedulePoint {
         self.point
+    }
+
+    /// The controller and trim of the last step: interpolated, or predicted between
+    /// schedule evaluations.
+    pub fn gains(&self) -> &NodeMatrices {
+        &self.m
     }
 
     /// The controller state (scaled units, ZDG coordinates).
@@ -266,6 +330,51 @@ impl HinfSchedule {
     }
 }
 
+/// The gains between schedule evaluations ([`HinfSchedule::set_schedule_every_ticks`]).
+#[derive(Debug, Clone)]
+struct GainPredictor {
+    every_ticks: u64,
+    /// The last evaluation and the one before it, with their bus sequence numbers.
+    cur: PackedEntries,
+    prev: PackedEntries,
+    cur_seq: Option<u64>,
+    prev_seq: Option<u64>,
+    /// This tick's prediction.
+    now: PackedEntries,
+    /// Where the last evaluation happened.
+    point: SchedulePoint,
+}
+
+impl GainPredictor {
+    /// This tick's gains into `out`: evaluated on an update tick (a multiple of
+    /// `every_ticks`, the first tick, or after a gap in the sequence), predicted otherwise.
+    fn step(
+        &mut self,
+        interp: &Interpolator,
+        m: &Measurement,
+        out: &mut NodeMatrices,
+    ) -> SchedulePoint {
+        let seq = m.seq;
+        let due = self.cur_seq.is_none_or(|c| {
+            seq.is_multiple_of(self.every_ticks) || seq <= c || seq - c >= self.every_ticks
+        });
+        if due {
+            std::mem::swap(&mut self.prev, &mut self.cur);
+            self.prev_seq = self.cur_seq;
+            self.point = interp.eval_packed(m.mach, m.weight_lb, m.alt_ft, &mut self.cur);
+            self.cur_seq = Some(seq);
+            interp.unpack(&self.cur, out);
+        } else if let (Some(c), Some(p)) = (self.cur_seq, self.prev_seq) {
+            if c > p {
+                let f = (seq - c) as f64 / (c - p) as f64;
+                self.now.extrapolate(&self.cur, &self.prev, f);
+                interp.unpack(&self.now, out);
+            }
+        }
+        self.point
+    }
+}
+
 impl Controller for HinfSchedule {
     fn boxed_clone(&self) -> Option<Box<dyn Controller>> {
         Some(Box::new(self.clone()))
@@ -281,9 +390,12 @@ impl Controller for HinfSchedule {
 
     fn step(&mut self, m: &Measurement, r: &InnerLoopRef, dt_s: f64) -> SurfaceCommand {
         let t0 = std::time::Instant::now();
-        self.point = self
-            .interp
-            .eval_into(m.mach, m.weight_lb, m.alt_ft, &mut self.m);
+        self.point = match self.predictor.as_deref_mut() {
+            None => self
+                .interp
+                .eval_into(m.mach, m.weight_lb, m.alt_ft, &mut self.m),
+            Some(g) => g.step(&self.interp, m, &mut self.m),
+        };
         let y = [m.phi_rad, m.theta_rad, m.beta_rad, m.mach];
         let rf = [r.phi_ref_rad, r.theta_ref_rad, r.beta_ref_rad, r.mach_ref];
         let e = SVector::<f64, NIO>::from_fn(|i, _| (rf[i] - y[i]) / self.output_scale[i]);
