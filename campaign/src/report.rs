@@ -529,9 +529,30 @@ fn md_header(m: &mut String, c: &Campaign, s: &CampaignSummary) {
         .and_then(|v| v.as_str())
         .unwrap_or("?")
         .to_string();
+    // What else decides the flights: the slot's parameters and the plant step.
+    let mut how: Vec<String> = c
+        .base
+        .get("controller")
+        .and_then(|v| v.as_table())
+        .map(|t| {
+            t.iter()
+                .filter(|(k, _)| k.as_str() != "kind")
+                .map(|(k, v)| format!("{k} = {v}"))
+                .collect()
+        })
+        .unwrap_or_default();
+    if let Some(hz) = c
+        .base
+        .get("rates")
+        .and_then(|r| r.get("plant_integration_hz"))
+        .and_then(|v| v.as_integer())
+    {
+        how.push(format!("plant step {hz} Hz"));
+    }
+    let how: String = how.iter().map(|h| format!(", {h}")).collect();
     let _ = writeln!(
         m,
-        "{} runs of scenario `{base}` (controller `{ctl}`), seed {}{}.\n",
+        "{} runs of scenario `{base}` (controller `{ctl}`{how}), seed {}{}.\n",
         s.runs,
         s.seed,
         match s.shard {

@@ -366,6 +366,12 @@ fn gains_predicted_between_schedule_evaluations_fly_the_1_khz_flights_to_1e_6_an
     assert_close_tables(&fine, &fast, "traces.csv", 1e-6, &[]);
     let (h, r) = rows(&fast);
     assert!(r.iter().all(|row| cell(&h, row, "status") == "ok"), "{r:?}");
+    // The report says how they were flown.
+    let md = read(&fast.join("report/campaign.md"));
+    assert!(
+        md.contains("(controller `hinf-schedule`, schedule_every_ticks = 2, plant step 100 Hz)"),
+        "{md}"
+    );
     // ... and not the per-tick schedule's flights: the setting took effect ...
     let (h1, r1) = rows(&campaign_at(100));
     assert_ne!(
