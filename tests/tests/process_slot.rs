@@ -110,17 +110,23 @@ fn a_peer_speaking_another_schema_version_is_refused_with_both_versions() {
     let mut f = Flight::start(&scn, &pfx, &d.join("out"), &["--ready-timeout-s", "20"]);
     f.wait_line("started controller (pid ", Duration::from_secs(20));
     let pid = f.pid_of("controller");
-    // The peer (here the test, for the sleeping process) announces an old schema.
+    // The peer (here the test, for the sleeping process) announces an old schema, at the
+    // heartbeat rate like a real peer (one beat alone can precede the launcher's subscriber
+    // under load, and heartbeats keep no history), until the launcher has ended.
     let bus = Bus::new("old-peer", &pfx).unwrap();
     let hb = bus.publisher::<Heartbeat>().unwrap();
-    hb.publish(&Heartbeat {
-        role: role::CONTROLLER,
-        pid: u64::from(pid),
-        state: hb_state::RUNNING,
-        schema_version: 99,
-        ..Default::default()
-    })
-    .unwrap();
+    let end = Instant::now() + Duration::from_secs(25);
+    while f.child.try_wait().unwrap().is_none() && Instant::now() < end {
+        hb.publish(&Heartbeat {
+            role: role::CONTROLLER,
+            pid: u64::from(pid),
+            state: hb_state::RUNNING,
+            schema_version: 99,
+            ..Default::default()
+        })
+        .unwrap();
+        std::thread::sleep(Duration::from_millis(100));
+    }
     let (st, all) = f.finish();
     drop(hb);
     drop(bus);
