@@ -151,11 +151,11 @@ fn the_campaign_writes_one_row_per_run_with_its_draws_criteria_and_report() {
     }
 }
 
-#[test]
-fn a_rerun_through_the_process_set_equals_its_campaign_row_and_trace_bit_for_bit() {
-    let dir = reference();
-    let k = 5u64;
-    let out = tmp("rerun");
+/// Run `k` of the campaign in `dir` flown again through the process set into folder `tag`:
+/// checked to say so and, from the files a user has, that its history's digest is the row's.
+/// Returns the folder, the history and its digest.
+fn rerun(dir: &Path, k: u64, tag: &str) -> (PathBuf, String, String) {
+    let out = tmp(tag);
     let o = campaign(&[
         "rerun",
         s(dir),
@@ -172,14 +172,23 @@ fn a_rerun_through_the_process_set_equals_its_campaign_row_and_trace_bit_for_bit
         t.contains(&format!("history identical to the campaign's row {k}")),
         "{t}"
     );
-    assert!(out.join("run.mcap").is_file());
-    // Checked here too, from the files a user has: the history's digest is the row's ...
     let hist = read(&out.join("history.csv"));
     let digest = format!("{:016x}", ghv_campaign::history_csv_digest(&hist).unwrap());
     let (h, r) = rows(dir);
+    assert_eq!(cell(&h, &r[k as usize], "history_digest"), digest);
+    (out, hist, digest)
+}
+
+#[test]
+fn a_rerun_through_the_process_set_equals_its_campaign_row_and_trace_bit_for_bit() {
+    let dir = reference();
+    let k = 5u64;
+    let (out, hist, digest) = rerun(dir, k, "rerun");
+    assert!(out.join("run.mcap").is_file());
+    let (h, r) = rows(dir);
     let row = &r[k as usize];
-    assert_eq!(cell(&h, row, "history_digest"), digest);
-    // ... its last state is the row's final Mach and altitude, bit for bit ...
+    // From the files a user has (`rerun` checked the digest): its last state is the row's
+    // final Mach and altitude, bit for bit ...
     let hh: Vec<&str> = hist.lines().next().unwrap().split(',').collect();
     let col = |n: &str| hh.iter().position(|c| *c == n).unwrap();
     let states: Vec<Vec<&str>> = hist
@@ -379,26 +388,7 @@ fn gains_predicted_between_schedule_evaluations_fly_the_1_khz_flights_to_1e_6_an
         cell(&h, &r[0], "history_digest")
     );
     // ... in the process set too: a run flown again there is its row, bit for bit.
-    let k = 3u64;
-    let out = tmp("every2_rerun");
-    let o = campaign(&[
-        "rerun",
-        s(&fast),
-        "--run",
-        &k.to_string(),
-        "--out",
-        s(&out),
-        "--no-report",
-    ]);
-    let t = text(&o);
-    assert!(o.status.success(), "{t}");
-    assert!(
-        t.contains(&format!("history identical to the campaign's row {k}")),
-        "{t}"
-    );
-    let hist = read(&out.join("history.csv"));
-    let digest = format!("{:016x}", ghv_campaign::history_csv_digest(&hist).unwrap());
-    assert_eq!(cell(&h, &r[k as usize], "history_digest"), digest);
+    rerun(&fast, 3, "every2_rerun");
 }
 
 #[test]
