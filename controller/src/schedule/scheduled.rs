@@ -270,7 +270,6 @@ impl HinfSchedule {
                 now: PackedEntries::default(),
                 cur_seq: None,
                 prev_seq: None,
-                point: self.point,
             })
         });
     }
@@ -341,19 +340,18 @@ struct GainPredictor {
     prev_seq: Option<u64>,
     /// This tick's prediction.
     now: PackedEntries,
-    /// Where the last evaluation happened.
-    point: SchedulePoint,
 }
 
 impl GainPredictor {
     /// This tick's gains into `out`: evaluated on an update tick (a multiple of
-    /// `every_ticks`, the first tick, or after a gap in the sequence), predicted otherwise.
+    /// `every_ticks`, the first tick, or after a gap in the sequence), where it returns the
+    /// point of the evaluation, and predicted otherwise.
     fn step(
         &mut self,
         interp: &Interpolator,
         m: &Measurement,
         out: &mut NodeMatrices,
-    ) -> SchedulePoint {
+    ) -> Option<SchedulePoint> {
         let seq = m.seq;
         let due = self.cur_seq.is_none_or(|c| {
             seq.is_multiple_of(self.every_ticks) || seq <= c || seq - c >= self.every_ticks
@@ -361,17 +359,19 @@ impl GainPredictor {
         if due {
             std::mem::swap(&mut self.prev, &mut self.cur);
             self.prev_seq = self.cur_seq;
-            self.point = interp.eval_packed(m.mach, m.weight_lb, m.alt_ft, &mut self.cur);
+            let point = interp.eval_packed(m.mach, m.weight_lb, m.alt_ft, &mut self.cur);
             self.cur_seq = Some(seq);
             interp.unpack(&self.cur, out);
-        } else if let (Some(c), Some(p)) = (self.cur_seq, self.prev_seq) {
+            return Some(point);
+        }
+        if let (Some(c), Some(p)) = (self.cur_seq, self.prev_seq) {
             if c > p {
                 let f = (seq - c) as f64 / (c - p) as f64;
                 self.now.extrapolate(&self.cur, &self.prev, f);
                 interp.unpack(&self.now, out);
             }
         }
-        self.point
+        None
     }
 }
 
@@ -390,12 +390,19 @@ impl Controller for HinfSchedule {
 
     fn step(&mut self, m: &Measurement, r: &InnerLoopRef, dt_s: f64) -> SurfaceCommand {
         let t0 = std::time::Instant::now();
-        self.point = match self.predictor.as_deref_mut() {
-            None => self
-                .interp
-                .eval_into(m.mach, m.weight_lb, m.alt_ft, &mut self.m),
-            Some(g) => g.step(&self.interp, m, &mut self.m),
-        };
+        match self.predictor.as_deref_mut() {
+            None => {
+                self.point = self
+                    .interp
+                    .eval_into(m.mach, m.weight_lb, m.alt_ft, &mut self.m)
+            }
+            // Between evaluations the point stays the last evaluation's.
+            Some(g) => {
+                if let Some(p) = g.step(&self.interp, m, &mut self.m) {
+                    self.point = p;
+                }
+            }
+        }
         let y = [m.phi_rad, m.theta_rad, m.beta_rad, m.mach];
         let rf = [r.phi_ref_rad, r.theta_ref_rad, r.beta_ref_rad, r.mach_ref];
         let e = SVector::<f64, NIO>::from_fn(|i, _| (rf[i] - y[i]) / self.output_scale[i]);
