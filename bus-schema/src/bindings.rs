@@ -106,6 +106,20 @@ pub fn python_module() -> String {
         }
         let _ = writeln!(o, "    {name} = {}", c.value);
     }
+    o.push_str(
+        "\n\nclass EnvVar(NamedTuple):\n    \"\"\"One variable of the process contract (bus-schema/README.md, \"External processes\").\"\"\"\n\n    name: str\n    applies: str  # \"every process\" or \"controllers\"\n    meaning: str\n\n",
+    );
+    o.push_str("\n# What the launcher sets for every process it starts (bus_schema::process::ENV).\nENVIRONMENT = (\n");
+    for v in crate::process::ENV {
+        let _ = writeln!(
+            o,
+            "    EnvVar({:?}, {:?}, {:?}),",
+            v.name,
+            v.applies.describe(),
+            v.meaning
+        );
+    }
+    o.push_str(")\n");
     o
 }
 

@@ -153,14 +153,28 @@ pub fn render_generated() -> String {
 /// Replaces the generated section of `readme` (between the markers) with a fresh rendering.
 /// `None` if the markers are missing or out of order.
 pub fn splice_readme(readme: &str) -> Option<String> {
-    let begin = readme.find(BEGIN_MARKER)?;
-    let after_begin = begin + BEGIN_MARKER.len();
-    let end = after_begin + readme[after_begin..].find(END_MARKER)?;
-    Some(format!(
-        "{}{}\n{}{}",
-        &readme[..after_begin],
-        render_generated(),
-        &readme[end..end + END_MARKER.len()],
-        &readme[end + END_MARKER.len()..]
-    ))
+    let r = splice(
+        readme,
+        BEGIN_MARKER,
+        END_MARKER,
+        &format!("{}\n", render_generated()),
+    )?;
+    splice(
+        &r,
+        ENV_BEGIN_MARKER,
+        END_MARKER,
+        &format!("\n{}", crate::process::env_table()),
+    )
+}
+
+/// Marker line that starts the generated table of the process contract's variables.
+pub const ENV_BEGIN_MARKER: &str =
+    "<!-- BEGIN GENERATED ENV: bus_schema::process::ENV, cargo test -p bus-schema --test layout_doc (BLESS=1 rewrites) -->";
+
+/// `text` with what lies between `begin` and the next `end` replaced by `body`.
+fn splice(text: &str, begin: &str, end: &str, body: &str) -> Option<String> {
+    let b = text.find(begin)?;
+    let after = b + begin.len();
+    let e = after + text[after..].find(end)?;
+    Some(format!("{}{body}{}", &text[..after], &text[e..]))
 }

@@ -6,7 +6,8 @@
 //! * [`payloads`] – `#[repr(C)]` plain-old-data messages (`f64`/`u64`/fixed arrays only).
 //! * [`layout`] – the per-payload field table, fingerprint and versioned type name.
 //! * [`services`] – service names, limits and rates, all in one place.
-//! * [`doc`] – renders the README tables from the field tables.
+//! * [`process`] – the process contract: roles and the environment every process gets.
+//! * [`doc`] – renders the README tables from the field tables and the contract.
 //!
 //! The README (`bus-schema/README.md`) is the cross-language contract; `tests/layout_doc.rs`
 //! fails when it no longer matches the compiled layout.
@@ -15,6 +16,7 @@ pub mod bindings;
 pub mod doc;
 pub mod layout;
 pub mod payloads;
+pub mod process;
 pub mod services;
 
 /// Re-export so the [`bus_payload!`] macro and downstream crates use the same bytemuck.

@@ -5,10 +5,10 @@
 use crate::spec::Campaign;
 use bus_schema::PlantState;
 use controller::schedule::Grid;
-use ghv_report::{summarize, FlightData};
-use ghv_runtime::runner::{
+use ghv_flight::runner::{
     build_controllers, run_in_process, setup_from_parts, setup_plant_from, Controllers,
 };
+use ghv_report::{summarize, FlightData};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plant::Plant;
 use rayon::prelude::*;
@@ -144,10 +144,17 @@ impl<'a> Flyer<'a> {
     pub fn new(campaign: &'a Campaign) -> Result<Self, String> {
         let nominal = plant::build_plant(plant::AeroKind::Ghv, None).map_err(|e| e.to_string())?;
         let (scn, _, _) = campaign.scenario(0)?;
-        let spec = scn.controller().builtin()?;
+        let spec = scn
+            .controller()
+            .builtin("controller")
+            .map_err(|e| e.to_string())?;
         spec.prepare(&nominal).map_err(|e| e.to_string())?;
-        let grid = spec.schedule_grid().map_err(|e| e.to_string())?;
-        let built = build_controllers(&scn, &nominal)?;
+        let grid = FlightData {
+            metadata: spec.metadata(),
+            ..Default::default()
+        }
+        .schedule_grid();
+        let built = build_controllers(&scn, &nominal).map_err(|e| e.to_string())?;
         let copyable = built.0.boxed_clone().is_some()
             && built.1.as_ref().is_none_or(|b| b.boxed_clone().is_some());
         Ok(Self {
@@ -159,7 +166,7 @@ impl<'a> Flyer<'a> {
     }
 
     /// Fresh controllers for a run: copies of the template, or built anew.
-    fn controllers(&self, scn: &ghv_runtime::scenario::Scenario) -> Result<Controllers, String> {
+    fn controllers(&self, scn: &ghv_flight::scenario::Scenario) -> Result<Controllers, String> {
         match &self.template {
             Some(t) => {
                 let g = t.lock().map_err(|_| "controller template poisoned")?;
@@ -172,7 +179,7 @@ impl<'a> Flyer<'a> {
                     },
                 ))
             }
-            None => build_controllers(scn, &self.nominal),
+            None => build_controllers(scn, &self.nominal).map_err(|e| e.to_string()),
         }
     }
 
@@ -216,9 +223,9 @@ impl<'a> Flyer<'a> {
 
     fn try_fly(&self, run: u64) -> Result<RunResult, String> {
         let (scn, _, draws) = self.campaign.scenario(run)?;
-        let p = setup_plant_from(&scn, self.nominal.clone())?;
+        let p = setup_plant_from(&scn, self.nominal.clone()).map_err(|e| e.to_string())?;
         let (c, b) = self.controllers(&scn)?;
-        let mut s = setup_from_parts(&scn, p, c, b);
+        let mut s = setup_from_parts(&scn, p, c, b).map_err(|e| e.to_string())?;
         let out = run_in_process(&mut s, scn.ticks());
         let digest = format!("{:016x}", history_digest(&out.history));
         let every =

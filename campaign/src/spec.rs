@@ -20,7 +20,7 @@
 //! ```
 
 use crate::draw::{self, Dist};
-use ghv_runtime::scenario::{Scenario, DEFAULT_SCENARIO};
+use ghv_flight::scenario::{Scenario, DEFAULT_SCENARIO};
 use std::path::{Path, PathBuf};
 
 /// Where a drawn value goes in the run's scenario.
@@ -509,7 +509,7 @@ fn base_table(t: &toml::Table, file: &str, dir: &Path) -> Result<toml::Table, St
             DEFAULT_SCENARIO
                 .parse::<toml::Table>()
                 .map_err(|e| format!("embedded scenario: {e}"))?,
-            ghv_runtime::scenario::DEFAULT_SCENARIO_NAME.to_string(),
+            ghv_flight::scenario::DEFAULT_SCENARIO_NAME.to_string(),
         ),
         Some(toml::Value::String(s)) => {
             let p = PathBuf::from(s);
@@ -578,20 +578,18 @@ fn base_table(t: &toml::Table, file: &str, dir: &Path) -> Result<toml::Table, St
     )
     .map_err(|e| {
         // An error in the campaign's own [controller] table is the campaign file's.
-        let own_controller = e
-            .find(": controller")
-            .filter(|_| t.contains_key("controller"))
-            .map(|i| &e[i + 2..]);
-        match (plant_hz, own_controller) {
-            (Some(hz), _) if e.contains("plant_integration_hz") => {
-                let why = e.rsplit(": ").next().unwrap_or(&e);
-                bad("plant_integration_hz", format!("{hz}: {why}"))
+        let own_controller = e.field.starts_with("controller") && t.contains_key("controller");
+        match plant_hz {
+            Some(hz) if e.field == "rates" && e.message.contains("plant_integration_hz") => {
+                bad("plant_integration_hz", format!("{hz}: {}", e.message))
             }
-            (_, Some(rest)) => format!("{file}: {rest}"),
+            _ if own_controller => {
+                ghv_config::ConfigError::new(file, e.field, e.message).to_string()
+            }
             _ => format!("{file}: scenario: {e}"),
         }
     })?;
-    if let Err(e) = scn.controller().builtin() {
+    if let Err(e) = scn.controller().builtin("controller") {
         return Err(bad(
             "controller",
             format!("{e}; a campaign flies in-process, so the slot needs a Rust controller kind"),

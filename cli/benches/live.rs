@@ -6,7 +6,7 @@
 //! 200 messages; each round starts with the next case. Prints each loop's overruns and
 //! jitter, and what the viewers lost.
 
-use ghv_runtime::node::rt::LoopSummary;
+use ghv_nodes::node::rt::LoopSummary;
 use std::process::{Command, Stdio};
 
 fn arg(name: &str) -> Option<String> {

@@ -8,7 +8,7 @@
 //! bare loops see, the OS and the host impose on any process on this machine; the nodes'
 //! count beyond that is ours.
 
-use ghv_runtime::node::rt::{LoopStats, LoopSummary};
+use ghv_nodes::node::rt::{LoopStats, LoopSummary};
 use std::process::Command;
 
 fn arg(name: &str) -> Option<String> {
@@ -74,7 +74,7 @@ fn main() {
     let scn = dir.join("realtime_bench.toml");
     std::fs::write(&scn, toml::to_string(&doc).expect("toml")).expect("write scenario");
     // The bare loops run at the nodes' priority, read from the scenario as they read it.
-    let priority = ghv_runtime::scenario::Scenario::load(&scn)
+    let priority = ghv_flight::scenario::Scenario::load(&scn)
         .expect("the bench scenario loads")
         .cpu
         .realtime_priority

@@ -31,7 +31,7 @@ fn main() {
         let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../");
         format!("{root}{scenario}")
     };
-    let scn = match ghv_runtime::scenario::Scenario::load(std::path::Path::new(&scenario)) {
+    let scn = match ghv_flight::scenario::Scenario::load(std::path::Path::new(&scenario)) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");

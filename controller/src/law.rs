@@ -13,8 +13,6 @@ use plant::vehicle::Limits;
 pub trait Controller: Send {
     /// Name used on the command line (`--controller NAME`).
     fn name(&self) -> &'static str;
-    /// The trim point the controller starts from (state and input).
-    fn trim(&self) -> (&State, &Input);
     /// Computes the surface command for one bus period from a measurement and references.
     fn step(&mut self, m: &Measurement, r: &InnerLoopRef, dt_s: f64) -> SurfaceCommand;
     /// Status of the last step.

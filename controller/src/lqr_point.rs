@@ -1,14 +1,12 @@
 //! The LQR point controller: full-state LQR about one trim point, the runtime's baseline.
 
 use crate::law::{limit_command, measured_state, Controller, DESIGN_STATES};
-use crate::registry::{ControlError, Kind, ParamCtx, Spec};
+use crate::spec::ControlError;
 use bus_schema::{ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
 use nalgebra::{DMatrix, SMatrix};
 use plant::eom::{Input, State};
 use plant::vehicle::Limits;
 use plant::Plant;
-use serde::Deserialize;
-use std::sync::Arc;
 
 /// Bryson weights of the LQR baseline: the largest acceptable deviation of each design
 /// state and input.
@@ -31,83 +29,6 @@ impl Default for LqrWeights {
 
 /// The design point of `--controller lqr-point`.
 pub const LQR_POINT: (f64, f64, f64) = (6.0, 80_000.0, 200_000.0);
-
-/// `[controller] kind = "lqr-point"`: `mach`, `alt_ft`, `weight_lb` of the design point
-/// (default [`LQR_POINT`]).
-pub const KIND: Kind = Kind {
-    name: "lqr-point",
-    about: "full-state LQR about one trim point (the baseline)",
-    configure,
-};
-
-/// The parameters of `kind = "lqr-point"`.
-#[derive(Debug, Clone, Copy, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct LqrParams {
-    #[serde(default = "default_mach")]
-    mach: f64,
-    #[serde(default = "default_alt")]
-    alt_ft: f64,
-    #[serde(default = "default_weight")]
-    weight_lb: f64,
-}
-
-fn default_mach() -> f64 {
-    LQR_POINT.0
-}
-fn default_alt() -> f64 {
-    LQR_POINT.1
-}
-fn default_weight() -> f64 {
-    LQR_POINT.2
-}
-
-/// The LQR point controller, configured.
-#[derive(Debug, Clone, Copy)]
-pub struct LqrSpec {
-    /// Design Mach.
-    pub mach: f64,
-    /// Design altitude, ft.
-    pub alt_ft: f64,
-    /// Design weight, lb.
-    pub weight_lb: f64,
-}
-
-fn configure(t: &toml::Table, ctx: &ParamCtx) -> Result<Arc<dyn Spec>, String> {
-    let p: LqrParams = ctx.parse(t)?;
-    // The aerodynamic data covers Mach 0.25-24 up to 200,000 ft; trim refuses the rest.
-    ctx.range("mach", p.mach, 0.25, 24.0)?;
-    ctx.range("alt_ft", p.alt_ft, 0.0, 200_000.0)?;
-    ctx.range("weight_lb", p.weight_lb, 1.0, 1.0e6)?;
-    Ok(Arc::new(LqrSpec {
-        mach: p.mach,
-        alt_ft: p.alt_ft,
-        weight_lb: p.weight_lb,
-    }))
-}
-
-impl Spec for LqrSpec {
-    fn kind(&self) -> &'static str {
-        KIND.name
-    }
-
-    fn describe(&self) -> String {
-        format!(
-            "lqr-point at Mach {}, {} ft, {} lb",
-            self.mach, self.alt_ft, self.weight_lb
-        )
-    }
-
-    fn build(&self, plant: &Plant) -> Result<Box<dyn Controller>, ControlError> {
-        Ok(Box::new(LqrPoint::design(
-            plant,
-            self.mach,
-            self.alt_ft,
-            self.weight_lb,
-            &LqrWeights::default(),
-        )?))
-    }
-}
 
 /// Full-state LQR about one trim point, on deviations from trim (the baseline controller).
 #[derive(Debug, Clone)]
@@ -179,6 +100,11 @@ impl LqrPoint {
         self.closed_loop_abscissa
     }
 
+    /// The trim point of the design (state and input): what it regulates to.
+    pub fn trim(&self) -> (&State, &Input) {
+        (&self.x_trim, &self.u_trim)
+    }
+
     /// The state-feedback gain (4 x 9, on [`DESIGN_STATES`]).
     pub fn gain(&self) -> &SMatrix<f64, 4, 9> {
         &self.gain
@@ -192,10 +118,6 @@ impl Controller for LqrPoint {
 
     fn name(&self) -> &'static str {
         "lqr-point"
-    }
-
-    fn trim(&self) -> (&State, &Input) {
-        (&self.x_trim, &self.u_trim)
     }
 
     fn step(&mut self, m: &Measurement, _r: &InnerLoopRef, _dt_s: f64) -> SurfaceCommand {

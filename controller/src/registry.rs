@@ -1,225 +1,276 @@
 //! The controllers a scenario can name (its `[controller]` slot), and how each is built:
-//! above the LQR baseline and the gain schedule, so neither knows the other.
+//! above the LQR baseline and the gain schedule, so neither knows the other or this
+//! module.
 //!
 //! A kind turns the parameters of a `[controller]` table into a [`Spec`], checking each
 //! with a one-line file/field error; a spec prepares (once, before a flight: the schedule
 //! is built with a progress bar) and builds the [`Controller`]. Adding a Rust controller
-//! is implementing [`Controller`] and a [`Kind`], and one line in [`Registry::builtin`]
-//! (or [`Registry::with`] from outside this crate).
+//! is implementing [`Controller`] and a [`Kind`], and one line in [`builtin`] (or
+//! [`Registry::with`] from outside this crate).
 
 use crate::law::Controller;
-use crate::schedule::Grid;
+use crate::lqr_point::{LqrPoint, LqrWeights, LQR_POINT};
+use crate::schedule::scheduled::{HinfSchedule, MAX_SCHEDULE_EVERY_TICKS};
+use crate::schedule::{artifact, store, Weights};
+use crate::spec::absolute;
+pub use crate::spec::{
+    ConfigError, ControlError, Kind, ParamCtx, Registry, Spec, SCHEDULE_GRID_KEY,
+};
 use plant::Plant;
+use serde::Deserialize;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 
-/// Why a controller could not be built.
-#[derive(Debug, thiserror::Error)]
-pub enum ControlError {
-    /// The design point could not be trimmed.
-    #[error("design point: {0}")]
-    Trim(#[from] plant::trim::TrimError),
-    /// The synthesis failed.
-    #[error("synthesis: {0}")]
-    Synthesis(#[from] crate::synthesis::SynthesisError),
-    /// The designed loop is not stable.
-    #[error("the designed loop is unstable: largest closed-loop real part {0:.3e}")]
-    Unstable(f64),
-    /// The gain schedule could not be loaded or built.
-    #[error("{0}")]
-    Schedule(#[from] crate::schedule::ScheduleError),
-    /// Unknown controller kind.
-    #[error("unknown controller `{0}` (available: {1})")]
-    Unknown(String, String),
-}
-
-/// Where a `[controller]` table comes from: errors name `file` and `section`, relative
-/// paths are read from `base`.
-#[derive(Debug, Clone, Copy)]
-pub struct ParamCtx<'a> {
-    /// The scenario file, as errors name it.
-    pub file: &'a str,
-    /// The scenario's folder (relative paths), `None` for the current folder.
-    pub base: Option<&'a Path>,
-    /// The table's name, e.g. `controller` or `backup_controller`.
-    pub section: &'a str,
-}
-
-impl ParamCtx<'_> {
-    /// A one-line error naming the file and `section.field`.
-    pub fn err(&self, field: &str, msg: impl std::fmt::Display) -> String {
-        if field.is_empty() {
-            format!("{}: {}: {msg}", self.file, self.section)
-        } else {
-            format!("{}: {}.{field}: {msg}", self.file, self.section)
-        }
-    }
-
-    /// `p` resolved against the scenario's folder.
-    pub fn path(&self, p: &Path) -> PathBuf {
-        match self.base {
-            Some(b) if p.is_relative() => b.join(p),
-            _ => p.to_path_buf(),
-        }
-    }
-
-    /// Parses the table (without `kind`) into `T`, refusing unknown fields.
-    pub fn parse<T: serde::de::DeserializeOwned>(&self, table: &toml::Table) -> Result<T, String> {
-        let mut t = table.clone();
-        t.remove("kind");
-        toml::Value::Table(t)
-            .try_into()
-            .map_err(|e: toml::de::Error| {
-                let msg: Vec<&str> = e
-                    .message()
-                    .lines()
-                    .map(str::trim)
-                    .filter(|l| !l.is_empty())
-                    .collect();
-                self.err("", msg.join("; "))
-            })
-    }
-
-    /// Checks that `v` is finite and inside `[lo, hi]`.
-    pub fn range(&self, field: &str, v: f64, lo: f64, hi: f64) -> Result<(), String> {
-        if v.is_finite() && v >= lo && v <= hi {
-            Ok(())
-        } else {
-            Err(self.err(field, format!("must be within {lo}..={hi}, got {v}")))
-        }
-    }
-}
-
-/// Metadata key of the flown schedule's grid (JSON of [`Grid`]), which the report reads
-/// back for its envelope.
-pub const SCHEDULE_GRID_KEY: &str = "schedule_grid";
-
-/// A configured controller: its kind with checked parameters.
-pub trait Spec: std::fmt::Debug + Send + Sync {
-    /// The kind's name.
-    fn kind(&self) -> &'static str;
-    /// One line for logs and the report, e.g. `lqr-point at Mach 6, 80000 ft, 200000 lb`.
-    fn describe(&self) -> String;
-    /// Work done once before a flight, where a progress bar is welcome (the launcher, the
-    /// in-process runner): building a missing gain schedule.
-    fn prepare(&self, _plant: &Plant) -> Result<(), ControlError> {
-        Ok(())
-    }
-    /// The controller, ready for its first step.
-    fn build(&self, plant: &Plant) -> Result<Box<dyn Controller>, ControlError>;
-    /// The grid of the gain schedule it flies, if any (the report's envelope).
-    fn schedule_grid(&self) -> Result<Option<Grid>, ControlError> {
-        Ok(None)
-    }
-    /// Facts a log records about it (e.g. the schedule's input hash and, under
-    /// [`SCHEDULE_GRID_KEY`], its grid).
-    fn metadata(&self) -> BTreeMap<String, String> {
-        BTreeMap::new()
-    }
-}
-
-/// A kind's parameter check: the `[controller]` table (`kind` included) to a configured
-/// controller, or the one-line reason it is refused.
-pub type Configure = fn(&toml::Table, &ParamCtx) -> Result<Arc<dyn Spec>, String>;
-
-/// A controller kind a scenario can name with `[controller] kind = "NAME"`.
-#[derive(Clone, Copy)]
-pub struct Kind {
-    /// The name.
-    pub name: &'static str,
-    /// One line on what it is.
-    pub about: &'static str,
-    /// Checks the kind's parameters (the table, `kind` included) and configures it.
-    pub configure: Configure,
-}
-
-impl std::fmt::Debug for Kind {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Kind").field("name", &self.name).finish()
-    }
-}
-
-/// The controller kinds a build knows.
-#[derive(Debug, Clone)]
-pub struct Registry {
-    kinds: Vec<Kind>,
-}
-
-impl Registry {
-    /// The kinds this crate provides: one registration line each.
-    pub fn builtin() -> Self {
-        Self { kinds: Vec::new() }
-            .with(crate::lqr_point::KIND)
-            .with(crate::schedule::scheduled::KIND)
-    }
-
-    /// This registry with `kind` added (replacing a kind of the same name).
-    pub fn with(mut self, kind: Kind) -> Self {
-        self.kinds.retain(|k| k.name != kind.name);
-        self.kinds.push(kind);
-        self
-    }
-
-    /// Names of the kinds, in registration order.
-    pub fn names(&self) -> Vec<&'static str> {
-        self.kinds.iter().map(|k| k.name).collect()
-    }
-
-    /// The kind called `name`.
-    pub fn kind(&self, name: &str) -> Option<&Kind> {
-        self.kinds.iter().find(|k| k.name == name)
-    }
-
-    /// Configures the controller a `[controller]` table describes.
-    pub fn configure(&self, table: &toml::Table, ctx: &ParamCtx) -> Result<Arc<dyn Spec>, String> {
-        let name = match table.get("kind") {
-            Some(toml::Value::String(s)) => s.as_str(),
-            Some(v) => return Err(ctx.err("kind", format!("must be a string, got {v}"))),
-            None => {
-                return Err(ctx.err(
-                    "kind",
-                    "missing (the controller's kind, e.g. \"hinf-schedule\")",
-                ))
-            }
-        };
-        let kind = self.kind(name).ok_or_else(|| {
-            ctx.err(
-                "kind",
-                format!(
-                    "unknown controller `{name}` (available: {})",
-                    self.names().join(", ")
-                ),
-            )
-        })?;
-        (kind.configure)(table, ctx)
-    }
-
-    /// The kind `name` with its default parameters (`--controller NAME`).
-    pub fn configure_default(&self, name: &str) -> Result<Arc<dyn Spec>, String> {
-        let mut t = toml::Table::new();
-        t.insert("kind".into(), toml::Value::String(name.into()));
-        let ctx = ParamCtx {
-            file: "--controller",
-            base: None,
-            section: "controller",
-        };
-        let kind = self.kind(name).ok_or_else(|| {
-            format!(
-                "--controller: unknown controller `{name}` (available: {})",
-                self.names().join(", ")
-            )
-        })?;
-        (kind.configure)(&t, &ctx)
-    }
+/// The kinds this crate provides: one registration line each.
+pub fn builtin() -> Registry {
+    Registry::new("controller")
+        .with(LQR_POINT_KIND)
+        .with(HINF_SCHEDULE_KIND)
 }
 
 /// Builds the built-in controller `name` with its default parameters.
 pub fn build_controller(name: &str, plant: &Plant) -> Result<Box<dyn Controller>, ControlError> {
-    let spec = Registry::builtin().configure_default(name).map_err(|_| {
-        ControlError::Unknown(name.to_string(), Registry::builtin().names().join(", "))
-    })?;
+    let spec = builtin()
+        .configure_default(name, "--controller")
+        .map_err(|_| ControlError::Unknown(name.to_string(), builtin().names().join(", ")))?;
     spec.build(plant)
+}
+
+/// `[controller] kind = "lqr-point"`: `mach`, `alt_ft`, `weight_lb` of the design point
+/// (default [`LQR_POINT`]).
+pub const LQR_POINT_KIND: Kind = Kind {
+    name: "lqr-point",
+    about: "full-state LQR about one trim point (the baseline)",
+    configure: configure_lqr,
+};
+
+/// The parameters of `kind = "lqr-point"`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LqrParams {
+    #[serde(default = "default_mach")]
+    mach: f64,
+    #[serde(default = "default_alt")]
+    alt_ft: f64,
+    #[serde(default = "default_weight")]
+    weight_lb: f64,
+}
+
+fn default_mach() -> f64 {
+    LQR_POINT.0
+}
+fn default_alt() -> f64 {
+    LQR_POINT.1
+}
+fn default_weight() -> f64 {
+    LQR_POINT.2
+}
+
+/// The LQR point controller, configured.
+#[derive(Debug, Clone, Copy)]
+pub struct LqrSpec {
+    /// Design Mach.
+    pub mach: f64,
+    /// Design altitude, ft.
+    pub alt_ft: f64,
+    /// Design weight, lb.
+    pub weight_lb: f64,
+}
+
+fn configure_lqr(t: &toml::Table, ctx: &ParamCtx) -> Result<Arc<dyn Spec>, ConfigError> {
+    let p: LqrParams = ctx.parse(t)?;
+    // The aerodynamic data covers Mach 0.25-24 up to 200,000 ft; trim refuses the rest.
+    ctx.range("mach", p.mach, 0.25, 24.0)?;
+    ctx.range("alt_ft", p.alt_ft, 0.0, 200_000.0)?;
+    ctx.range("weight_lb", p.weight_lb, 1.0, 1.0e6)?;
+    Ok(Arc::new(LqrSpec {
+        mach: p.mach,
+        alt_ft: p.alt_ft,
+        weight_lb: p.weight_lb,
+    }))
+}
+
+impl Spec for LqrSpec {
+    fn kind(&self) -> &'static str {
+        LQR_POINT_KIND.name
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "lqr-point at Mach {}, {} ft, {} lb",
+            self.mach, self.alt_ft, self.weight_lb
+        )
+    }
+
+    fn params(&self) -> toml::Table {
+        let mut t = toml::Table::new();
+        t.insert("kind".into(), self.kind().into());
+        t.insert("mach".into(), self.mach.into());
+        t.insert("alt_ft".into(), self.alt_ft.into());
+        t.insert("weight_lb".into(), self.weight_lb.into());
+        t
+    }
+
+    fn build(&self, plant: &Plant) -> Result<Box<dyn Controller>, ControlError> {
+        Ok(Box::new(LqrPoint::design(
+            plant,
+            self.mach,
+            self.alt_ft,
+            self.weight_lb,
+            &LqrWeights::default(),
+        )?))
+    }
+}
+
+/// `[controller] kind = "hinf-schedule"`: optional `schedule` (the artifact, relative to the
+/// scenario), `weights` (a weights file like `configs/weights/thesis.toml`: the artifact
+/// is built from them; without `schedule` it lives beside the default one as
+/// `ghv_schedule_<name>.bin`) and `schedule_every_ticks` (1 to 100, default 1: the gains
+/// are interpolated every that many ticks and predicted in between).
+pub const HINF_SCHEDULE_KIND: Kind = Kind {
+    name: "hinf-schedule",
+    about: "the gain-scheduled H-infinity inner loop (thesis chapters 5 and 6)",
+    configure: configure_schedule,
+};
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ScheduleParams {
+    #[serde(default)]
+    schedule: Option<PathBuf>,
+    #[serde(default)]
+    weights: Option<PathBuf>,
+    #[serde(default)]
+    schedule_every_ticks: Option<i64>,
+}
+
+/// The gain schedule a flight flies: its artifact and, when given, the weights it must be
+/// built from.
+#[derive(Debug, Clone)]
+pub struct ScheduleSpec {
+    /// The artifact.
+    pub path: PathBuf,
+    /// Weights the artifact must have been built from (`None`: its own, or the default),
+    /// and the file they were read from.
+    pub weights: Option<(Weights, PathBuf)>,
+    /// Ticks between schedule evaluations (1: every tick).
+    pub every_ticks: u64,
+}
+
+fn configure_schedule(t: &toml::Table, ctx: &ParamCtx) -> Result<Arc<dyn Spec>, ConfigError> {
+    let p: ScheduleParams = ctx.parse(t)?;
+    let every_ticks = match p.schedule_every_ticks {
+        None => 1,
+        Some(n) if (1..=MAX_SCHEDULE_EVERY_TICKS as i64).contains(&n) => n as u64,
+        Some(n) => {
+            return Err(ctx.err(
+                "schedule_every_ticks",
+                format!("must be within [1, {MAX_SCHEDULE_EVERY_TICKS}] ticks (got {n})"),
+            ))
+        }
+    };
+    let weights = match &p.weights {
+        Some(w) => {
+            let path = ctx.path(w);
+            let loaded = Weights::load(&path).map_err(|e| ctx.err("weights", e))?;
+            Some((loaded, path))
+        }
+        None => None,
+    };
+    let path = match (&p.schedule, &weights) {
+        (Some(s), _) => ctx.path(s),
+        (None, Some((w, _))) => {
+            store::default_path_for(&w.name).map_err(|e| ctx.err("schedule", e))?
+        }
+        (None, None) => store::default_path().map_err(|e| ctx.err("schedule", e))?,
+    };
+    Ok(Arc::new(ScheduleSpec {
+        path,
+        weights,
+        every_ticks,
+    }))
+}
+
+impl ScheduleSpec {
+    fn load(
+        &self,
+        plant: &Plant,
+        progress: bool,
+    ) -> Result<crate::schedule::Schedule, ControlError> {
+        Ok(store::load_or_build_with(
+            plant,
+            &self.path,
+            self.weights.as_ref().map(|w| &w.0),
+            progress,
+        )?)
+    }
+}
+
+impl Spec for ScheduleSpec {
+    fn kind(&self) -> &'static str {
+        HINF_SCHEDULE_KIND.name
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "hinf-schedule ({}, artifact {}{})",
+            self.weights
+                .as_ref()
+                .map_or("weights of the artifact".to_string(), |w| format!(
+                    "weights `{}`",
+                    w.0.name
+                )),
+            self.path.display(),
+            if self.every_ticks > 1 {
+                format!(", evaluated every {} ticks", self.every_ticks)
+            } else {
+                String::new()
+            }
+        )
+    }
+
+    fn params(&self) -> toml::Table {
+        let mut t = toml::Table::new();
+        t.insert("kind".into(), self.kind().into());
+        t.insert(
+            "schedule".into(),
+            absolute(&self.path).display().to_string().into(),
+        );
+        if let Some((_, w)) = &self.weights {
+            t.insert("weights".into(), absolute(w).display().to_string().into());
+        }
+        t.insert(
+            "schedule_every_ticks".into(),
+            toml::Value::Integer(self.every_ticks as i64),
+        );
+        t
+    }
+
+    fn prepare(&self, plant: &Plant) -> Result<(), ControlError> {
+        self.load(plant, true).map(|_| ())
+    }
+
+    fn build(&self, plant: &Plant) -> Result<Box<dyn Controller>, ControlError> {
+        let s = self.load(plant, true)?;
+        let mut c = HinfSchedule::new(&s, plant)?;
+        c.set_schedule_every_ticks(self.every_ticks);
+        Ok(Box::new(c))
+    }
+
+    fn metadata(&self) -> BTreeMap<String, String> {
+        let mut m = BTreeMap::new();
+        m.insert("schedule".into(), self.path.display().to_string());
+        m.insert("schedule_every_ticks".into(), self.every_ticks.to_string());
+        if let Ok(s) = artifact::load(&self.path, None) {
+            m.insert("schedule_input_hash".into(), artifact::hex(&s.input_hash));
+            m.insert("schedule_weights".into(), s.weights.name.clone());
+            if let Ok(g) = serde_json::to_string(&s.grid) {
+                m.insert(SCHEDULE_GRID_KEY.into(), g);
+            }
+        }
+        m
+    }
 }
 
 #[cfg(test)]
@@ -246,9 +297,10 @@ mod tests {
             e.contains("unknown controller `nope`") && e.contains("lqr-point"),
             "{e}"
         );
-        let e = Registry::builtin()
-            .configure(&table("kind = \"pid-magic\""), &ctx())
-            .unwrap_err();
+        let e = builtin()
+            .configure(&table("kind = \"pid-magic\""), &ctx(), &[])
+            .unwrap_err()
+            .to_string();
         assert!(
             e.starts_with("s.toml: controller.kind: unknown controller `pid-magic` (available: lqr-point, hinf-schedule)"),
             "{e}"
@@ -257,7 +309,7 @@ mod tests {
 
     #[test]
     fn bad_tables_name_the_file_and_field() {
-        let r = Registry::builtin();
+        let r = builtin();
         for (text, needle) in [
             ("", "s.toml: controller.kind: missing"),
             ("kind = 3", "s.toml: controller.kind: must be a string"),
@@ -298,27 +350,54 @@ mod tests {
                 "s.toml: controller: invalid type",
             ),
         ] {
-            let e = r.configure(&table(text), &ctx()).unwrap_err();
-            assert!(e.starts_with(needle), "{text:?}: {e}");
-            assert_eq!(e.lines().count(), 1, "{e}");
+            let e = r.configure(&table(text), &ctx(), &[]).unwrap_err();
+            let line = e.to_string();
+            assert!(line.starts_with(needle), "{text:?}: {line}");
+            assert_eq!(line.lines().count(), 1, "{line}");
+            assert_eq!(e.file, "s.toml");
+            assert!(e.field.starts_with("controller"), "{e:?}");
+        }
+    }
+
+    #[test]
+    fn params_configure_the_same_controller_again() {
+        let r = builtin();
+        for text in [
+            "kind = \"lqr-point\"\nmach = 5.5",
+            "kind = \"hinf-schedule\"\nschedule = \"x.bin\"\nschedule_every_ticks = 2",
+        ] {
+            let a = r.configure(&table(text), &ctx(), &[]).unwrap();
+            let b = r.configure(&a.params(), &ctx(), &[]).unwrap();
+            assert_eq!(
+                a.describe().replace("x.bin", ""),
+                b.describe().replace(
+                    &absolute(std::path::Path::new("x.bin"))
+                        .display()
+                        .to_string(),
+                    ""
+                )
+            );
+            assert_eq!(a.params(), b.params());
         }
     }
 
     #[test]
     fn a_kind_registered_from_outside_replaces_or_adds() {
-        fn configure(_: &toml::Table, _: &ParamCtx) -> Result<Arc<dyn Spec>, String> {
-            Err("configured".into())
+        fn configure(_: &toml::Table, ctx: &ParamCtx) -> Result<Arc<dyn Spec>, ConfigError> {
+            Err(ctx.err("", "configured"))
         }
         let k = Kind {
             name: "mine",
             about: "a test kind",
             configure,
         };
-        let r = Registry::builtin().with(k);
+        let r = builtin().with(k);
         assert_eq!(r.names(), ["lqr-point", "hinf-schedule", "mine"]);
         assert_eq!(
-            r.configure(&table("kind = \"mine\""), &ctx()).unwrap_err(),
-            "configured"
+            r.configure(&table("kind = \"mine\""), &ctx(), &[])
+                .unwrap_err()
+                .to_string(),
+            "s.toml: controller: configured"
         );
     }
 }

@@ -3,10 +3,10 @@
 
 use bus_schema::{health, InnerLoopRef, Measurement};
 use controller::law::Controller;
+use controller::registry::ScheduleSpec;
 use controller::registry::{build_controller, Spec};
 use controller::schedule::artifact::{self, decode, encode};
 use controller::schedule::design::{build_schedule, BuildOptions};
-use controller::schedule::scheduled::ScheduleSpec;
 use controller::schedule::verify::{verify, Summary, VerifyOptions};
 use controller::schedule::weights::{default_weights, thesis_weights, Weights};
 use controller::schedule::{Grid, HinfSchedule, Interpolator, Schedule, NK};

@@ -4,20 +4,19 @@
 //! [`OuterLoops`] is the thesis's guidance (Figure 31): K1, K2 and K3 following a
 //! [`CommandProfile`]. [`HoldGuidance`] holds constant commands and the trim references
 //! (no feedback), for baselines. The step is plain code with no IPC, shared by the
-//! guidance process and the in-process runner.
+//! guidance process and the in-process runner. [`registry`] holds the laws a scenario's
+//! `[guidance]` slot can name.
 
 pub mod outer;
 pub mod pid;
 pub mod profile;
+pub mod registry;
 pub mod shaping;
 
 pub use outer::{InitialTrim, OuterLoopConfig, OuterLoops};
 pub use profile::{CommandProfile, Commands, Shape};
 
 use bus_schema::{GuidanceCommand, InnerLoopRef, Measurement};
-
-/// Guidance laws a scenario can name.
-pub const GUIDANCE_LAWS: &[&str] = &["outer-loops", "hold"];
 
 /// A guidance law stepped once per bus period.
 pub trait Guidance: Send {
@@ -68,16 +67,7 @@ impl Guidance for HoldGuidance {
     }
 }
 
-/// A number as errors show it: plain when moderate, scientific otherwise (`1e308`, not
-/// 309 digits).
-pub fn show(v: f64) -> String {
-    let a = v.abs();
-    if v == 0.0 || !v.is_finite() || (1e-4..1e9).contains(&a) {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
+pub use ghv_config::show;
 
 /// Largest |gain| and largest limit a gains file may hold.
 pub const MAX_GAIN: f64 = 1.0e6;

@@ -8,33 +8,12 @@ use crate::profile::{CommandProfile, Commands};
 use crate::shaping::{Shaper, ShaperConfig};
 use crate::Guidance;
 use bus_schema::{GuidanceCommand, InnerLoopRef, Measurement};
+use ghv_config::ConfigError;
 use serde::Deserialize;
 use std::path::Path;
 
 /// Embedded default gains (`configs/guidance/outer_loops.toml`).
 pub const DEFAULT_OUTER_LOOPS: &str = include_str!("../../configs/guidance/outer_loops.toml");
-
-/// Parses TOML into `T`; a syntax or schema error becomes one line naming `file` and the
-/// line (shared by the gains and the scenario files).
-pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, file: &str) -> Result<T, String> {
-    toml::from_str(text).map_err(|e| {
-        let line = e
-            .span()
-            .and_then(|sp| text.get(..sp.start))
-            .map(|t| t.lines().count().max(1))
-            .unwrap_or(0);
-        format!("{file}: line {line}: {}", one_line(e.message()))
-    })
-}
-
-/// A possibly multi-line message on one line (`; ` between its lines).
-pub fn one_line(msg: &str) -> String {
-    msg.lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty())
-        .collect::<Vec<_>>()
-        .join("; ")
-}
 
 /// What the outer loops add ahead of their PI terms.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -78,29 +57,17 @@ pub struct OuterLoopConfig {
 
 impl OuterLoopConfig {
     /// Parses and validates gains text; `file` names it in errors.
-    pub fn from_toml(text: &str, file: &str) -> Result<Self, String> {
-        let c: Self = parse_toml(text, file)?;
-        c.validate().map_err(|e| format!("{file}: {e}"))?;
+    pub fn from_toml(text: &str, file: &str) -> Result<Self, ConfigError> {
+        let c: Self = ghv_config::parse_toml(text, file)?;
+        c.validate().map_err(|e| ConfigError::file(file, e))?;
         Ok(c)
     }
 
-    /// Reads a gains file.
-    pub fn load(path: &Path) -> Result<Self, String> {
+    /// Reads a gains file (bounded: never `/dev/zero`).
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let file = path.display().to_string();
-        // Bounded: a gains file is never more than a few kilobytes (not `/dev/zero`).
-        const LIMIT: u64 = 16 << 20;
-        let f = std::fs::File::open(path).map_err(|e| format!("{file}: {e}"))?;
-        if !f.metadata().map(|m| m.is_file()).unwrap_or(false) {
-            return Err(format!("{file}: not a regular file"));
-        }
-        let mut text = String::new();
-        std::io::Read::read_to_string(&mut std::io::Read::take(f, LIMIT + 1), &mut text)
-            .map_err(|e| format!("{file}: {e}"))?;
-        if text.len() as u64 > LIMIT {
-            return Err(format!(
-                "{file}: larger than the {LIMIT} bytes a gains file may have"
-            ));
-        }
+        let text = ghv_config::read_text(path)
+            .map_err(|e| ConfigError::file(&file, e.trim_start_matches(&format!("{file}: "))))?;
         Self::from_toml(&text, &file)
     }
 
@@ -262,8 +229,10 @@ mod tests {
             "g.toml",
         );
         // Either a parse error or a validation error, always naming the file.
-        assert!(e.unwrap_err().starts_with("g.toml: "));
-        let e = OuterLoopConfig::from_toml("[k1]\nkp = 1\n", "g.toml").unwrap_err();
+        assert!(e.unwrap_err().to_string().starts_with("g.toml: "));
+        let e = OuterLoopConfig::from_toml("[k1]\nkp = 1\n", "g.toml")
+            .unwrap_err()
+            .to_string();
         assert!(
             e.starts_with("g.toml: line") && e.contains("limit_deg"),
             "{e}"

@@ -101,10 +101,10 @@ impl CommandProfile {
     /// Checks the profile against its ranges; errors name the field under `field` (e.g.
     /// `profile`): times in [0, 100000] s (durations above 0), Mach in (0, 25], altitude in
     /// [0, 200000] ft, sideslip within 30 deg, heading within 360 deg.
-    pub fn validate(&self, field: &str) -> Result<(), String> {
+    pub fn validate(&self, field: &str) -> Result<(), ghv_config::FieldError> {
         let hd = self.heading_deg.unwrap_or(0.0);
         for (n, v, lo, hi, open, unit) in [
-            ("start_s", self.start_s, 0.0, 100_000.0, false, " s"),
+            ("start_s", self.start_s, 0.0, 100_000.0, false, "s"),
             ("mach", self.mach, 0.0, 25.0, true, ""),
             (
                 "mach_duration_s",
@@ -112,28 +112,21 @@ impl CommandProfile {
                 0.0,
                 100_000.0,
                 true,
-                " s",
+                "s",
             ),
-            ("alt_ft", self.alt_ft, 0.0, 200_000.0, false, " ft"),
+            ("alt_ft", self.alt_ft, 0.0, 200_000.0, false, "ft"),
             (
                 "alt_duration_s",
                 self.alt_duration_s,
                 0.0,
                 100_000.0,
                 true,
-                " s",
+                "s",
             ),
-            ("beta_deg", self.beta_deg, -30.0, 30.0, false, " deg"),
-            ("heading_deg", hd, -360.0, 360.0, false, " deg"),
+            ("beta_deg", self.beta_deg, -30.0, 30.0, false, "deg"),
+            ("heading_deg", hd, -360.0, 360.0, false, "deg"),
         ] {
-            let above = if open { v > lo } else { v >= lo };
-            if !(v.is_finite() && above && v <= hi) {
-                return Err(format!(
-                    "{field}.{n} = {}: must be finite and in {}{lo}, {hi}]{unit}",
-                    crate::show(v),
-                    if open { '(' } else { '[' }
-                ));
-            }
+            ghv_config::check(&format!("{field}.{n}"), v, lo, hi, open, unit)?;
         }
         Ok(())
     }

@@ -263,20 +263,21 @@ impl Dispersion {
     }
 
     /// Checks every field against its range; errors name `field.path`.
-    pub fn validate(&self, field: &str) -> Result<(), String> {
+    pub fn validate(&self, field: &str) -> Result<(), crate::ranges::FieldError> {
         for prm in Self::params() {
             let v = self.field(prm.path).unwrap_or(prm.nominal);
             if !(v.is_finite() && v >= prm.min && v <= prm.max) {
-                return Err(format!(
-                    "{field}.{}: must be within {}..={}, got {v}",
-                    prm.path, prm.min, prm.max
+                return Err(crate::ranges::FieldError::new(
+                    format!("{field}.{}", prm.path),
+                    format!("must be within {}..={}, got {v}", prm.min, prm.max),
                 ));
             }
         }
         let r = self.actuator.rate_limit_dps;
         if r != 0.0 && r < 1.0 {
-            return Err(format!(
-                "{field}.actuator.rate_limit_dps: must be 0 (no limit) or at least 1 deg/s, got {r}"
+            return Err(crate::ranges::FieldError::new(
+                format!("{field}.actuator.rate_limit_dps"),
+                format!("must be 0 (no limit) or at least 1 deg/s, got {r}"),
             ));
         }
         Ok(())
@@ -431,11 +432,11 @@ mod tests {
         assert!(e.to_string().contains("unknown field `lfit`"), "{e}");
         let mut d = Dispersion::default();
         d.aero.lift = 0.0;
-        let e = d.validate("dispersion").unwrap_err();
+        let e = d.validate("dispersion").unwrap_err().to_string();
         assert!(e.starts_with("dispersion.aero.lift: must be within"), "{e}");
         let mut d = Dispersion::default();
         d.actuator.rate_limit_dps = 0.5;
-        let e = d.validate("dispersion").unwrap_err();
+        let e = d.validate("dispersion").unwrap_err().to_string();
         assert!(e.starts_with("dispersion.actuator.rate_limit_dps"), "{e}");
     }
 }

@@ -326,7 +326,9 @@ impl Plant {
             };
             let (c, ext) = match disp {
                 None => self.aero.coefficients(&inp),
-                Some(d) => self.aero.coefficients_dispersed(&inp, d),
+                Some(d) => self
+                    .aero
+                    .coefficients_scaled(&inp, &d.aero_scale, &d.total_scale),
             };
             coefficients = c;
             extrapolated = ext;

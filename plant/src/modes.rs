@@ -267,7 +267,7 @@ impl SweepOptions {
                 true,
                 "",
             )
-            .map_err(ModesError::Invalid)?;
+            .map_err(|e| ModesError::Invalid(e.into()))?;
         }
         crate::ranges::check_condition(
             ["mach_start", "alt_ft", "weight_lb"],
@@ -275,7 +275,7 @@ impl SweepOptions {
             self.alt_ft,
             self.weight_lb,
         )
-        .map_err(ModesError::Invalid)?;
+        .map_err(|e| ModesError::Invalid(e.into()))?;
         if self.mach_end < self.mach_start {
             return bad(format!(
                 "mach_end {} is below mach_start {}",

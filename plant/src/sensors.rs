@@ -85,13 +85,13 @@ pub struct SensorConfig {
 
 impl SensorConfig {
     /// Checks names and values; errors name the field under `field` (e.g. `sensors`).
-    pub fn validate(&self, field: &str) -> Result<(), String> {
+    pub fn validate(&self, field: &str) -> Result<(), crate::ranges::FieldError> {
         for (name, c) in &self.channels {
             let f = format!("{field}.channels.{name}");
             if !CHANNELS.contains(&name.as_str()) {
-                return Err(format!(
-                    "{f}: unknown channel (available: {})",
-                    CHANNELS.join(", ")
+                return Err(crate::ranges::FieldError::new(
+                    f,
+                    format!("unknown channel (available: {})", CHANNELS.join(", ")),
                 ));
             }
             let max = channel_max(name);
@@ -285,14 +285,16 @@ mod tests {
     fn bad_channels_name_the_field() {
         let e = cfg("[channels.gamma_deg]\nnoise = 1\n")
             .validate("sensors")
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(
             e.starts_with("sensors.channels.gamma_deg: unknown channel"),
             "{e}"
         );
         let e = cfg("[channels.phi_deg]\nnoise = -1\n")
             .validate("sensors")
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("sensors.channels.phi_deg.noise"), "{e}");
     }
 }

@@ -4,7 +4,7 @@
 use crate::data::Aligned;
 use crate::metrics::{command_window, Metrics};
 use controller::schedule::Grid;
-use ghv_runtime::scenario::Scenario;
+use ghv_flight::scenario::Scenario;
 use serde::Serialize;
 
 /// One pass criterion.

@@ -5,7 +5,7 @@ use bus_schema::{
     Arbitration, ControllerStatus, Fault, GuidanceCommand, InnerLoopRef, PlantState, SurfaceCommand,
 };
 use controller::schedule::Grid;
-use ghv_runtime::runner::RunOutput;
+use ghv_flight::runner::RunOutput;
 use std::collections::BTreeMap;
 use std::path::Path;
 

@@ -71,7 +71,11 @@ pub(crate) fn markdown(s: &Summary) -> String {
         );
     }
     if !s.spectra.is_empty() {
-        let _ = writeln!(o, "\n## Spectral band power (unit^2)\n\n| signal | < 0.2 Hz | 0.2-4 Hz | > 4 Hz | nominal < 0.2 Hz | nominal 0.2-4 Hz | nominal > 4 Hz |\n|---|---:|---:|---:|---:|---:|---:|");
+        let _ = writeln!(o, "\n## Spectral band power (unit^2)\n");
+        if let Some(n) = &s.spectra_note {
+            let _ = writeln!(o, "Note: {n}.\n");
+        }
+        let _ = writeln!(o, "| signal | < 0.2 Hz | 0.2-4 Hz | > 4 Hz | nominal < 0.2 Hz | nominal 0.2-4 Hz | nominal > 4 Hz |\n|---|---:|---:|---:|---:|---:|---:|");
         for b in &s.spectra {
             let n =
                 b.nominal

@@ -2,7 +2,7 @@
 
 use crate::data::{Aligned, FlightData};
 use bus_schema::PlantState;
-use ghv_runtime::scenario::Scenario;
+use ghv_flight::scenario::Scenario;
 use serde::Serialize;
 
 /// What the run did, in numbers.

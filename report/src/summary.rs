@@ -5,7 +5,7 @@ use crate::data::{Aligned, FlightData};
 use crate::metrics::{command_window, measure, Metrics};
 use crate::spectra::BandPowers;
 use controller::schedule::Grid;
-use ghv_runtime::scenario::{Mode, Scenario};
+use ghv_flight::scenario::{Mode, Scenario};
 use serde::Serialize;
 
 /// `summary.json`.
@@ -37,6 +37,8 @@ pub struct Summary {
     pub metrics: Metrics,
     /// Spectral band powers of the outputs and surfaces.
     pub spectra: Vec<BandPowers>,
+    /// Why a disturbed flight's spectra have no noise-free baseline, when they have none.
+    pub spectra_note: Option<String>,
     /// Wall time of the flight, s, and simulated seconds per wall second.
     pub wall_s: Option<f64>,
     /// Simulated seconds per wall second.
@@ -128,7 +130,7 @@ pub fn summarize(scn: &Scenario, d: &FlightData, grid: Option<&Grid>) -> Summary
         },
         controller: scn.controller_name().to_string(),
         controller_detail: scn.controller().describe(),
-        guidance: scn.guidance.kind.clone(),
+        guidance: scn.guidance().kind().to_string(),
         disturbed: scn.sensors.is_active(),
         simulated_s: t_last - t.first().copied().unwrap_or(0.0),
         samples: a.truth.len(),
@@ -137,6 +139,7 @@ pub fn summarize(scn: &Scenario, d: &FlightData, grid: Option<&Grid>) -> Summary
         checks,
         metrics: m,
         spectra: Vec::new(),
+        spectra_note: None,
         wall_s: None,
         speedup: None,
         realtime: None,

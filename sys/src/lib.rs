@@ -164,6 +164,40 @@ pub fn send_signal(pid: u32, sig: Sig) -> std::io::Result<()> {
     Ok(())
 }
 
+/// Signals every process of the process group `pgid` (a child started in its own group,
+/// and whatever it started: a wrapper such as `sh -c`, `uv run` and the real program).
+pub fn send_group_signal(pgid: u32, sig: Sig) -> std::io::Result<()> {
+    let pid = i32::try_from(pgid)
+        .ok()
+        .and_then(rustix::process::Pid::from_raw)
+        .ok_or_else(|| std::io::Error::from(std::io::ErrorKind::InvalidInput))?;
+    rustix::process::kill_process_group(pid, sig.rustix())?;
+    Ok(())
+}
+
+/// Whether the process group `pgid` still has a member.
+pub fn group_alive(pgid: u32) -> bool {
+    i32::try_from(pgid)
+        .ok()
+        .and_then(rustix::process::Pid::from_raw)
+        .is_some_and(|p| rustix::process::test_kill_process_group(p).is_ok())
+}
+
+/// What a child of the launcher does between fork and exec: SIGTERM when the launcher
+/// dies ([`terminate_with_parent`]), and every inherited descriptor above stderr marked
+/// close-on-exec, so the launcher's bus and node-monitor descriptors do not leak into a
+/// program it starts. Async-signal-safe (two system calls, no allocation, no lock).
+pub fn launcher_child_setup() -> std::io::Result<()> {
+    terminate_with_parent()?;
+    // close_range(3, ~0, CLOSE_RANGE_CLOEXEC): marks instead of closing, so the pipe the
+    // standard library reports a failed exec on keeps working. Linux 5.11 and later; an
+    // older kernel leaves the descriptors as they were.
+    const CLOSE_RANGE_CLOEXEC: libc::c_uint = 1 << 2;
+    // SAFETY: a raw system call with plain integer arguments; it touches no memory.
+    let _ = unsafe { libc::syscall(libc::SYS_close_range, 3u32, u32::MAX, CLOSE_RANGE_CLOEXEC) };
+    Ok(())
+}
+
 /// Asks the kernel to send this process SIGTERM when its parent dies, so a process whose
 /// launcher was killed stops cleanly (finalizes its log, writes its history) instead of
 /// running on unsupervised. Async-signal-safe (one system call): the launcher calls it in

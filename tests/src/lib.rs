@@ -88,7 +88,7 @@ pub fn shipped_scenario(name: &str) -> PathBuf {
 /// The LQR hold (`configs/scenarios/hold_m6.toml`) with another duration and mode,
 /// written to `dir/scenario.toml`.
 pub fn hold_scenario(dir: &Path, duration_s: f64, mode: &str) -> PathBuf {
-    let text = ghv_runtime::scenario::HOLD_SCENARIO
+    let text = ghv_flight::scenario::HOLD_SCENARIO
         .replace("duration_s = 60.0", &format!("duration_s = {duration_s:?}"))
         .replace("mode = \"lockstep\"", &format!("mode = \"{mode}\""));
     let p = dir.join("scenario.toml");

@@ -118,7 +118,7 @@ fn byte_mutations(rng: &mut Rng, base: &[u8], n: usize) -> Vec<(String, Vec<u8>)
 fn rich_scenario() -> String {
     format!(
         "{}recover_periods = 10\nlockstep_timeout_ms = 1000\n\n[profile]\nstart_s = 10.0\nmach = 6.2\nmach_duration_s = 20.0\nalt_ft = 82000.0\nalt_duration_s = 30.0\nbeta_deg = 0.0\nheading_deg = 0.0\nshape = \"cosine\"\n\n[sensors]\nseed = 7\n\n[sensors.channels.mach]\nnoise = 0.0005\ndisturbance = 0.001\ncorner_hz = 0.5\nbias = 0.0\n\n[sensors.channels.q_dps]\nnoise = 0.01\n\n[criteria]\nalt_overshoot_pct = 2.0\nsettle_s = 200.0\nmach_error = 0.01\nalt_error_ft = 100.0\nbeta_deg = 0.1\nphi_deg = 1.0\nmax_faults = 0\nmax_failsafe_s = 0.0\n\n[switching]\nsaturation_s = 0.0\nrestart_limit = 1\n\n[cpu]\nrealtime_priority = 0\naffinity = \"none\"\n\n[dispersion.aero]\nlift = 1.05\n\n[dispersion.actuator]\ndelay_s = 0.01\n",
-        ghv_runtime::scenario::HOLD_SCENARIO
+        ghv_flight::scenario::HOLD_SCENARIO
     )
 }
 
@@ -325,7 +325,7 @@ fn scenario_cases(c: &mut Corpus) {
             Expect::Either,
         );
     }
-    let climb = ghv_runtime::scenario::DEFAULT_SCENARIO.as_bytes();
+    let climb = ghv_flight::scenario::DEFAULT_SCENARIO.as_bytes();
     for (label, b) in byte_mutations(&mut rng, climb, 60) {
         let f = c.file("toml", &b);
         c.add(

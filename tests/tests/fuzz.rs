@@ -12,7 +12,7 @@
 //! ```
 
 use controller::schedule::artifact;
-use ghv_runtime::scenario::{Scenario, HOLD_SCENARIO, MAX_TICKS};
+use ghv_flight::scenario::{Scenario, HOLD_SCENARIO, MAX_TICKS};
 use plant::oppoint::OperatingPoint;
 use proptest::prelude::*;
 use recorder::scan::{self, Mode};
@@ -45,6 +45,8 @@ fn check_scenario(text: &str) {
             }
         }
         Err(e) => {
+            assert_eq!(e.file, "fuzz.toml");
+            let e = e.to_string();
             one_line(&e);
             assert!(e.starts_with("fuzz.toml: "), "{e}");
         }

@@ -7,7 +7,7 @@
 use bus_schema::{hb_state, role, Heartbeat};
 use bus_transport::{bus_config, services_under, Bus};
 use ghv_e2e::{ghv_cmd, prefix, text, tmp, Flight};
-use ghv_runtime::scenario::HOLD_SCENARIO;
+use ghv_flight::scenario::HOLD_SCENARIO;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 

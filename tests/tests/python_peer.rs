@@ -11,7 +11,7 @@
 
 use bus_transport::{bus_config, services_under};
 use ghv_e2e::{ghv_cmd, prefix, text, tmp, workspace};
-use ghv_runtime::scenario::HOLD_SCENARIO;
+use ghv_flight::scenario::HOLD_SCENARIO;
 use std::process::Command;
 
 /// The `ghv_bus_native` extension of this build: every build writes it to `deps/` (`cargo

@@ -7,8 +7,8 @@ use bus_schema::{
 };
 use bus_transport::Bus;
 use ghv_e2e::{ghv_cmd, ghv_node, signal, Sig};
-use ghv_runtime::runner::setup;
-use ghv_runtime::scenario::{Scenario, HOLD_SCENARIO};
+use ghv_flight::runner::setup;
+use ghv_flight::scenario::{Scenario, HOLD_SCENARIO};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};

@@ -6,7 +6,7 @@ use bus_transport::Bus;
 use ghv_e2e::{
     ghv_cmd, ghv_node, hold_scenario as scenario, prefix, signal, text, tmp, Flight, Sig,
 };
-use ghv_runtime::scenario::HOLD_SCENARIO;
+use ghv_flight::scenario::HOLD_SCENARIO;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};

@@ -231,7 +231,7 @@ fn scheduled_switches_there_and_back_are_bumpless_and_deterministic() {
 
 /// A short real-time hold with two LQR controllers, for the operator tests.
 fn hold_pair(dir: &Path, duration_s: f64, extra: &str) -> PathBuf {
-    let text = ghv_runtime::scenario::HOLD_SCENARIO
+    let text = ghv_flight::scenario::HOLD_SCENARIO
         .replace("duration_s = 60.0", &format!("duration_s = {duration_s:?}"))
         .replace("mode = \"lockstep\"", "mode = \"realtime\"")
         .replace(

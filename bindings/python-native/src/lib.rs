@@ -1,5 +1,5 @@
 //! `ghv_bus_native`: a Python controller's `step(measurement, reference)` hosted by the
-//! runtime's own controller node (`ghv_runtime::nodes::controller::run_with`). The ports,
+//! runtime's own controller node (`ghv_nodes::controller::run_with`). The ports,
 //! heartbeats, lockstep waits, real-time deadlines, failsafe and shutdown are the Rust
 //! node's; Python runs only the law, once a tick. It reads the `GHV_*` variables the
 //! launcher hands an external process (bus-schema/README.md, "External processes"), so a
@@ -11,60 +11,21 @@
 //! returns what the pure-Python helper accepts: `(aileron_deg, elevator_deg,
 //! rudder_deg, equivalence_ratio[, saturation_flags])` or a `SurfaceCommand`.
 
+use bus_schema::process::Role;
 use bus_schema::{health, ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
 use controller::law::Controller;
-use ghv_runtime::arbiter::Slot;
-use ghv_runtime::node::{init_tracing, NodeArgs, NodeError};
-use ghv_runtime::scenario::{Mode, Scenario};
-use plant::eom::{Input, State};
+use ghv_flight::scenario::Scenario;
+use ghv_nodes::node::{init_tracing, NodeArgs, NodeError};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
-use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-/// A launcher variable, or a one-line error naming it.
-fn var(name: &str) -> Result<String, String> {
-    std::env::var(name).map_err(|_| {
-        format!("{name} is not set: start this controller through `ghv run` (kind = \"process\")")
-    })
-}
-
-/// The node arguments the launcher's variables describe.
+/// The node arguments of the process contract (`bus_schema::process`): the variables the
+/// launcher sets, read by the same code as `ghv-node controller`.
 fn node_args() -> Result<NodeArgs, String> {
-    let role = var("GHV_ROLE")?;
-    if role != "controller" && role != "backup" {
-        return Err(format!(
-            "GHV_ROLE is `{role}`: ghv_bus_native hosts controllers only"
-        ));
-    }
-    let schema: u32 = var("GHV_SCHEMA_VERSION")?
-        .parse()
-        .map_err(|_| "GHV_SCHEMA_VERSION: not a whole number".to_string())?;
-    if schema != bus_schema::SCHEMA_VERSION {
-        return Err(format!(
-            "GHV_SCHEMA_VERSION is {schema}, this module speaks schema {}: rebuild it with the runtime",
-            bus_schema::SCHEMA_VERSION
-        ));
-    }
-    let mode: Mode = var("GHV_MODE")?
-        .parse()
-        .map_err(|e| format!("GHV_MODE: {e}"))?;
-    let slot: Slot = match std::env::var("GHV_SLOT") {
-        Ok(s) => s.parse().map_err(|e| format!("GHV_SLOT: {e}"))?,
-        Err(_) => Slot::Primary,
-    };
-    Ok(NodeArgs {
-        config: Some(PathBuf::from(var("GHV_SCENARIO")?)),
-        mode: Some(mode),
-        controller: None,
-        prefix: var("GHV_PREFIX")?,
-        out: std::env::var_os("GHV_OUT").map(PathBuf::from),
-        wait_start: false,
-        recorder: false,
-        start_timeout_s: 30.0,
-        slot,
-    })
+    NodeArgs::from_env(&[Role::Controller, Role::Backup], false, false, 30.0)
+        .map_err(|e| format!("{e} (ghv_bus_native hosts controllers only)"))
 }
 
 /// The Python law as a [`Controller`]: each step converts the samples to the
@@ -78,8 +39,6 @@ struct PyLaw {
     measurement_at: usize,
     reference_at: usize,
     surface_command_type: Py<PyAny>,
-    x_trim: State,
-    u_trim: Input,
     status: ControllerStatus,
     /// The first error `step` raised (the node is stopped; `run_controller` raises it).
     error: Arc<Mutex<Option<String>>>,
@@ -162,10 +121,6 @@ impl PyLaw {
 impl Controller for PyLaw {
     fn name(&self) -> &'static str {
         "python (ghv_bus_native)"
-    }
-
-    fn trim(&self) -> (&State, &Input) {
-        (&self.x_trim, &self.u_trim)
     }
 
     fn step(&mut self, m: &Measurement, r: &InnerLoopRef, _dt_s: f64) -> SurfaceCommand {
@@ -251,10 +206,7 @@ fn run_controller(py: Python<'_>, step: Py<PyAny>) -> PyResult<()> {
     let error = Arc::new(Mutex::new(None));
     let law_error = error.clone();
     let result = py.allow_threads(move || {
-        ghv_runtime::nodes::controller::run_with(&args, move |scn: &Scenario, nominal| {
-            let i = &scn.initial;
-            let t = plant::trim::trim(nominal, i.mach, i.alt_ft, i.weight_lb, &Default::default())
-                .map_err(|e| NodeError::Setup(format!("trim at the initial condition: {e}")))?;
+        ghv_nodes::controller::run_with(&args, move |_: &Scenario, _| {
             Ok(Box::new(PyLaw {
                 step,
                 measurement,
@@ -262,8 +214,6 @@ fn run_controller(py: Python<'_>, step: Py<PyAny>) -> PyResult<()> {
                 measurement_at,
                 reference_at,
                 surface_command_type,
-                x_trim: t.state,
-                u_trim: t.input,
                 status: ControllerStatus::default(),
                 error: law_error,
             }) as Box<dyn Controller>)

@@ -458,3 +458,33 @@ class arbitration:
     RESULT_DONE = 1
     RESULT_REFUSED = 2
     RESULT_ALREADY_ACTIVE = 3
+
+
+class EnvVar(NamedTuple):
+    """One variable of the process contract (bus-schema/README.md, "External processes")."""
+
+    name: str
+    applies: str  # "every process" or "controllers"
+    meaning: str
+
+
+# What the launcher sets for every process it starts (bus_schema::process::ENV).
+ENVIRONMENT = (
+    EnvVar("GHV_ROLE", "every process", "`controller` (either controller slot), `guidance`, `plant` or `recorder`"),
+    EnvVar("GHV_ROLE_CODE", "every process", "the role code its heartbeats and faults carry (`role::CONTROLLER`, `role::CONTROLLER_BACKUP`, `role::GUIDANCE`, ...)"),
+    EnvVar("GHV_SLOT", "controllers", "`primary` (`[controller]`) or `backup` (`[backup_controller]`, the hot standby)"),
+    EnvVar("GHV_COMMAND_TOPIC", "controllers", "the topic of its `SurfaceCommand`s (`surface_cmd`, or `surface_cmd_backup` for the standby)"),
+    EnvVar("GHV_STATUS_TOPIC", "controllers", "the topic of its `ControllerStatus` (`controller_status`, or `controller_status_backup`)"),
+    EnvVar("GHV_PREFIX", "every process", "service-name prefix of the run"),
+    EnvVar("GHV_MODE", "every process", "`lockstep` or `realtime`"),
+    EnvVar("GHV_BUS_HZ", "every process", "bus rate, Hz (period `10^9 / GHV_BUS_HZ` ns)"),
+    EnvVar("GHV_PLANT_INTEGRATION_HZ", "every process", "the plant's integration rate, Hz"),
+    EnvVar("GHV_TICKS", "every process", "ticks to answer: `0 .. GHV_TICKS - 1`"),
+    EnvVar("GHV_DURATION_S", "every process", "simulated duration, s"),
+    EnvVar("GHV_SCENARIO", "every process", "absolute path of the resolved scenario flown (TOML; command-line overrides applied, paths absolute)"),
+    EnvVar("GHV_OUT", "every process", "absolute path of the run's output folder"),
+    EnvVar("GHV_SCHEMA_VERSION", "every process", "the bus schema version the runtime speaks"),
+    EnvVar("GHV_LOCKSTEP_TIMEOUT_MS", "every process", "the plant's wait for a command in lockstep, ms"),
+    EnvVar("GHV_DEADLINE_PERIODS", "every process", "real time: periods without a command before the failsafe"),
+    EnvVar("GHV_RECOVER_PERIODS", "every process", "real time: on-time periods after which a lost peer is taken back (0: never)"),
+)

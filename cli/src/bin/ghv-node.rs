@@ -1,6 +1,7 @@
 //! `ghv-node ROLE [ARGS]`: one process of the GHV process set (plant, controller, guidance
-//! or recorder). The launcher (`ghv run`) starts each process this way; start one by hand
-//! to replace it with your own. Links only the runtime: no report, plotting or FFT code.
+//! or recorder), configured by the process contract's environment (`GHV_*`,
+//! bus-schema/README.md "External processes"). The launcher (`ghv run`) starts each
+//! process this way. Links only the node runtime: no report, plotting, FFT or tokio.
 
 use clap::Parser;
 
@@ -9,7 +10,7 @@ use clap::Parser;
 #[command(name = "ghv-node", version)]
 struct Cli {
     #[command(subcommand)]
-    role: ghv_runtime::nodes::Role,
+    role: ghv_nodes::NodeCommand,
 }
 
 fn main() -> std::process::ExitCode {

@@ -237,32 +237,29 @@ fn rerun(a: &RerunArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| a.dir.join("rerun").join(format!("run-{:06}", a.run)));
     std::fs::create_dir_all(&out).with_context(|| format!("{}", out.display()))?;
-    let (text, _) = c.run_scenario(a.run).map_err(|e| anyhow!(e))?;
-    let scn = out.join("scenario.toml");
-    std::fs::write(
-        &scn,
+    let (scn, _, _) = c.scenario(a.run).map_err(|e| anyhow!(e))?;
+    println!(
+        "run {} of {}: scenario {}",
+        a.run,
+        c.name,
+        out.join(ghv_fly::SCENARIO).display()
+    );
+    let mut opts = ghv_fly::FlyOptions::new(
+        &out,
         format!(
-            "# Run {} of campaign `{}` ({}), written by `ghv campaign rerun`.\n{text}",
+            "run {} of campaign `{}` ({})",
             a.run,
             c.name,
             a.dir.display()
         ),
-    )
-    .with_context(|| format!("{}", scn.display()))?;
-    println!("run {} of {}: scenario {}", a.run, c.name, scn.display());
-    let args = crate::cmd::run::RunArgs {
-        scenario: Some(scn),
-        mode: None,
-        controller: None,
-        out: out.clone(),
-        in_process: a.in_process,
-        prefix: None,
-        ready_timeout_s: 30.0,
-        no_report: a.no_report,
-        require_pass: false,
-        live: None,
-    };
-    crate::cmd::run::run(&args)?;
+    );
+    opts.in_process = a.in_process;
+    let f = ghv_fly::fly(&scn, &opts)?;
+    crate::cmd::run::print_flight(&f);
+    if !a.no_report && f.reportable() {
+        crate::cmd::run::report_and_print(&f, false)?;
+    }
+    crate::cmd::run::check_flight(&f)?;
     let hist = out.join("history.csv");
     let text = std::fs::read_to_string(&hist).with_context(|| format!("{}", hist.display()))?;
     let digest = format!(

@@ -5,7 +5,7 @@
 use anyhow::{anyhow, bail, Result};
 use bus_schema::{arbitration, Arbitration, SwitchRequest};
 use bus_transport::Bus;
-use ghv_runtime::arbiter::Slot;
+use ghv_flight::arbiter::Slot;
 use std::time::Duration;
 
 /// `ghv ctl` subcommands.

@@ -444,7 +444,7 @@ fn search(
 
 /// `ghv design lqr`: the LQR point design as JSON on stdout.
 fn lqr_json(mach: f64, alt_ft: f64, weight_lb: f64) -> anyhow::Result<()> {
-    use controller::law::{Controller as _, DESIGN_STATES};
+    use controller::law::DESIGN_STATES;
     plant::ranges::check_condition(
         ["--mach", "--alt-ft", "--weight-lb"],
         mach,

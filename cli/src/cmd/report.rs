@@ -1,10 +1,10 @@
 //! `ghv report RUN [--scenario FILE] [--mode M] [--controller C] [--out DIR]`: the report of
-//! a recorded flight (a run folder or its `run.mcap`), e.g. after `ghv run --no-report` or
-//! for a log recorded alongside a replay.
+//! a recorded flight (a run folder or its `run.mcap`) against the scenario it flew (the
+//! resolved scenario its log records), e.g. after `ghv run --no-report`.
 
-use anyhow::{anyhow, bail, Result};
-use ghv_report::FlightData;
-use ghv_runtime::scenario::{Mode, Scenario};
+use anyhow::{bail, Result};
+use ghv_flight::scenario::{Mode, Scenario};
+use ghv_fly::{open, report, ReportOptions};
 use std::path::PathBuf;
 
 /// Arguments of `ghv report`.
@@ -12,8 +12,8 @@ use std::path::PathBuf;
 pub struct ReportArgs {
     /// A run folder holding `run.mcap`, or an MCAP file.
     pub run: PathBuf,
-    /// Scenario the flight flew, for its profile and pass criteria (default: the embedded
-    /// configs/scenarios/climb_m5_m7.toml).
+    /// Judge the flight against this scenario instead of the one its log records (a
+    /// scenario of another name is reported).
     #[arg(long)]
     pub scenario: Option<PathBuf>,
     /// Mode the flight ran in, if not the scenario's.
@@ -25,6 +25,9 @@ pub struct ReportArgs {
     /// Report folder (default: `report/` next to the log).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// A disturbed flight's report without its nominal twin.
+    #[arg(long)]
+    pub no_twin: bool,
     /// Exit non-zero if the pass criteria fail.
     #[arg(long)]
     pub require_pass: bool,
@@ -32,40 +35,49 @@ pub struct ReportArgs {
 
 /// Runs `ghv report`.
 pub fn run(a: &ReportArgs) -> Result<()> {
-    let scn = Scenario::resolve(a.scenario.as_deref(), a.mode, a.controller.as_deref())
-        .map_err(|e| anyhow!(e))?;
-    let (log, dir) = if a.run.is_dir() {
-        (a.run.join("run.mcap"), a.run.clone())
-    } else {
-        let parent = a
-            .run
-            .parent()
-            .map(PathBuf::from)
-            .unwrap_or_else(|| PathBuf::from("."));
-        (a.run.clone(), parent)
+    let given = match &a.scenario {
+        Some(p) => Some(Scenario::resolve(Some(p), a.mode, a.controller.as_deref())?),
+        None => None,
     };
-    if !log.is_file() {
-        bail!(
-            "{}: no such log (expected a run folder or an MCAP file)",
-            log.display()
-        );
+    let mut f = open(&a.run, given)?;
+    if a.scenario.is_none() {
+        if let Some(m) = a.mode {
+            f.scenario.mode = m;
+        }
+        if a.controller.is_some() {
+            bail!("--controller: give the scenario it belongs to with --scenario FILE (the log records the controller it flew)");
+        }
     }
-    let data = FlightData::from_mcap(&log).map_err(|e| anyhow!(e))?;
-    let rt = std::fs::read_to_string(dir.join("realtime.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok());
-    let out = a.out.clone().unwrap_or_else(|| dir.join("report"));
+    let log = f.log.clone().unwrap_or_default();
     println!(
-        "{}: report of {} ({} samples)",
-        scn.name,
+        "{}: report of {} (scenario as {})",
+        f.scenario.name,
         log.display(),
-        data.truth.len()
+        if a.scenario.is_some() {
+            "given by --scenario"
+        } else {
+            "the log records it"
+        }
     );
-    let sum = super::run::report_to(&out, &scn, &data, None, rt)?;
+    for n in &f.notes {
+        println!("  {n}");
+    }
+    let opts = ReportOptions {
+        dir: a.out.clone(),
+        no_twin: a.no_twin,
+    };
+    let mut notes = Vec::new();
+    let r = report(&f, &opts, &mut notes);
+    for n in &notes {
+        println!("  {n}");
+    }
+    let sum = r?;
+    let dir = a.out.clone().unwrap_or_else(|| f.out.join("report"));
+    super::run::print_verdict(&sum, &dir);
     if a.require_pass && !sum.pass {
         bail!(
             "the flight failed its pass criteria (see {})",
-            out.join("summary.md").display()
+            dir.join("summary.md").display()
         );
     }
     Ok(())

@@ -1,14 +1,10 @@
-//! `ghv run [SCENARIO.toml] [--mode lockstep|realtime] [--controller NAME] [--out DIR] [--in-process]`.
-//!
-//! Without `--in-process` the launcher starts the plant, controller and guidance processes.
+//! `ghv run [SCENARIO.toml] [--mode lockstep|realtime] [--controller NAME] [--out DIR] [--in-process]`:
+//! parses, flies ([`ghv_fly::fly`]), reports ([`ghv_fly::report`]) and prints.
 
-use anyhow::{anyhow, bail, Context, Result};
-use controller::schedule::Grid;
-use ghv_report::{summarize, write_report, FlightData, Summary};
-use ghv_runtime::history::csv as history_csv;
-use ghv_runtime::launcher::{launch, node_exe, LaunchOptions, LaunchReport};
-use ghv_runtime::runner::{run_in_process, setup};
-use ghv_runtime::scenario::{ControllerSlot, Mode, Scenario};
+use anyhow::{anyhow, bail, Result};
+use ghv_flight::scenario::{Mode, Scenario, DEFAULT_SCENARIO_NAME};
+use ghv_fly::{fly, report, Flown, FlyOptions, How, ReportOptions};
+use ghv_report::Summary;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -38,6 +34,10 @@ pub struct RunArgs {
     /// Skip the report (summary and plots) after the flight.
     #[arg(long)]
     pub no_report: bool,
+    /// A disturbed flight's report without its nominal twin (the spectra then have no
+    /// noise-free baseline, which the report says).
+    #[arg(long)]
+    pub no_twin: bool,
     /// Exit non-zero if the report's pass criteria fail.
     #[arg(long)]
     pub require_pass: bool,
@@ -47,55 +47,8 @@ pub struct RunArgs {
     pub live: Option<String>,
 }
 
-/// The same flight without noise or disturbance, flown in-process: the spectra's baseline.
-fn nominal_twin(scn: &Scenario) -> Result<Option<FlightData>> {
-    if !scn.sensors.is_active() {
-        return Ok(None);
-    }
-    let mut twin = scn.clone();
-    twin.sensors = Default::default();
-    twin.mode = Mode::Lockstep;
-    let mut s = setup(&twin).map_err(|e| anyhow!(e))?;
-    Ok(Some(FlightData::from_run(run_in_process(
-        &mut s,
-        twin.ticks(),
-    ))))
-}
-
-/// The grid of the gain schedule the flight flew, if any (the report's envelope and
-/// scheduling-path figure): as its log recorded it, else from the scenario's controller.
-fn schedule_grid(scn: &Scenario, data: &FlightData) -> Result<Option<Grid>> {
-    if let Some(g) = data.schedule_grid() {
-        return Ok(Some(g));
-    }
-    match scn.controller() {
-        ControllerSlot::Builtin(spec) => spec.schedule_grid().map_err(|e| anyhow!("{e}")),
-        ControllerSlot::Process(_) => Ok(None),
-    }
-}
-
-/// Writes the report of a flight to `dir` and prints the verdict; `wall_s` is the flight's
-/// wall time when it was just flown.
-pub fn report_to(
-    dir: &Path,
-    scn: &Scenario,
-    data: &FlightData,
-    wall_s: Option<f64>,
-    realtime: Option<serde_json::Value>,
-) -> Result<Summary> {
-    let nominal = nominal_twin(scn)?;
-    let grid = schedule_grid(scn, data)?;
-    let mut sum = summarize(scn, data, grid.as_ref());
-    sum.wall_s = wall_s;
-    sum.speedup = wall_s.map(|w| sum.simulated_s / w.max(1e-9));
-    sum.realtime = realtime;
-    let sum =
-        write_report(dir, data, nominal.as_ref(), grid.as_ref(), sum).map_err(|e| anyhow!(e))?;
-    print_verdict(&sum, dir);
-    Ok(sum)
-}
-
-fn print_verdict(s: &Summary, dir: &Path) {
+/// Prints a report's verdict and where it is.
+pub fn print_verdict(s: &Summary, dir: &Path) {
     let failed: Vec<&str> = s
         .checks
         .iter()
@@ -113,6 +66,9 @@ fn print_verdict(s: &Summary, dir: &Path) {
     for c in s.checks.iter().filter(|c| !c.pass) {
         println!("    {}: {}", c.name, c.detail);
     }
+    if let Some(n) = &s.spectra_note {
+        println!("  spectra: {n}");
+    }
     println!(
         "  report: {} (summary.md, summary.json, {} plots)",
         dir.display(),
@@ -120,8 +76,47 @@ fn print_verdict(s: &Summary, dir: &Path) {
     );
 }
 
-fn finish(a: &RunArgs, s: Option<&Summary>) -> Result<()> {
-    if let Some(s) = s {
+/// The scenario the arguments name, with their overrides applied and validated.
+pub fn scenario(a: &RunArgs) -> Result<Scenario> {
+    Ok(Scenario::resolve(
+        a.scenario.as_deref(),
+        a.mode,
+        a.controller.as_deref(),
+    )?)
+}
+
+/// Where a scenario came from, for the resolved copy's header.
+pub fn source(path: Option<&Path>) -> String {
+    path.map_or(DEFAULT_SCENARIO_NAME.to_string(), |p| {
+        p.display().to_string()
+    })
+}
+
+/// Runs `ghv run`.
+pub fn run(a: &RunArgs) -> Result<()> {
+    let scn = scenario(a)?;
+    if !(a.ready_timeout_s.is_finite() && (0.1..=3600.0).contains(&a.ready_timeout_s)) {
+        bail!(
+            "--ready-timeout-s {}: must be in [0.1, 3600] s",
+            a.ready_timeout_s
+        );
+    }
+    let opts = FlyOptions {
+        out: a.out.clone(),
+        in_process: a.in_process,
+        prefix: a.prefix.clone(),
+        ready_timeout: Duration::from_secs_f64(a.ready_timeout_s),
+        live: a.live.clone(),
+        source: source(a.scenario.as_deref()),
+    };
+    let f = fly(&scn, &opts)?;
+    print_flight(&f);
+    let mut sum = None;
+    if !a.no_report && f.reportable() {
+        sum = Some(report_and_print(&f, a.no_twin)?);
+    }
+    check_flight(&f)?;
+    if let Some(s) = sum {
         if a.require_pass && !s.pass {
             bail!(
                 "the run failed its pass criteria (see {})",
@@ -132,177 +127,87 @@ fn finish(a: &RunArgs, s: Option<&Summary>) -> Result<()> {
     Ok(())
 }
 
-/// Loads the scenario named by the arguments, with overrides applied and validated.
-pub fn scenario(a: &RunArgs) -> Result<Scenario> {
-    Scenario::resolve(a.scenario.as_deref(), a.mode, a.controller.as_deref())
-        .map_err(|e| anyhow!(e))
+/// Reports a flight and prints its verdict and notes.
+pub fn report_and_print(f: &Flown, no_twin: bool) -> Result<Summary> {
+    let opts = ReportOptions { dir: None, no_twin };
+    let mut notes = Vec::new();
+    let r = report(f, &opts, &mut notes);
+    for n in &notes {
+        println!("  {n}");
+    }
+    let s = r?;
+    print_verdict(&s, &f.out.join("report"));
+    Ok(s)
 }
 
-/// Runs `ghv run`.
-pub fn run(a: &RunArgs) -> Result<()> {
-    let scn = scenario(a)?;
-    if !a.in_process {
-        return run_processes(a, scn);
-    }
-    if scn.mode == Mode::Realtime {
-        bail!("--in-process runs lockstep only (it has no wall-clock deadlines)");
-    }
-    if a.live.is_some() {
-        bail!("--live serves the bus through the recorder process: it needs the process set, not --in-process");
-    }
-    let mut s = setup(&scn).map_err(|e| anyhow!(e))?;
-    let t0 = std::time::Instant::now();
-    let out = run_in_process(&mut s, scn.ticks());
-    let wall = t0.elapsed().as_secs_f64();
-    std::fs::create_dir_all(&a.out).with_context(|| format!("{}", a.out.display()))?;
-    let hist = a.out.join("history.csv");
-    std::fs::write(&hist, history_csv(&out.history))
-        .with_context(|| format!("{}", hist.display()))?;
-    let first = &out.history[0];
-    let last = out.history.last().unwrap_or(first);
-    let finite = out
-        .history
-        .iter()
-        .all(|h| h.state_vector().iter().all(|v| v.is_finite()));
-    println!(
-        "{}: {} ticks in-process, {:.1} s simulated in {:.3} s wall ({:.0}x real time)",
-        scn.name,
-        scn.ticks(),
-        scn.duration_s,
-        wall,
-        scn.duration_s / wall.max(1e-9)
-    );
-    println!(
-        "  altitude {:.1} -> {:.1} ft, Mach {:.4} -> {:.4}, phi {:.2e} rad, beta {:.2e} rad at the end",
-        first.alt_ft, last.alt_ft, first.mach, last.mach, last.phi_rad, last.beta_rad
-    );
-    println!("  history: {}", hist.display());
-    if !finite {
-        bail!("the run produced non-finite states; see {}", hist.display());
-    }
-    if a.no_report {
-        return Ok(());
-    }
-    let data = FlightData::from_run(out);
-    let sum = report_to(&a.out.join("report"), &scn, &data, Some(wall), None)?;
-    finish(a, Some(&sum))
-}
-
-/// Simulated time of the newest plant state in the log (recovering a log its recorder did
-/// not finalize into a scratch copy), s.
-fn last_recorded_state_s(log: &Path) -> Option<f64> {
-    let read = |p: &Path| recorder::tools::read_payloads::<bus_schema::PlantState>(p).ok();
-    let states = read(log).or_else(|| {
-        let scratch = log.with_file_name("run.flown.partial.mcap");
-        let r = recorder::tools::recover(log, &scratch)
-            .ok()
-            .and_then(|_| read(&scratch));
-        let _ = std::fs::remove_file(&scratch);
-        r
-    })?;
-    states
-        .iter()
-        .map(|s| s.sim_time_ns)
-        .max()
-        .map(|ns| ns as f64 * 1e-9)
-}
-
-/// The log to report from: `run.mcap`, or when its recorder died before finalizing it,
-/// what `ghv log recover` makes of it (`run.recovered.mcap`).
-fn readable_log(log: &Path) -> Result<PathBuf> {
-    if recorder::tools::info(log).is_ok() {
-        return Ok(log.to_path_buf());
-    }
-    let fixed = log.with_file_name("run.recovered.mcap");
-    let r = recorder::tools::recover(log, &fixed).map_err(|e| anyhow!(e))?;
-    println!(
-        "  log: {} was not finalized; recovered {} messages up to {:.3} s into {}{}",
-        log.display(),
-        r.messages,
-        r.last_ns as f64 * 1e-9,
-        fixed.display(),
-        match r.problems.len() {
-            0 => String::new(),
-            n => format!(" ({n} problem(s): `ghv log recover` lists them)"),
+/// Ends with the first thing that went wrong with the flight itself: a start that failed,
+/// an interruption, a process that failed, a non-finite state.
+pub fn check_flight(f: &Flown) -> Result<()> {
+    match &f.how {
+        How::InProcess { data, .. } => {
+            if data
+                .truth
+                .iter()
+                .any(|h| h.state_vector().iter().any(|v| !v.is_finite()))
+            {
+                bail!(
+                    "the run produced non-finite states; see {}",
+                    f.out.join("history.csv").display()
+                );
+            }
         }
-    );
-    Ok(fixed)
-}
-
-/// Runs the process set through the launcher and reports how it went.
-fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
-    if !(a.ready_timeout_s.is_finite() && (0.1..=3600.0).contains(&a.ready_timeout_s)) {
-        bail!(
-            "--ready-timeout-s {}: must be in [0.1, 3600] s",
-            a.ready_timeout_s
-        );
-    }
-    std::fs::create_dir_all(&a.out).with_context(|| format!("{}", a.out.display()))?;
-    // Stale per-role outputs of an earlier run must not be mistaken for this run's.
-    for f in [
-        "history.csv",
-        "realtime.json",
-        "realtime_plant.json",
-        "realtime_controller.json",
-        "realtime_guidance.json",
-        "run.mcap",
-    ] {
-        let _ = std::fs::remove_file(a.out.join(f));
-    }
-    // Once here, with a progress bar (e.g. building a missing schedule), so the controller
-    // processes only load and the start barrier is not spent synthesizing.
-    let plant = plant::build_plant(plant::AeroKind::Ghv, None).map_err(|e| anyhow!("{e}"))?;
-    for slot in std::iter::once(scn.controller()).chain(scn.backup()) {
-        if let ControllerSlot::Builtin(spec) = slot {
-            spec.prepare(&plant).map_err(|e| anyhow!("{e}"))?;
+        How::ProcessSet(r) => {
+            if let Some(e) = &r.start_error {
+                bail!("the process set did not start: {e}");
+            }
+            if r.interrupted {
+                bail!("interrupted");
+            }
+            let failed: Vec<String> = r
+                .children
+                .iter()
+                .filter(|c| !c.status.success())
+                .map(|c| c.describe())
+                .collect();
+            if !failed.is_empty() {
+                return Err(anyhow!("{}", failed.join("; ")));
+            }
         }
+        How::Recorded => {}
     }
-    let prefix = a
-        .prefix
-        .clone()
-        .unwrap_or_else(|| format!("ghv{}", std::process::id()));
-    let opts = LaunchOptions {
-        scenario_file: a.scenario.clone(),
-        scenario: scn.clone(),
-        prefix,
-        out: a.out.clone(),
-        node_exe: node_exe()?,
-        controller_override: a.controller.clone(),
-        ready_timeout: Duration::from_secs_f64(a.ready_timeout_s),
-        live: a.live.clone(),
-    };
-    let r = launch(&opts)?;
-    print_launch(&scn, &r, &a.out);
-    let log = a.out.join("run.mcap");
-    let mut sum = None;
-    if !a.no_report && log.exists() && r.start_error.is_none() && !r.interrupted {
-        sum = Some(report_launch(&a.out, &scn, &r)?);
-    }
-    if let Some(e) = &r.start_error {
-        bail!("the process set did not start: {e}");
-    }
-    if r.interrupted {
-        bail!("interrupted");
-    }
-    let failed: Vec<String> = r
-        .children
-        .iter()
-        .filter(|c| !c.status.success())
-        .map(|c| c.describe())
-        .collect();
-    if !failed.is_empty() {
-        bail!("{}", failed.join("; "));
-    }
-    finish(a, sum.as_ref())
+    Ok(())
 }
 
-/// Prints what the process set did: how far it flew, each process's end, the faults, the
-/// loop statistics and where the outputs are.
-fn print_launch(scn: &Scenario, r: &LaunchReport, out: &Path) {
-    let mode = match scn.mode {
-        Mode::Lockstep => "lockstep",
-        Mode::Realtime => "realtime",
-    };
+/// Prints what a flight did: how far it flew, in how long, each process's end, the
+/// faults, the loop statistics and where the outputs are.
+pub fn print_flight(f: &Flown) {
+    let scn = &f.scenario;
+    match &f.how {
+        How::InProcess { data, wall_s } => {
+            let first = &data.truth[0];
+            let last = data.truth.last().unwrap_or(first);
+            println!(
+                "{}: {} ticks in-process, {:.1} s simulated in {:.3} s wall ({:.0}x real time)",
+                scn.name,
+                scn.ticks(),
+                scn.duration_s,
+                wall_s,
+                scn.duration_s / wall_s.max(1e-9)
+            );
+            println!(
+                "  altitude {:.1} -> {:.1} ft, Mach {:.4} -> {:.4}, phi {:.2e} rad, beta {:.2e} rad at the end",
+                first.alt_ft, last.alt_ft, first.mach, last.mach, last.phi_rad, last.beta_rad
+            );
+            println!("  history: {}", f.out.join("history.csv").display());
+        }
+        How::ProcessSet(r) => print_launch(f, r),
+        How::Recorded => {}
+    }
+}
+
+fn print_launch(f: &Flown, r: &ghv_launcher::LaunchReport) {
+    let scn = &f.scenario;
+    let mode = scn.mode.name();
     if let Some(e) = &r.start_error {
         println!(
             "{}: {mode}, {} processes, did not start: {e}",
@@ -317,14 +222,7 @@ fn print_launch(scn: &Scenario, r: &LaunchReport, out: &Path) {
             r.wall_s
         );
     } else {
-        // What was flown, not what was asked for: a plant that died sent no STOPPING
-        // heartbeat, so its last recorded state says how far it got.
-        let flown_s = if r.flown_s > 0.0 {
-            Some(r.flown_s)
-        } else {
-            last_recorded_state_s(&out.join("run.mcap"))
-        };
-        match flown_s {
+        match f.flown_s() {
             Some(flown_s) => println!(
                 "{}: {} ticks, {mode}, {} processes: {:.1} s of {:.1} s simulated in {:.3} s wall ({:.1}x real time)",
                 scn.name,
@@ -348,11 +246,11 @@ fn print_launch(scn: &Scenario, r: &LaunchReport, out: &Path) {
     for c in &r.children {
         println!("  {}", c.describe());
     }
-    for f in &r.faults {
+    for fault in &r.faults {
         println!(
             "  fault from {}: {}",
-            bus_schema::role::name(f.role),
-            f.text()
+            bus_schema::role::name(fault.role),
+            fault.text()
         );
     }
     for (role, loops) in &r.realtime {
@@ -360,42 +258,20 @@ fn print_launch(scn: &Scenario, r: &LaunchReport, out: &Path) {
             println!("  realtime {role}: {l}");
         }
     }
-    let hist = out.join("history.csv");
+    let hist = f.out.join("history.csv");
     if hist.exists() {
         println!("  history: {}", hist.display());
     }
-    let log = out.join("run.mcap");
-    if log.exists() {
+    if let Some(log) = f.log.as_ref().filter(|l| l.exists()) {
         println!(
             "  log: {} (open in Foxglove with configs/foxglove/ghv_flight.json; `ghv log info` lists it)",
             log.display()
         );
     }
     if !r.realtime.is_empty() {
-        println!("  realtime stats: {}", out.join("realtime.json").display());
+        println!(
+            "  realtime stats: {}",
+            f.out.join("realtime.json").display()
+        );
     }
-}
-
-/// The report of a process-set flight, from its log plus the launcher's own faults.
-fn report_launch(out: &Path, scn: &Scenario, r: &LaunchReport) -> Result<Summary> {
-    let log = readable_log(&out.join("run.mcap"))?;
-    let mut data = FlightData::from_mcap(&log).map_err(|e| anyhow!(e))?;
-    // The launcher's own faults (a dead recorder) may not be in the log.
-    for f in r
-        .faults
-        .iter()
-        .filter(|f| f.role == bus_schema::role::SUPERVISOR)
-    {
-        if !data
-            .faults
-            .iter()
-            .any(|g| g.code == f.code && g.role == f.role)
-        {
-            data.faults.push(*f);
-        }
-    }
-    let rt = std::fs::read_to_string(out.join("realtime.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str(&t).ok());
-    report_to(&out.join("report"), scn, &data, Some(r.wall_s), rt)
 }

@@ -3,7 +3,7 @@
 //! guidance gains loaded); one line per file, non-zero exit if any is refused.
 
 use anyhow::{bail, Result};
-use ghv_runtime::scenario::Scenario;
+use ghv_flight::scenario::Scenario;
 use std::path::PathBuf;
 
 /// `ghv scenario ...` subcommands.

@@ -27,155 +27,18 @@
 
 use super::artifact::{self, Schedule};
 use super::interp::{Interpolator, NodeMatrices, PackedEntries, SchedulePoint};
-use super::weights::Weights;
-use super::{Grid, ScheduleError, NIO, NK};
+use super::{ScheduleError, NIO, NK};
 use crate::law::{limit_command, Controller};
-use crate::registry::{ControlError, Kind, ParamCtx, Spec};
 use bus_schema::{health, ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
 use nalgebra::{SMatrix, SVector};
-use plant::eom::{Input, State};
+use plant::eom::Input;
 use plant::vehicle::Limits;
 use plant::Plant;
-use serde::Deserialize;
-use std::collections::BTreeMap;
 use std::path::Path;
-use std::path::PathBuf;
-use std::sync::Arc;
-
-/// `[controller] kind = "hinf-schedule"`: optional `schedule` (the artifact, relative to the
-/// scenario), `weights` (a weights file like `configs/weights/thesis.toml`: the artifact
-/// is built from them; without `schedule` it lives beside the default one as
-/// `ghv_schedule_<name>.bin`) and `schedule_every_ticks` (1 to 100, default 1: the gains
-/// are interpolated every that many ticks and predicted in between).
-pub const KIND: Kind = Kind {
-    name: "hinf-schedule",
-    about: "the gain-scheduled H-infinity inner loop (thesis chapters 5 and 6)",
-    configure,
-};
-
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ScheduleParams {
-    #[serde(default)]
-    schedule: Option<PathBuf>,
-    #[serde(default)]
-    weights: Option<PathBuf>,
-    #[serde(default)]
-    schedule_every_ticks: Option<i64>,
-}
 
 /// Most ticks between two schedule evaluations: 1 s at the default 100 Hz bus, beyond which
 /// a first-order prediction of the gains is no longer a small error.
 pub const MAX_SCHEDULE_EVERY_TICKS: u64 = 100;
-
-/// The gain schedule a flight flies: its artifact and, when given, the weights it must be
-/// built from.
-#[derive(Debug, Clone)]
-pub struct ScheduleSpec {
-    /// The artifact.
-    pub path: PathBuf,
-    /// Weights the artifact must have been built from (`None`: its own, or the default).
-    pub weights: Option<Weights>,
-    /// Ticks between schedule evaluations (1: every tick).
-    pub every_ticks: u64,
-}
-
-fn configure(t: &toml::Table, ctx: &ParamCtx) -> Result<Arc<dyn Spec>, String> {
-    let p: ScheduleParams = ctx.parse(t)?;
-    let every_ticks = match p.schedule_every_ticks {
-        None => 1,
-        Some(n) if (1..=MAX_SCHEDULE_EVERY_TICKS as i64).contains(&n) => n as u64,
-        Some(n) => {
-            return Err(ctx.err(
-                "schedule_every_ticks",
-                format!("must be within [1, {MAX_SCHEDULE_EVERY_TICKS}] ticks (got {n})"),
-            ))
-        }
-    };
-    let weights = match &p.weights {
-        Some(w) => {
-            let path = ctx.path(w);
-            Some(Weights::load(&path).map_err(|e| ctx.err("weights", e))?)
-        }
-        None => None,
-    };
-    let path = match (&p.schedule, &weights) {
-        (Some(s), _) => ctx.path(s),
-        (None, Some(w)) => {
-            super::store::default_path_for(&w.name).map_err(|e| ctx.err("schedule", e))?
-        }
-        (None, None) => super::store::default_path().map_err(|e| ctx.err("schedule", e))?,
-    };
-    Ok(Arc::new(ScheduleSpec {
-        path,
-        weights,
-        every_ticks,
-    }))
-}
-
-impl ScheduleSpec {
-    fn load(&self, plant: &Plant, progress: bool) -> Result<Schedule, ControlError> {
-        Ok(super::store::load_or_build_with(
-            plant,
-            &self.path,
-            self.weights.as_ref(),
-            progress,
-        )?)
-    }
-}
-
-impl Spec for ScheduleSpec {
-    fn kind(&self) -> &'static str {
-        KIND.name
-    }
-
-    fn describe(&self) -> String {
-        format!(
-            "hinf-schedule ({}, artifact {}{})",
-            self.weights
-                .as_ref()
-                .map_or("weights of the artifact".to_string(), |w| format!(
-                    "weights `{}`",
-                    w.name
-                )),
-            self.path.display(),
-            if self.every_ticks > 1 {
-                format!(", evaluated every {} ticks", self.every_ticks)
-            } else {
-                String::new()
-            }
-        )
-    }
-
-    fn prepare(&self, plant: &Plant) -> Result<(), ControlError> {
-        self.load(plant, true).map(|_| ())
-    }
-
-    fn build(&self, plant: &Plant) -> Result<Box<dyn Controller>, ControlError> {
-        let s = self.load(plant, true)?;
-        let mut c = HinfSchedule::new(&s, plant)?;
-        c.set_schedule_every_ticks(self.every_ticks);
-        Ok(Box::new(c))
-    }
-
-    fn schedule_grid(&self) -> Result<Option<Grid>, ControlError> {
-        Ok(Some(artifact::load(&self.path, None)?.grid))
-    }
-
-    fn metadata(&self) -> BTreeMap<String, String> {
-        let mut m = BTreeMap::new();
-        m.insert("schedule".into(), self.path.display().to_string());
-        m.insert("schedule_every_ticks".into(), self.every_ticks.to_string());
-        if let Ok(s) = artifact::load(&self.path, None) {
-            m.insert("schedule_input_hash".into(), artifact::hex(&s.input_hash));
-            m.insert("schedule_weights".into(), s.weights.name.clone());
-            if let Ok(g) = serde_json::to_string(&s.grid) {
-                m.insert(crate::registry::SCHEDULE_GRID_KEY.into(), g);
-            }
-        }
-        m
-    }
-}
 
 /// The gain-scheduled H-infinity inner loop.
 #[derive(Debug, Clone)]
@@ -198,14 +61,14 @@ pub struct HinfSchedule {
     node_gamma: Vec<f64>,
     gamma: f64,
     point: SchedulePoint,
-    x_trim: State,
+    /// The trim input at the envelope centre: held when a step is not finite.
     u_trim: Input,
     status: ControllerStatus,
 }
 
 impl HinfSchedule {
     /// Builds the controller from a loaded schedule; `plant` gives the limits and the trim
-    /// reported by [`Controller::trim`] (the envelope centre).
+    /// (the envelope centre).
     pub fn new(s: &Schedule, plant: &Plant) -> Result<Self, ScheduleError> {
         let interp = Interpolator::new(s)?;
         let g = &s.grid;
@@ -236,7 +99,6 @@ impl HinfSchedule {
                 clamped: false,
                 nearest: 0,
             },
-            x_trim: t.state,
             u_trim: t.input,
             status: ControllerStatus {
                 sched_index: u64::MAX,
@@ -382,10 +244,6 @@ impl Controller for HinfSchedule {
 
     fn name(&self) -> &'static str {
         "hinf-schedule"
-    }
-
-    fn trim(&self) -> (&State, &Input) {
-        (&self.x_trim, &self.u_trim)
     }
 
     fn step(&mut self, m: &Measurement, r: &InnerLoopRef, dt_s: f64) -> SurfaceCommand {

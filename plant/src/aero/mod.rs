@@ -268,21 +268,24 @@ impl AeroModel {
         }
     }
 
-    /// Total coefficients with the components scaled by the dispersion `d`.
+    /// Total coefficients with the components scaled: `component_scale` per component
+    /// ([`Coef::ALL`] order), `total_scale` (lift, drag, pitch) on the totals of a model
+    /// without components (Stengel).
     #[inline]
-    pub fn coefficients_dispersed(
+    pub fn coefficients_scaled(
         &self,
         inp: &AeroInput,
-        d: &crate::dispersion::PlantDispersion,
+        component_scale: &[f64; 28],
+        total_scale: &[f64; 3],
     ) -> (AeroCoefficients, bool) {
         match self {
-            AeroModel::Tables(t) => t.coefficients_scaled(inp, &d.aero_scale),
-            AeroModel::Poly(p) => p.coefficients_scaled(inp, &d.aero_scale),
+            AeroModel::Tables(t) => t.coefficients_scaled(inp, component_scale),
+            AeroModel::Poly(p) => p.coefficients_scaled(inp, component_scale),
             AeroModel::Stengel(s) => {
                 let mut c = s.coefficients(inp);
-                c.cl_lift *= d.total_scale[0];
-                c.cd *= d.total_scale[1];
-                c.cm *= d.total_scale[2];
+                c.cl_lift *= total_scale[0];
+                c.cd *= total_scale[1];
+                c.cm *= total_scale[2];
                 (c, false)
             }
         }

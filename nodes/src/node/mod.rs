@@ -15,69 +15,178 @@
 
 pub mod rt;
 
-use crate::scenario::{CpuAffinity, Mode, Scenario};
-use bus_schema::services::{DEFAULT_PREFIX, HEARTBEAT_RATE_HZ};
+use bus_schema::process::{ProcessEnv, Role};
+use bus_schema::services::HEARTBEAT_RATE_HZ;
 use bus_schema::{hb_state, role, BusPayload, Fault, Heartbeat, SCHEMA_VERSION};
 use bus_transport::{Bus, BusError, BusPublisher, BusSubscriber};
+use ghv_flight::scenario::{CpuAffinity, Mode, Scenario};
 use ghv_sys::monotonic_ns;
 use rt::{LoopStats, LoopSummary};
 use std::ops::Range;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
 /// Exit code of a node stopped by SIGINT/SIGTERM (128 + SIGINT, the shell convention).
 pub const EXIT_INTERRUPTED: u8 = 130;
 
-/// Command-line arguments shared by the plant, controller and guidance nodes.
-#[derive(Debug, Clone, clap::Args)]
+/// What a plant, controller or guidance node runs with: the process contract the launcher
+/// handed it (`bus_schema::process`) and the few flags of its command line.
+#[derive(Debug, Clone)]
 pub struct NodeArgs {
-    /// Scenario file (default: the embedded configs/scenarios/climb_m5_m7.toml).
-    #[arg(long)]
-    pub config: Option<PathBuf>,
-    /// Override the scenario's mode (lockstep | realtime).
-    #[arg(long)]
-    pub mode: Option<Mode>,
-    /// Override the scenario's controller.
-    #[arg(long)]
-    pub controller: Option<String>,
-    /// iceoryx2 service-name prefix; runs with different prefixes never meet.
-    #[arg(long, default_value = DEFAULT_PREFIX)]
-    pub prefix: String,
-    /// Output folder (plant: history.csv; every node in realtime: realtime_<role>.json).
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    /// The contract's variables, read from the environment.
+    pub env: ProcessEnv,
     /// Plant only: also wait for the supervisor's start heartbeat (set by the launcher).
-    #[arg(long)]
     pub wait_start: bool,
     /// Plant only: a recorder is running; in lockstep stay within
     /// `RECORDER_MAX_LAG_TICKS` of its progress so it never loses a sample.
+    pub recorder: bool,
+    /// Seconds to wait for the peers (or the start signal) before giving up.
+    pub start_timeout_s: f64,
+}
+
+/// Longest start barrier a node accepts, s (a day).
+pub const MAX_START_TIMEOUT_S: f64 = 86_400.0;
+
+/// `ghv-node controller|guidance` flags.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PeerArgs {
+    /// Seconds to wait for the plant's first measurement before giving up.
+    #[arg(long, default_value_t = 30.0)]
+    pub start_timeout_s: f64,
+}
+
+/// `ghv-node plant` flags.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PlantArgs {
+    /// Also wait for the supervisor's start heartbeat (the launcher sets it).
+    #[arg(long)]
+    pub wait_start: bool,
+    /// A recorder is running; in lockstep stay within `RECORDER_MAX_LAG_TICKS` of its
+    /// progress so it never loses a sample.
     #[arg(long)]
     pub recorder: bool,
     /// Seconds to wait for the peers (or the start signal) before giving up.
     #[arg(long, default_value_t = 30.0)]
     pub start_timeout_s: f64,
-    /// Controller only: which slot it fills, `primary` (`[controller]`) or `backup`
-    /// (`[backup_controller]`, the hot standby).
-    #[arg(long, default_value = "primary")]
-    pub slot: crate::arbiter::Slot,
+}
+
+impl PeerArgs {
+    /// The node's arguments: the contract from the environment, whose role must be one of
+    /// `roles`.
+    pub fn node_args(&self, roles: &[Role]) -> Result<NodeArgs, NodeError> {
+        NodeArgs::from_env(roles, false, false, self.start_timeout_s)
+    }
+}
+
+impl PlantArgs {
+    /// The plant's arguments: the contract from the environment and its flags.
+    pub fn node_args(&self, roles: &[Role]) -> Result<NodeArgs, NodeError> {
+        NodeArgs::from_env(roles, self.wait_start, self.recorder, self.start_timeout_s)
+    }
 }
 
 impl NodeArgs {
-    /// The scenario these arguments name, with overrides applied and validated.
+    /// Reads the process contract from the environment; its role must be one of `roles`.
+    pub fn from_env(
+        roles: &[Role],
+        wait_start: bool,
+        recorder: bool,
+        start_timeout_s: f64,
+    ) -> Result<Self, NodeError> {
+        let env = ProcessEnv::from_env().map_err(|e| NodeError::Config(e.to_string()))?;
+        Self::new(env, roles, wait_start, recorder, start_timeout_s)
+    }
+
+    /// The arguments of a node of `env`'s role, which must be one of `roles`.
+    pub fn new(
+        env: ProcessEnv,
+        roles: &[Role],
+        wait_start: bool,
+        recorder: bool,
+        start_timeout_s: f64,
+    ) -> Result<Self, NodeError> {
+        if !roles.contains(&env.role) {
+            return Err(NodeError::Config(format!(
+                "GHV_ROLE: this program is the {}, but the launcher started it as the {}",
+                roles
+                    .iter()
+                    .map(|r| r.label())
+                    .collect::<Vec<_>>()
+                    .join(" or "),
+                env.role.label()
+            )));
+        }
+        if !(start_timeout_s.is_finite() && (0.1..=MAX_START_TIMEOUT_S).contains(&start_timeout_s))
+        {
+            return Err(NodeError::Config(format!(
+                "--start-timeout-s {start_timeout_s}: must be within [0.1, {MAX_START_TIMEOUT_S}] s"
+            )));
+        }
+        Ok(Self {
+            env,
+            wait_start,
+            recorder,
+            start_timeout_s,
+        })
+    }
+
+    /// The role this node fills.
+    pub fn role(&self) -> Role {
+        self.env.role
+    }
+
+    /// The run's service-name prefix.
+    pub fn prefix(&self) -> &str {
+        &self.env.prefix
+    }
+
+    /// The output folder (history.csv, realtime_<role>.json).
+    pub fn out(&self) -> &Path {
+        &self.env.out
+    }
+
+    /// The resolved scenario the contract names, checked against the contract's rates and
+    /// mode (a contract and a scenario from two runs must not mix).
     pub fn scenario(&self) -> Result<Scenario, NodeError> {
-        Scenario::resolve(
-            self.config.as_deref(),
-            self.mode,
-            self.controller.as_deref(),
-        )
-        .map_err(NodeError::Config)
+        let scn =
+            Scenario::load(&self.env.scenario).map_err(|e| NodeError::Config(e.to_string()))?;
+        check_contract(&scn, &self.env)?;
+        Ok(scn)
     }
 
     /// How long the start barrier may take.
     pub fn start_timeout(&self) -> Duration {
-        Duration::from_secs_f64(self.start_timeout_s.clamp(0.1, 86_400.0))
+        Duration::from_secs_f64(self.start_timeout_s)
     }
+}
+
+/// Refuses a scenario that does not fly what the contract says.
+pub fn check_contract(scn: &Scenario, env: &ProcessEnv) -> Result<(), NodeError> {
+    let mismatch = |var: &str, env_v: String, scn_v: String| {
+        Err(NodeError::Config(format!(
+            "{var}={env_v}, but the scenario {} flies {scn_v}: the contract and the scenario are from different runs",
+            env.scenario.display()
+        )))
+    };
+    if scn.mode != env.mode {
+        return mismatch("GHV_MODE", env.mode.name().into(), scn.mode.name().into());
+    }
+    if scn.rates.bus_hz != env.bus_hz {
+        return mismatch(
+            "GHV_BUS_HZ",
+            env.bus_hz.to_string(),
+            format!("{} Hz", scn.rates.bus_hz),
+        );
+    }
+    if scn.ticks() != env.ticks {
+        return mismatch(
+            "GHV_TICKS",
+            env.ticks.to_string(),
+            format!("{} ticks", scn.ticks()),
+        );
+    }
+    Ok(())
 }
 
 /// Why a node stopped with an error; every message is one line.
@@ -329,11 +438,12 @@ pub struct Node {
 impl Node {
     /// Resolves the scenario, places the process, opens the bus endpoint (after removing
     /// what dead predecessors left) and the heartbeat and fault publishers.
-    pub fn open(role: u64, args: &NodeArgs) -> Result<Self, NodeError> {
+    pub fn open(args: &NodeArgs) -> Result<Self, NodeError> {
+        let role = args.role().code();
         let scn = args.scenario()?;
-        apply_affinity(role, &scn, &args.prefix);
-        let name = bus_transport::node_name(&format!("ghv-{}", role::name(role)), &args.prefix);
-        let bus = Bus::new(&name, &args.prefix)?;
+        apply_affinity(role, &scn, args.prefix());
+        let name = bus_transport::node_name(&format!("ghv-{}", args.role().name()), args.prefix());
+        let bus = Bus::new(&name, args.prefix())?;
         cleanup(&bus);
         let heart = Heart::new(&bus, role)?;
         Ok(Self {
@@ -474,7 +584,7 @@ impl Node {
     pub fn finish(&mut self, sim_time_ns: u64, out: &Outcome) -> Result<(), NodeError> {
         let _ = self.heart.set_state(hb_state::STOPPING, sim_time_ns);
         if self.scn.mode == Mode::Realtime {
-            rt::report(self.args.out.as_deref(), role::name(self.role), &out.loops)?;
+            rt::report(Some(self.args.out()), self.args.role().name(), &out.loops)?;
         }
         Ok(())
     }

@@ -2,8 +2,8 @@
 //! applied command: switched to after a few seconds of tracking, its first command does not
 //! jump.
 
-use ghv_runtime::runner::{run_in_process, setup};
-use ghv_runtime::scenario::Scenario;
+use ghv_flight::runner::{run_in_process, setup};
+use ghv_flight::scenario::Scenario;
 
 #[test]
 fn a_cold_started_hinf_standby_takes_over_without_a_jump() {

@@ -3,18 +3,19 @@
 //! failsafe.
 //!
 //! Lockstep: publish tick k, wait (listener wake-ups) for the `SurfaceCommand` with
-//! `plant_seq == k`, advance to k+1: the same calls as [`crate::runner::run_in_process`].
+//! `plant_seq == k`, advance to k+1: the same calls as [`ghv_flight::runner::run_in_process`].
 //! Realtime: a 1 kHz (configurable) integration loop on absolute deadlines that samples and
 //! holds the newest command and publishes every `integration_hz / bus_hz` steps.
 
-use super::standby::Slots;
-use crate::arbiter::Arbiter;
 use crate::node::{Cadence, Flow, Node, NodeArgs, NodeError, Step, Tick, Transition, Watch};
-use crate::runner::{setup_plant, PlantSetup};
-use crate::scenario::{FailsafePolicy, Mode, Scenario};
+use crate::standby::Slots;
 use bus_schema::{fault_code, role};
 use bus_schema::{Heartbeat, Measurement, PlantState, SurfaceCommand};
 use bus_transport::{BusError, BusPublisher, BusSubscriber, RecorderGate};
+use ghv_flight::arbiter::Arbiter;
+use ghv_flight::failsafe::failsafe_input;
+use ghv_flight::runner::{setup_plant, PlantSetup};
+use ghv_flight::scenario::{FailsafePolicy, Mode, Scenario};
 use ghv_sys::monotonic_ns;
 use plant::eom::Input;
 use plant::sim::PlantStepper;
@@ -33,9 +34,8 @@ struct PlantNode {
     policy: FailsafePolicy,
     timeout: Duration,
     ticks: u64,
-    trim_u: Input,
     /// `history.csv`, streamed while flying (with `--out`).
-    history: Option<crate::history::Stream>,
+    history: Option<ghv_flight::history::Stream>,
     /// The newest state kept, and how many were.
     last: Option<PlantState>,
     kept: u64,
@@ -61,13 +61,6 @@ struct Realtime {
     in_failsafe: bool,
 }
 
-fn policy_name(p: FailsafePolicy) -> &'static str {
-    match p {
-        FailsafePolicy::HoldTrim => "hold-trim",
-        FailsafePolicy::HoldLast => "hold-last",
-    }
-}
-
 fn input_of(c: &SurfaceCommand) -> Input {
     [
         c.aileron_deg,
@@ -91,10 +84,7 @@ impl PlantNode {
     }
 
     fn failsafe_input(&self, held: &Input) -> Input {
-        match self.policy {
-            FailsafePolicy::HoldTrim => self.trim_u,
-            FailsafePolicy::HoldLast => *held,
-        }
+        failsafe_input(self.policy, &self.s.trim_input, held)
     }
 
     /// Lockstep: the recorder must keep up, or it is declared lost and the run goes on
@@ -163,7 +153,7 @@ impl Step for PlantNode {
                             k,
                             truth.sim_time_ns,
                             fault_code::CONTROLLER_LOST,
-                            &format!("no healthy controller: {}", policy_name(self.policy)),
+                            &format!("no healthy controller: {}", self.policy.name()),
                         );
                     }
                     let u = self.failsafe_u;
@@ -194,7 +184,7 @@ impl Step for PlantNode {
                 k,
                 truth.sim_time_ns,
                 fault_code::CONTROLLER_LOST,
-                &format!("controller lost: {why}; {}", policy_name(self.policy)),
+                &format!("controller lost: {why}; {}", self.policy.name()),
             );
         }
         let u = self.failsafe_u;
@@ -247,10 +237,7 @@ impl Step for PlantNode {
                     r.in_failsafe = true;
                     self.lost_at.get_or_insert(k);
                     let held = r.held;
-                    self.failsafe_u = match self.policy {
-                        FailsafePolicy::HoldTrim => self.trim_u,
-                        FailsafePolicy::HoldLast => held,
-                    };
+                    self.failsafe_u = failsafe_input(self.policy, &self.s.trim_input, &held);
                 }
                 None => {}
             }
@@ -288,10 +275,7 @@ impl Step for PlantNode {
         if r.controller.check_loss(now) == Transition::Lost {
             r.in_failsafe = true;
             let held = r.held;
-            self.failsafe_u = match self.policy {
-                FailsafePolicy::HoldTrim => self.trim_u,
-                FailsafePolicy::HoldLast => held,
-            };
+            self.failsafe_u = failsafe_input(self.policy, &self.s.trim_input, &held);
             self.lost_at.get_or_insert(k);
             node.fault(
                 k,
@@ -300,7 +284,7 @@ impl Step for PlantNode {
                 &format!(
                     "controller lost ({} periods): {}",
                     node.scn.failsafe.deadline_periods,
-                    policy_name(self.policy)
+                    self.policy.name()
                 ),
             );
         }
@@ -317,9 +301,9 @@ impl Step for PlantNode {
 
 /// Runs the plant node.
 pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
-    let mut node = Node::open(role::PLANT, args)?;
+    let mut node = Node::open(args)?;
     let scn = node.scn.clone();
-    let s = setup_plant(&scn).map_err(NodeError::Setup)?;
+    let s = setup_plant(&scn).map_err(|e| NodeError::Setup(e.to_string()))?;
     let state_pub = node.bus.publisher::<PlantState>()?;
     let meas_pub = node.bus.publisher::<Measurement>()?;
     let watch = Watch::new(
@@ -328,7 +312,7 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
         scn.failsafe.recover_periods,
         monotonic_ns() + 2_000_000,
     );
-    let (cmd, standby) = match scn.backup() {
+    let (cmd, mut standby) = match scn.backup() {
         None => (Some(node.bus.subscriber::<SurfaceCommand>()?), None),
         Some(_) => {
             let arbiter =
@@ -345,7 +329,12 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     };
     wait_for_start(&mut node, args, standby.is_some())?;
     tracing::info!("clock started");
-    let trim_u = *s.plant.applied();
+    if let Some(sb) = standby.as_mut() {
+        // Silence is counted from the clock's start (its first deadline, 2 ms on), not
+        // from when the ports opened: the start barrier may take seconds.
+        sb.start_clock(monotonic_ns() + 2_000_000);
+    }
+    let trim_u = s.trim_input;
     let rt = realtime(&scn, &s, trim_u)?;
     let mut p = PlantNode {
         history: open_history(args)?,
@@ -361,7 +350,6 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
         policy: scn.failsafe.policy,
         timeout: Duration::from_millis(scn.failsafe.lockstep_timeout_ms),
         ticks: scn.ticks(),
-        trim_u,
         lost_at: None,
         failsafe_u: trim_u,
         integrate_ns: 0,
@@ -408,7 +396,7 @@ fn wait_for_start(node: &mut Node, args: &NodeArgs, standby: bool) -> Result<(),
         scn.ticks(),
         scn.rates.bus_hz,
         scn.rates.plant_integration_hz,
-        args.prefix
+        args.prefix()
     );
     // Dropped once the run starts: nobody would drain its listener afterwards.
     let hb_sub = node.bus.subscriber::<Heartbeat>()?;
@@ -451,16 +439,14 @@ fn realtime(scn: &Scenario, s: &PlantSetup, trim_u: Input) -> Result<Option<Real
 }
 
 /// The streamed `history.csv` in the output folder, if the node has one.
-fn open_history(args: &NodeArgs) -> Result<Option<crate::history::Stream>, NodeError> {
-    Ok(match &args.out {
-        Some(dir) => Some(
-            crate::history::Stream::create(dir).map_err(|err| NodeError::Io {
-                path: dir.join("history.csv.partial").display().to_string(),
-                err,
-            })?,
-        ),
-        None => None,
-    })
+fn open_history(args: &NodeArgs) -> Result<Option<ghv_flight::history::Stream>, NodeError> {
+    let dir = args.out();
+    Ok(Some(ghv_flight::history::Stream::create(dir).map_err(
+        |err| NodeError::Io {
+            path: dir.join("history.csv.partial").display().to_string(),
+            err,
+        },
+    )?))
 }
 
 /// The end-of-run lines: ticks, speed, the failsafe and where a lockstep tick went.
@@ -475,7 +461,7 @@ fn summarize(p: &PlantNode, node: &Node, wall: f64) {
         match p.lost_at {
             Some(k) => format!(
                 "; controller lost at tick {k}, failsafe {} engaged",
-                policy_name(p.policy)
+                p.policy.name()
             ),
             None => String::new(),
         }

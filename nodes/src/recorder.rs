@@ -1,31 +1,29 @@
 //! The recorder node (`ghv-node recorder`): every bus topic under `--prefix` to an MCAP
 //! file that Foxglove opens, finalized on SIGINT/SIGTERM. The bus loop is
-//! [`record_loop`](super::record_loop); the MCAP writing is the `recorder` crate's.
+//! [`record_loop`](crate::record_loop); the MCAP writing is the `recorder` crate's.
 
-use super::record_loop;
+use crate::record_loop;
+use bus_schema::process::Role;
+use ghv_flight::scenario::Scenario;
 use recorder::RecorderConfig;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Records every bus topic to MCAP until SIGINT or SIGTERM.
+/// Records every bus topic to MCAP until SIGINT or SIGTERM. Started by the launcher, it
+/// reads the process contract (`GHV_PREFIX`, `GHV_OUT`, `GHV_SCENARIO`); started by hand
+/// (no `GHV_ROLE`), `--prefix`, `--out` and `--config` say what to record.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RecorderArgs {
-    /// Scenario file (checked; its mode and `[cpu]` section place the process).
+    /// By hand only: a scenario file, for the log's metadata and the CPU placement.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Override the scenario's mode (lockstep | realtime).
+    /// By hand only: the iceoryx2 service-name prefix of the run to record (default `ghv`).
     #[arg(long)]
-    pub mode: Option<crate::scenario::Mode>,
-    /// Override the scenario's controller (recorded in the log's metadata).
+    pub prefix: Option<String>,
+    /// By hand only: the output MCAP file (default `runs/latest/run.mcap`).
     #[arg(long)]
-    pub controller: Option<String>,
-    /// iceoryx2 service-name prefix of the run to record.
-    #[arg(long, default_value = bus_schema::services::DEFAULT_PREFIX)]
-    pub prefix: String,
-    /// Output MCAP file.
-    #[arg(long, default_value = "runs/latest/run.mcap")]
-    pub out: PathBuf,
+    pub out: Option<PathBuf>,
     /// Latitude of the north/east origin for the Map panel, deg.
     #[arg(long, default_value_t = RecorderConfig::default().origin_deg.0, allow_negative_numbers = true)]
     pub origin_lat_deg: f64,
@@ -38,6 +36,58 @@ pub struct RecorderArgs {
     pub live: Option<String>,
 }
 
+/// What the recorder records: the prefix, the file and the scenario (with its file name
+/// and resolved text for the metadata).
+struct Target {
+    prefix: String,
+    out: PathBuf,
+    scn: Scenario,
+    scenario_file: String,
+}
+
+/// The recorder's target: the launcher's contract, or the flags of a recorder started by
+/// hand (never both).
+fn target(a: &RecorderArgs) -> Result<Target, String> {
+    if std::env::var_os("GHV_ROLE").is_none() {
+        let scn = Scenario::resolve(a.config.as_deref(), None, None).map_err(|e| e.to_string())?;
+        return Ok(Target {
+            prefix: a
+                .prefix
+                .clone()
+                .unwrap_or_else(|| bus_schema::services::DEFAULT_PREFIX.to_string()),
+            out: a
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("runs/latest/run.mcap")),
+            scn,
+            scenario_file: a.config.as_ref().map_or(
+                ghv_flight::scenario::DEFAULT_SCENARIO_NAME.to_string(),
+                |p| p.display().to_string(),
+            ),
+        });
+    }
+    for (flag, given) in [
+        ("--config", a.config.is_some()),
+        ("--prefix", a.prefix.is_some()),
+        ("--out", a.out.is_some()),
+    ] {
+        if given {
+            return Err(format!(
+                "{flag}: this recorder was started by the launcher, whose contract (GHV_*) says what to record"
+            ));
+        }
+    }
+    let args = crate::node::NodeArgs::from_env(&[Role::Recorder], false, false, 30.0)
+        .map_err(|e| e.to_string())?;
+    let scn = args.scenario().map_err(|e| e.to_string())?;
+    Ok(Target {
+        prefix: args.env.prefix.clone(),
+        out: args.env.out.join("run.mcap"),
+        scenario_file: args.env.scenario.display().to_string(),
+        scn,
+    })
+}
+
 /// The recorder's `main`.
 pub fn main(a: &RecorderArgs) -> ExitCode {
     crate::node::init_tracing();
@@ -45,25 +95,20 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
         ghv_sys::eprint_line(&format!("error: {m}"));
         ExitCode::FAILURE
     };
-    // The scenario (checked, for its CPU placement and the log's metadata; the embedded
-    // one without --config).
-    let scn = match crate::scenario::Scenario::resolve(
-        a.config.as_deref(),
-        a.mode,
-        a.controller.as_deref(),
-    ) {
-        Ok(s) => s,
+    let t = match target(a) {
+        Ok(t) => t,
         Err(e) => return fail(e),
     };
-    crate::node::apply_affinity(bus_schema::role::RECORDER, &scn, &a.prefix);
-    let metadata = flight_metadata(&scn, a);
+    let scn = &t.scn;
+    crate::node::apply_affinity(bus_schema::role::RECORDER, scn, &t.prefix);
+    let metadata = flight_metadata(scn, &t);
     if !(a.origin_lat_deg.abs() < 89.0 && a.origin_lon_deg.abs() <= 180.0) {
         return fail(format!(
             "--origin-lat-deg/--origin-lon-deg: ({}, {}) is not a usable origin",
             a.origin_lat_deg, a.origin_lon_deg
         ));
     }
-    if let Some(d) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+    if let Some(d) = t.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         if let Err(e) = std::fs::create_dir_all(d) {
             return fail(format!("{}: {e}", d.display()));
         }
@@ -72,8 +117,8 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
         return fail(format!("installing signal handlers: {e}"));
     }
     let bus = match bus_transport::Bus::new(
-        &bus_transport::node_name("ghv-recorder", &a.prefix),
-        &a.prefix,
+        &bus_transport::node_name("ghv-recorder", &t.prefix),
+        &t.prefix,
     ) {
         Ok(b) => b,
         Err(e) => return fail(e.to_string()),
@@ -98,17 +143,17 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
     // Readiness line: tests and the launcher wait for it before publishing.
     ghv_sys::eprint_line(&format!(
         "recorder ready: prefix {}, writing {}",
-        a.prefix,
-        a.out.display()
+        t.prefix,
+        t.out.display()
     ));
     let t0 = std::time::Instant::now();
-    match record_loop::record(&bus, &a.out, cfg, &metadata, live, ghv_sys::stop_flag()) {
+    match record_loop::record(&bus, &t.out, cfg, &metadata, live, ghv_sys::stop_flag()) {
         Ok(s) => {
             let total: u64 = s.counts.values().sum();
             let missed: u64 = s.missed.values().sum();
             let wall = t0.elapsed().as_secs_f64();
             let cpu = ghv_sys::cpu_seconds();
-            let bytes = std::fs::metadata(&a.out).map(|m| m.len()).unwrap_or(0);
+            let bytes = std::fs::metadata(&t.out).map(|m| m.len()).unwrap_or(0);
             ghv_sys::eprint_line(&format!(
                 "recorder: cpu {cpu:.3} s over {wall:.3} s wall ({:.1} % of one core), {bytes} bytes",
                 100.0 * cpu / wall.max(1e-9)
@@ -116,7 +161,7 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
             ghv_sys::eprint_line(&format!(
                 "recorder: {total} messages on {} channels to {}, {missed} samples missed",
                 s.counts.len(),
-                a.out.display()
+                t.out.display()
             ));
             for (t, n) in &s.counts {
                 ghv_sys::eprint_line(&format!("  {t}: {n}"));
@@ -140,8 +185,8 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
 }
 
 /// The log's `ghv.flight` metadata: what a viewer or `ghv report` needs to know about the
-/// flight that the messages do not say.
-fn flight_metadata(scn: &crate::scenario::Scenario, a: &RecorderArgs) -> BTreeMap<String, String> {
+/// flight that the messages do not say, the resolved scenario's text included.
+fn flight_metadata(scn: &Scenario, t: &Target) -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
     let mut put = |k: &str, v: String| {
         m.insert(k.to_string(), v);
@@ -154,20 +199,17 @@ fn flight_metadata(scn: &crate::scenario::Scenario, a: &RecorderArgs) -> BTreeMa
     put("program", format!("ghv {}", env!("CARGO_PKG_VERSION")));
     put("schema_version", bus_schema::SCHEMA_VERSION.to_string());
     put("scenario", scn.name.clone());
-    put(
-        "scenario_file",
-        a.config
-            .as_ref()
-            .map_or(crate::scenario::DEFAULT_SCENARIO_NAME.to_string(), |p| {
-                p.display().to_string()
-            }),
-    );
-    put("mode", format!("{:?}", scn.mode).to_lowercase());
-    put("prefix", a.prefix.clone());
+    put("scenario_file", t.scenario_file.clone());
+    put(ghv_flight::scenario::SCENARIO_TOML_KEY, scn.resolved_toml());
+    put("mode", scn.mode.name().to_string());
+    put("prefix", t.prefix.clone());
     put("controller", scn.controller_name().to_string());
     put("controller_detail", scn.controller().describe());
-    put("guidance", scn.guidance.kind.clone());
-    if let crate::scenario::ControllerSlot::Builtin(spec) = scn.controller() {
+    put("guidance", scn.guidance().kind().to_string());
+    if let Some(b) = scn.backup() {
+        put("backup_controller", b.describe());
+    }
+    if let ghv_flight::scenario::ControllerSlot::Builtin(spec) = scn.controller() {
         m.extend(spec.metadata());
     }
     m

@@ -2,13 +2,16 @@
 //! called in one loop without IPC. The baseline for determinism and overhead.
 
 use crate::arbiter::{Answer, Arbiter, Slot};
-use crate::scenario::Scenario;
+use crate::scenario::{ExternalSlot, FailsafePolicy, Scenario};
 use bus_schema::{
     Arbitration, ControllerStatus, GuidanceCommand, InnerLoopRef, Measurement, PlantState,
     SurfaceCommand,
 };
 use controller::law::Controller;
-use guidance::{Guidance, HoldGuidance, InitialTrim, OuterLoops};
+use ghv_config::ConfigError;
+use guidance::registry::GuidanceSetup;
+use guidance::{Guidance, InitialTrim};
+use plant::eom::Input;
 use plant::sensors::Sensors;
 use plant::sim::PlantStepper;
 use plant::{build_plant, AeroKind};
@@ -25,6 +28,25 @@ pub struct RunSetup {
     pub guidance: Box<dyn Guidance>,
     /// The sensor model between the plant's truth and the measurements.
     pub sensors: Sensors,
+    /// The plant's trim input: what hold-trim applies.
+    pub trim_input: Input,
+}
+
+/// Why a flight could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// The scenario (or a file it names) is unusable.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A slot holds an external process, which only the launcher starts.
+    #[error(transparent)]
+    External(#[from] ExternalSlot),
+    /// The plant could not be built or trimmed at the initial condition.
+    #[error("{0}")]
+    Plant(String),
+    /// A controller could not be prepared or built.
+    #[error("{slot}{0}", slot = if *.1 { "backup_controller: " } else { "" })]
+    Controller(controller::spec::ControlError, bool),
 }
 
 /// A hot standby: the backup controller, the arbiter, and the failsafe input when no
@@ -35,7 +57,7 @@ pub struct Standby {
     /// Which of the two flies.
     pub arbiter: Arbiter,
     /// The failsafe policy of the scenario.
-    pub policy: crate::scenario::FailsafePolicy,
+    pub policy: FailsafePolicy,
 }
 
 /// The plant side of a run: what the plant process needs, and what the others derive
@@ -48,16 +70,18 @@ pub struct PlantSetup {
     /// The nominal plant model, without the dispersion: what controllers are designed and
     /// trimmed on (a controller does not know the flown plant's errors).
     pub nominal: plant::Plant,
+    /// The plant's trim input at the initial condition: what hold-trim applies.
+    pub trim_input: Input,
 }
 
 /// Builds the plant and trims it at the scenario's initial condition.
-pub fn setup_plant(scn: &Scenario) -> Result<PlantSetup, String> {
-    let plant = build_plant(AeroKind::Ghv, None).map_err(|e| e.to_string())?;
+pub fn setup_plant(scn: &Scenario) -> Result<PlantSetup, SetupError> {
+    let plant = build_plant(AeroKind::Ghv, None).map_err(|e| SetupError::Plant(e.to_string()))?;
     setup_plant_from(scn, plant)
 }
 
 /// [`setup_plant`] from an already built nominal plant (a campaign builds it once).
-pub fn setup_plant_from(scn: &Scenario, nominal: plant::Plant) -> Result<PlantSetup, String> {
+pub fn setup_plant_from(scn: &Scenario, nominal: plant::Plant) -> Result<PlantSetup, SetupError> {
     // The flown plant carries the dispersion and is trimmed with it: the vehicle starts
     // in longitudinal equilibrium whatever its errors (asymmetric elevons are trimmed at
     // their mean effectiveness: `Dispersion::for_trim`).
@@ -71,7 +95,7 @@ pub fn setup_plant_from(scn: &Scenario, nominal: plant::Plant) -> Result<PlantSe
         i.weight_lb,
         &Default::default(),
     )
-    .map_err(|e| format!("scenario `{}`: initial condition: {e}", scn.name))?;
+    .map_err(|e| SetupError::Plant(format!("scenario `{}`: initial condition: {e}", scn.name)))?;
     let mut x0 = t.state;
     x0[plant::eom::ix::PSI] = i.heading_deg.to_radians();
     let stepper = PlantStepper::new(
@@ -81,72 +105,72 @@ pub fn setup_plant_from(scn: &Scenario, nominal: plant::Plant) -> Result<PlantSe
         scn.rates.bus_hz,
         scn.rates.plant_integration_hz,
     )
-    .map_err(|e| format!("scenario `{}`: {e}", scn.name))?;
+    .map_err(|e| SetupError::Plant(format!("scenario `{}`: {e}", scn.name)))?;
     Ok(PlantSetup {
+        trim_input: *stepper.applied(),
         plant: stepper,
         sensors: Sensors::new(&scn.sensors, 1.0 / f64::from(scn.rates.bus_hz)),
         nominal,
     })
 }
 
-/// The scenario's guidance law, starting from the plant's initial trim.
-pub fn build_guidance(scn: &Scenario, plant: &PlantStepper) -> Box<dyn Guidance> {
+/// The scenario's guidance law (a kind of its `[guidance]` slot), starting from the
+/// plant's initial trim.
+pub fn build_guidance(
+    scn: &Scenario,
+    plant: &PlantStepper,
+) -> Result<Box<dyn Guidance>, ExternalSlot> {
     let i = &scn.initial;
     let x0 = plant.state();
-    let (psi, theta) = (x0[plant::eom::ix::PSI], x0[plant::eom::ix::THETA]);
-    match scn.guidance.kind.as_str() {
-        "hold" => Box::new(HoldGuidance::new(i.mach, i.alt_ft, psi, theta)),
-        _ => Box::new(OuterLoops::new(
-            scn.outer_loop_config(),
-            scn.command_profile(),
-            InitialTrim {
-                mach: i.mach,
-                alt_ft: i.alt_ft,
-                heading_rad: psi,
-                theta_rad: theta,
-            },
-        )),
-    }
+    let spec = scn.guidance().builtin("guidance")?;
+    Ok(spec.build(&GuidanceSetup {
+        profile: scn.command_profile(),
+        trim: InitialTrim {
+            mach: i.mach,
+            alt_ft: i.alt_ft,
+            heading_rad: x0[plant::eom::ix::PSI],
+            theta_rad: x0[plant::eom::ix::THETA],
+        },
+    }))
 }
 
 /// Builds the plant (trimmed at the scenario's initial condition), the slot's controller
 /// and the guidance; an external process in a slot cannot be hosted in one process.
-pub fn setup(scn: &Scenario) -> Result<RunSetup, String> {
-    if let Some(g) = scn.guidance_process() {
-        return Err(format!(
-            "the guidance is an external {}; only the launcher (`ghv run` without --in-process) starts it",
-            g.describe()
-        ));
-    }
+pub fn setup(scn: &Scenario) -> Result<RunSetup, SetupError> {
+    scn.guidance().builtin("guidance")?;
     setup_with(scn, setup_plant(scn)?)
 }
 
 /// [`setup`] on an already set-up plant side (a campaign builds the nominal plant once).
-pub fn setup_with(scn: &Scenario, p: PlantSetup) -> Result<RunSetup, String> {
-    if let Some(g) = scn.guidance_process() {
-        return Err(format!(
-            "the guidance is an external {}; only the launcher (`ghv run` without --in-process) starts it",
-            g.describe()
-        ));
-    }
+pub fn setup_with(scn: &Scenario, p: PlantSetup) -> Result<RunSetup, SetupError> {
     let (controller, backup) = build_controllers(scn, &p.nominal)?;
-    Ok(setup_from_parts(scn, p, controller, backup))
+    setup_from_parts(scn, p, controller, backup)
 }
 
 /// The slot's controller and the standby's, if any, designed on the nominal plant.
 pub type Controllers = (Box<dyn Controller>, Option<Box<dyn Controller>>);
 
 /// Prepares and builds the scenario's controllers on `nominal`.
-pub fn build_controllers(scn: &Scenario, nominal: &plant::Plant) -> Result<Controllers, String> {
-    let spec = scn.controller().builtin()?;
-    spec.prepare(nominal).map_err(|e| e.to_string())?;
-    let controller = spec.build(nominal).map_err(|e| e.to_string())?;
+pub fn build_controllers(
+    scn: &Scenario,
+    nominal: &plant::Plant,
+) -> Result<Controllers, SetupError> {
+    let spec = scn.controller().builtin("controller")?;
+    spec.prepare(nominal)
+        .map_err(|e| SetupError::Controller(e, false))?;
+    let controller = spec
+        .build(nominal)
+        .map_err(|e| SetupError::Controller(e, false))?;
     let backup = match scn.backup() {
         None => None,
         Some(b) => {
-            let spec = b.builtin().map_err(|e| format!("backup_controller: {e}"))?;
-            spec.prepare(nominal).map_err(|e| e.to_string())?;
-            Some(spec.build(nominal).map_err(|e| e.to_string())?)
+            let spec = b.builtin("backup controller")?;
+            spec.prepare(nominal)
+                .map_err(|e| SetupError::Controller(e, true))?;
+            Some(
+                spec.build(nominal)
+                    .map_err(|e| SetupError::Controller(e, true))?,
+            )
         }
     };
     Ok((controller, backup))
@@ -158,20 +182,21 @@ pub fn setup_from_parts(
     p: PlantSetup,
     controller: Box<dyn Controller>,
     backup: Option<Box<dyn Controller>>,
-) -> RunSetup {
+) -> Result<RunSetup, SetupError> {
     let standby = backup.map(|backup| Standby {
         backup,
         arbiter: Arbiter::new(scn.switching.health(), scn.rates.bus_hz, scn.events.clone()),
         policy: scn.failsafe.policy,
     });
-    let guidance = build_guidance(scn, &p.plant);
-    RunSetup {
+    let guidance = build_guidance(scn, &p.plant)?;
+    Ok(RunSetup {
         plant: p.plant,
         controller,
         standby,
         guidance,
         sensors: p.sensors,
-    }
+        trim_input: p.trim_input,
+    })
 }
 
 /// What a run produced.
@@ -250,21 +275,23 @@ pub fn run_in_process(s: &mut RunSetup, ticks: u64) -> RunOutput {
             None,
         );
         active = d.active;
+        let u = crate::failsafe::applied_input(
+            d.command.as_ref(),
+            sb.policy,
+            &s.trim_input,
+            s.plant.applied(),
+        );
         let (c, st) = match (d.command, d.active) {
             (Some(c), Slot::Primary) => (c, c1.1),
             (Some(c), Slot::Backup) => (c, c2.1),
             (None, _) => {
-                let u = match sb.policy {
-                    crate::scenario::FailsafePolicy::HoldLast => *s.plant.applied(),
-                    crate::scenario::FailsafePolicy::HoldTrim => *s.controller.trim().1,
-                };
                 let mut f = SurfaceCommand::mixed(truth.seq, u[0], u[1], u[2], u[3]);
                 f.seq = truth.seq;
                 f.sim_time_ns = truth.sim_time_ns;
                 (f, c1.1)
             }
         };
-        s.plant.advance(&c);
+        s.plant.advance_input(&u);
         out.arbitration.push(arbitration_of(
             &sb.arbiter,
             &d,

@@ -6,18 +6,16 @@
 //! `deadline_periods` bus periods); the controller then holds the last references and
 //! raises a fault.
 
-use crate::arbiter::Slot;
 use crate::node::{
     check_plant, next_measurement, Cadence, Flow, Node, NodeArgs, NodeError, Step, Tick,
     Transition, Watch,
 };
-use crate::runner::setup_plant;
-use bus_schema::services::{
-    CONTROLLER_STATUS, CONTROLLER_STATUS_BACKUP, SURFACE_CMD, SURFACE_CMD_BACKUP,
-};
-use bus_schema::{fault_code, role, ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
+use bus_schema::process::Role;
+use bus_schema::{fault_code, ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
 use bus_transport::{BusError, BusPublisher, BusSubscriber};
 use controller::law::Controller;
+use ghv_flight::arbiter::Slot;
+use ghv_flight::runner::setup_plant;
 use ghv_sys::monotonic_ns;
 use std::ops::Range;
 use std::time::Duration;
@@ -237,44 +235,50 @@ impl Step for ControllerNode {
     }
 }
 
-/// Runs the controller node (of the slot `args.slot`) with the slot's built-in controller.
+/// Runs the controller node of the contract's slot (`GHV_SLOT`) with the slot's built-in
+/// controller.
 pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
     run_with(args, |scn, nominal| {
-        let slot = match args.slot {
-            Slot::Primary => scn.controller(),
-            Slot::Backup => scn.backup().ok_or_else(|| {
-                NodeError::Config("--slot backup: the scenario has no [backup_controller]".into())
-            })?,
+        let (slot, section) = match args.role() {
+            Role::Backup => (
+                scn.backup().ok_or_else(|| {
+                    NodeError::Config(
+                        "GHV_SLOT=backup: the scenario has no [backup_controller]".into(),
+                    )
+                })?,
+                "backup controller",
+            ),
+            _ => (scn.controller(), "controller"),
         };
-        slot.builtin()
-            .map_err(NodeError::Config)?
+        slot.builtin(section)
+            .map_err(|e| NodeError::Config(e.to_string()))?
             .build(nominal)
             .map_err(|e| NodeError::Setup(e.to_string()))
     })
 }
 
-/// Runs the controller node (of the slot `args.slot`) around the controller `build` makes
+/// Runs the controller node of the contract's slot around the controller `build` makes
 /// from the scenario and the nominal plant: the same ports, heartbeats, lockstep and
 /// real-time loops, failsafe and shutdown for every law (`ghv_bus_native` hosts a Python
 /// `step` this way).
 pub fn run_with(
     args: &NodeArgs,
     build: impl FnOnce(
-        &crate::scenario::Scenario,
+        &ghv_flight::scenario::Scenario,
         &plant::Plant,
     ) -> Result<Box<dyn Controller>, NodeError>,
 ) -> Result<(), NodeError> {
-    let (role_code, cmd_spec, status_spec) = match args.slot {
-        Slot::Primary => (role::CONTROLLER, SURFACE_CMD, CONTROLLER_STATUS),
-        Slot::Backup => (
-            role::CONTROLLER_BACKUP,
-            SURFACE_CMD_BACKUP,
-            CONTROLLER_STATUS_BACKUP,
-        ),
+    let role = args.role();
+    let (Some(cmd_spec), Some(status_spec)) = (role.command_service(), role.status_service())
+    else {
+        return Err(NodeError::Config(format!(
+            "GHV_ROLE: a controller node cannot fill the {} slot",
+            role.label()
+        )));
     };
-    let mut node = Node::open(role_code, args)?;
+    let mut node = Node::open(args)?;
     let scn = node.scn.clone();
-    let s = setup_plant(&scn).map_err(NodeError::Setup)?;
+    let s = setup_plant(&scn).map_err(|e| NodeError::Setup(e.to_string()))?;
     let ctrl = build(&scn, &s.nominal)?;
     // The command publisher first: a second controller must be refused before it does
     // anything else.
@@ -287,7 +291,7 @@ pub fn run_with(
         "ready: controller {}, {:?}, prefix {}",
         ctrl.name(),
         scn.mode,
-        args.prefix
+        args.prefix()
     );
     // The plant is the clock: wait for its first tick for as long as the start may take.
     let first = node.wait_first(&meas)?;
@@ -303,7 +307,11 @@ pub fn run_with(
     };
     let mut c = ControllerNode {
         ctrl,
-        slot: args.slot.code(),
+        slot: if role == Role::Backup {
+            Slot::Backup.code()
+        } else {
+            Slot::Primary.code()
+        },
         limits: s.plant.plant().vehicle.limits,
         cmd_pub,
         status_pub,

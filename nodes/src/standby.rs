@@ -2,9 +2,7 @@
 //! supervision (lost, rejoined), operator requests, and the [`Arbiter`] between them. The
 //! plant node asks it for each tick's command and publishes its verdict (`Arbitration`).
 
-use crate::arbiter::{describe, Answer, Arbiter, Decision, Slot};
 use crate::node::{Node, NodeError, Watch};
-use crate::runner::arbitration_of;
 use bus_schema::services::{
     CONTROLLER_STATUS, CONTROLLER_STATUS_BACKUP, SURFACE_CMD, SURFACE_CMD_BACKUP,
 };
@@ -12,6 +10,8 @@ use bus_schema::{
     arbitration, fault_code, Arbitration, ControllerStatus, SurfaceCommand, SwitchRequest,
 };
 use bus_transport::{Bus, BusError, BusPublisher, BusSubscriber};
+use ghv_flight::arbiter::{describe, Answer, Arbiter, Decision, Slot};
+use ghv_flight::runner::arbitration_of;
 use std::time::Duration;
 
 /// How long the plant waits each lockstep tick for a lost controller that has a publisher
@@ -104,6 +104,12 @@ impl Slots {
             last_request: (0, arbitration::RESULT_NONE),
             rejoin_after: rejoin_after.max(1),
         })
+    }
+
+    /// The clock starts now (`now_ns`): both slots' real-time silence counts from here.
+    pub fn start_clock(&mut self, now_ns: u64) {
+        self.primary.watch.fresh(now_ns);
+        self.backup.watch.fresh(now_ns);
     }
 
     fn slot_mut(&mut self, s: Slot) -> &mut SlotPorts {

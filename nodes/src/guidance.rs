@@ -5,10 +5,10 @@
 use crate::node::{
     check_plant, next_measurement, Cadence, Flow, Node, NodeArgs, NodeError, Step, Tick, Watch,
 };
-use crate::runner::{build_guidance, setup_plant};
 use bus_schema::services::GUIDANCE_RATE_HZ;
-use bus_schema::{role, GuidanceCommand, InnerLoopRef, Measurement};
+use bus_schema::{GuidanceCommand, InnerLoopRef, Measurement};
 use bus_transport::{BusError, BusPublisher, BusSubscriber};
+use ghv_flight::runner::{build_guidance, setup_plant};
 use guidance::Guidance;
 use std::ops::Range;
 use std::time::Duration;
@@ -103,16 +103,16 @@ impl GuidanceNode {
 
 /// Runs the guidance node.
 pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
-    let mut node = Node::open(role::GUIDANCE, args)?;
+    let mut node = Node::open(args)?;
     let scn = node.scn.clone();
     // The plant model only for the trim the outer loops start from; no controller here.
-    let s = setup_plant(&scn).map_err(NodeError::Setup)?;
-    let law = build_guidance(&scn, &s.plant);
+    let s = setup_plant(&scn).map_err(|e| NodeError::Setup(e.to_string()))?;
+    let law = build_guidance(&scn, &s.plant).map_err(|e| NodeError::Config(e.to_string()))?;
     let ref_pub = node.bus.publisher::<InnerLoopRef>()?;
     let cmd_pub = node.bus.publisher::<GuidanceCommand>()?;
     let meas = node.bus.subscriber::<Measurement>()?;
     node.ready()?;
-    tracing::info!("ready: {:?}, prefix {}", scn.mode, args.prefix);
+    tracing::info!("ready: {:?}, prefix {}", scn.mode, args.prefix());
     let first = node.wait_first(&meas)?;
     let mut g = GuidanceNode {
         law,

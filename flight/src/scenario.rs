@@ -1,18 +1,26 @@
 //! Scenario files (`configs/scenarios/*.toml`): what to fly, with which controller, at
-//! which rates, in which mode. Every problem names the file and the field.
+//! which rates, in which mode. Every problem is a [`ConfigError`] naming the file and the
+//! field. A parsed scenario writes itself back resolved ([`Scenario::resolved_toml`]:
+//! command-line overrides applied, every path absolute), which is what a run folder keeps
+//! and every process of the set reads.
 
-use controller::registry::{ParamCtx, Registry, Spec};
-use guidance::{CommandProfile, OuterLoopConfig};
+use ghv_config::{ConfigError, FieldError, ParamCtx};
+use guidance::CommandProfile;
 use plant::sensors::SensorConfig;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+pub use bus_schema::process::Mode;
+
 /// Embedded default scenario (`configs/scenarios/climb_m5_m7.toml`).
 pub const DEFAULT_SCENARIO: &str = include_str!("../../configs/scenarios/climb_m5_m7.toml");
 /// The LQR hold at Mach 6, 80,000 ft (`configs/scenarios/hold_m6.toml`): the runtime's tests.
 pub const HOLD_SCENARIO: &str = include_str!("../../configs/scenarios/hold_m6.toml");
+/// Metadata key of a log's resolved scenario text ([`Scenario::resolved_toml`]): the
+/// scenario a recorded flight flew, which `ghv report` judges it against.
+pub const SCENARIO_TOML_KEY: &str = "scenario_toml";
 /// How errors name the embedded default scenario.
 pub const DEFAULT_SCENARIO_NAME: &str = "<embedded climb_m5_m7.toml>";
 
@@ -27,38 +35,7 @@ pub const MAX_TICKS: u64 = 10_000_000;
 /// Longest lockstep wait for one tick's command, ms (10 minutes).
 pub const MAX_LOCKSTEP_TIMEOUT_MS: u64 = 600_000;
 
-/// Run mode.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Mode {
-    /// Plant waits for the command of each tick: deterministic, as fast as possible.
-    Lockstep,
-    /// Every loop on absolute wall-clock deadlines.
-    Realtime,
-}
-
-impl std::str::FromStr for Mode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "lockstep" => Ok(Mode::Lockstep),
-            "realtime" => Ok(Mode::Realtime),
-            o => Err(format!(
-                "unknown mode `{o}` (expected lockstep or realtime)"
-            )),
-        }
-    }
-}
-
-/// What the plant does when the controller stops publishing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum FailsafePolicy {
-    /// Hold the trim command.
-    HoldTrim,
-    /// Hold the last command received.
-    HoldLast,
-}
+pub use crate::failsafe::FailsafePolicy;
 
 /// Where the processes run (`[cpu] affinity`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
@@ -149,44 +126,6 @@ fn default_lockstep_timeout_ms() -> u64 {
     1000
 }
 
-/// The scenario's `[guidance]` section.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct GuidanceSection {
-    /// Guidance kind: `outer-loops`, `hold`, or `process` (an external process).
-    #[serde(default = "default_law", alias = "law")]
-    pub kind: String,
-    /// Outer-loop gains file, relative to the scenario file (default: the embedded
-    /// `configs/guidance/outer_loops.toml`).
-    #[serde(default)]
-    pub gains: Option<PathBuf>,
-    /// `kind = "process"`: the command and its arguments.
-    #[serde(default)]
-    pub command: Option<Vec<String>>,
-    /// `kind = "process"`: its working folder, relative to the scenario.
-    #[serde(default)]
-    pub cwd: Option<PathBuf>,
-    /// `kind = "process"`: extra environment variables.
-    #[serde(default)]
-    pub env: BTreeMap<String, String>,
-}
-
-fn default_law() -> String {
-    "outer-loops".into()
-}
-
-impl Default for GuidanceSection {
-    fn default() -> Self {
-        Self {
-            kind: default_law(),
-            gains: None,
-            command: None,
-            cwd: None,
-            env: BTreeMap::new(),
-        }
-    }
-}
-
 /// An external process in a slot (`kind = "process"`): started by the launcher in place of
 /// `ghv-node ROLE`, supervised like it; it speaks the bus contract (bus-schema/README.md).
 #[derive(Debug, Clone, PartialEq)]
@@ -204,50 +143,151 @@ impl ProcessSpec {
     pub fn describe(&self) -> String {
         format!("process `{}`", self.command.join(" "))
     }
+
+    /// Its slot table, `kind = "process"` included, the working folder absolute.
+    pub fn params(&self) -> toml::Table {
+        let mut t = toml::Table::new();
+        t.insert("kind".into(), "process".into());
+        t.insert(
+            "command".into(),
+            toml::Value::Array(self.command.iter().map(|a| a.as_str().into()).collect()),
+        );
+        if let Some(d) = &self.cwd {
+            let abs = std::path::absolute(d).unwrap_or_else(|_| d.clone());
+            t.insert("cwd".into(), abs.display().to_string().into());
+        }
+        if !self.env.is_empty() {
+            t.insert(
+                "env".into(),
+                toml::Value::Table(
+                    self.env
+                        .iter()
+                        .map(|(k, v)| (k.clone(), v.as_str().into()))
+                        .collect(),
+                ),
+            );
+        }
+        t
+    }
 }
 
-/// What flies in the controller slot.
-#[derive(Debug, Clone)]
-pub enum ControllerSlot {
-    /// A controller of the registry, hosted by `ghv-node controller` (or the in-process
-    /// runner).
-    Builtin(Arc<dyn Spec>),
+/// What a configured kind of any slot tells about itself (controller and guidance specs).
+pub trait Configured {
+    /// The kind's name.
+    fn kind(&self) -> &'static str;
+    /// One line for logs and the report.
+    fn describe(&self) -> String;
+    /// The slot's table that configures it again, paths absolute.
+    fn params(&self) -> toml::Table;
+}
+
+impl Configured for dyn controller::spec::Spec {
+    fn kind(&self) -> &'static str {
+        controller::spec::Spec::kind(self)
+    }
+    fn describe(&self) -> String {
+        controller::spec::Spec::describe(self)
+    }
+    fn params(&self) -> toml::Table {
+        controller::spec::Spec::params(self)
+    }
+}
+
+impl Configured for dyn guidance::registry::Spec {
+    fn kind(&self) -> &'static str {
+        guidance::registry::Spec::kind(self)
+    }
+    fn describe(&self) -> String {
+        guidance::registry::Spec::describe(self)
+    }
+    fn params(&self) -> toml::Table {
+        guidance::registry::Spec::params(self)
+    }
+}
+
+/// What flies in a slot (`[controller]`, `[backup_controller]`, `[guidance]`): a kind of
+/// the slot's registry, hosted by `ghv-node` (or the in-process runner), or an external
+/// process.
+#[derive(Debug)]
+pub enum SlotSpec<S: ?Sized> {
+    /// A kind of the registry.
+    Builtin(Arc<S>),
     /// An external process.
     Process(ProcessSpec),
 }
 
-impl ControllerSlot {
+impl<S: ?Sized> Clone for SlotSpec<S> {
+    fn clone(&self) -> Self {
+        match self {
+            SlotSpec::Builtin(s) => SlotSpec::Builtin(s.clone()),
+            SlotSpec::Process(p) => SlotSpec::Process(p.clone()),
+        }
+    }
+}
+
+/// The controller slots' contents.
+pub type ControllerSlot = SlotSpec<dyn controller::spec::Spec>;
+/// The guidance slot's content.
+pub type GuidanceSlot = SlotSpec<dyn guidance::registry::Spec>;
+
+/// A slot holding an external process cannot be flown in one process.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("the {section} is an external {what}; only the launcher (`ghv run` without --in-process) starts it")]
+pub struct ExternalSlot {
+    /// The slot (`controller`, `backup controller`, `guidance`).
+    pub section: &'static str,
+    /// The process, described.
+    pub what: String,
+}
+
+impl<S: ?Sized + Configured> SlotSpec<S> {
     /// The kind's name (`process` for an external one).
     pub fn kind(&self) -> &str {
         match self {
-            ControllerSlot::Builtin(s) => s.kind(),
-            ControllerSlot::Process(_) => "process",
+            SlotSpec::Builtin(s) => s.kind(),
+            SlotSpec::Process(_) => "process",
         }
     }
 
     /// One line for logs and the report.
     pub fn describe(&self) -> String {
         match self {
-            ControllerSlot::Builtin(s) => s.describe(),
-            ControllerSlot::Process(p) => p.describe(),
+            SlotSpec::Builtin(s) => s.describe(),
+            SlotSpec::Process(p) => p.describe(),
         }
     }
 
-    /// The registry controller, or an error naming the external process that cannot be
-    /// hosted here.
-    pub fn builtin(&self) -> Result<&Arc<dyn Spec>, String> {
+    /// The slot's resolved table (`kind` included, paths absolute).
+    pub fn params(&self) -> toml::Table {
         match self {
-            ControllerSlot::Builtin(s) => Ok(s),
-            ControllerSlot::Process(p) => Err(format!(
-                "the controller is an external {}; only the launcher (`ghv run` without --in-process) starts it",
-                p.describe()
-            )),
+            SlotSpec::Builtin(s) => s.params(),
+            SlotSpec::Process(p) => p.params(),
+        }
+    }
+
+    /// The external process, if the slot holds one.
+    pub fn process(&self) -> Option<&ProcessSpec> {
+        match self {
+            SlotSpec::Process(p) => Some(p),
+            SlotSpec::Builtin(_) => None,
+        }
+    }
+
+    /// The registry kind, or why the slot (`section`, as messages name it) cannot be hosted
+    /// here.
+    pub fn builtin(&self, section: &'static str) -> Result<&Arc<S>, ExternalSlot> {
+        match self {
+            SlotSpec::Builtin(s) => Ok(s),
+            SlotSpec::Process(p) => Err(ExternalSlot {
+                section,
+                what: p.describe(),
+            }),
         }
     }
 }
 
 /// Parses `kind = "process"` parameters of a slot (`command`, `cwd`, `env`).
-fn process_spec(t: &toml::Table, ctx: &ParamCtx) -> Result<ProcessSpec, String> {
+fn process_spec(t: &toml::Table, ctx: &ParamCtx) -> Result<ProcessSpec, ConfigError> {
     #[derive(Deserialize)]
     #[serde(deny_unknown_fields)]
     struct P {
@@ -277,13 +317,17 @@ fn process_spec(t: &toml::Table, ctx: &ParamCtx) -> Result<ProcessSpec, String> 
     })
 }
 
-/// Configures a controller slot from its table (or the legacy `controller = "NAME"`).
-fn controller_slot(
+/// Configures a slot from its table (or the short form `slot = "KIND"`): a process, or a
+/// kind of `reg`. `alias` is an old name of the `kind` key (`law` in `[guidance]`).
+fn slot<S: ?Sized>(
     v: &toml::Value,
     ctx: &ParamCtx,
-    reg: &Registry,
-) -> Result<ControllerSlot, String> {
-    let t = match v {
+    reg: &ghv_config::Registry<S>,
+    guidance: bool,
+) -> Result<SlotSpec<S>, ConfigError> {
+    // The guidance's kind had the name `law`, and a table without one holds the outer loops.
+    let alias = guidance.then_some("law");
+    let mut t = match v {
         toml::Value::String(name) => {
             let mut t = toml::Table::new();
             t.insert("kind".into(), toml::Value::String(name.clone()));
@@ -294,16 +338,29 @@ fn controller_slot(
             return Err(ctx.err(
                 "",
                 format!(
-                "must be a table with a `kind` (e.g. [{}] kind = \"hinf-schedule\"), got {other}",
-                ctx.section
-            ),
+                    "must be a table with a `kind` (e.g. [{}] kind = \"{}\"), got {other}",
+                    ctx.section,
+                    reg.names().first().copied().unwrap_or("process")
+                ),
             ))
         }
     };
-    if t.get("kind").and_then(|k| k.as_str()) == Some("process") {
-        return Ok(ControllerSlot::Process(process_spec(&t, ctx)?));
+    if let Some(a) = alias {
+        if let Some(k) = t.remove(a) {
+            if t.contains_key("kind") {
+                return Err(ctx.err(a, "give `kind` or its old name, not both"));
+            }
+            t.insert("kind".into(), k);
+        }
     }
-    reg.configure(&t, ctx).map(ControllerSlot::Builtin)
+    if guidance && !t.contains_key("kind") {
+        t.insert("kind".into(), guidance::registry::OUTER_LOOPS.name.into());
+    }
+    if t.get("kind").and_then(|k| k.as_str()) == Some("process") {
+        return Ok(SlotSpec::Process(process_spec(&t, ctx)?));
+    }
+    let extra: &[&str] = if guidance { &["process"] } else { &[] };
+    reg.configure(&t, ctx, extra).map(SlotSpec::Builtin)
 }
 
 /// Whether the launcher restarts a controller process that crashed.
@@ -430,9 +487,12 @@ pub struct Scenario {
     pub initial: Initial,
     /// Supervision.
     pub failsafe: Failsafe,
-    /// Guidance law and gains.
-    #[serde(default)]
-    pub guidance: GuidanceSection,
+    /// The `[guidance]` table as written (absent: the outer loops with their default gains).
+    #[serde(default, rename = "guidance")]
+    guidance_table: Option<toml::Value>,
+    /// The configured guidance slot.
+    #[serde(skip)]
+    guidance: Option<GuidanceSlot>,
     /// Command profile (default: hold the initial condition).
     #[serde(default)]
     pub profile: Option<CommandProfile>,
@@ -449,24 +509,21 @@ pub struct Scenario {
     /// Process placement.
     #[serde(default)]
     pub cpu: CpuSection,
-    /// The outer-loop gains, loaded from `guidance.gains` or the embedded default.
+    /// The document as parsed, for [`Scenario::resolved_toml`].
     #[serde(skip)]
-    pub outer_loops: Option<OuterLoopConfig>,
-    /// The guidance as an external process (`[guidance] kind = "process"`).
-    #[serde(skip)]
-    guidance_process: Option<ProcessSpec>,
+    source: toml::Table,
 }
 
 impl Scenario {
-    /// Parses and validates scenario text; `file` names it in errors, and a relative
-    /// `guidance.gains` is read from the current folder.
-    pub fn from_toml(text: &str, file: &str) -> Result<Self, String> {
+    /// Parses and validates scenario text; `file` names it in errors, and relative paths
+    /// are read from the current folder.
+    pub fn from_toml(text: &str, file: &str) -> Result<Self, ConfigError> {
         Self::from_toml_in(text, file, None)
     }
 
     /// As [`Self::from_toml`], with relative paths read from `base` (the scenario's folder).
-    pub fn from_toml_in(text: &str, file: &str, base: Option<&Path>) -> Result<Self, String> {
-        Self::from_toml_with(text, file, base, &Registry::builtin())
+    pub fn from_toml_in(text: &str, file: &str, base: Option<&Path>) -> Result<Self, ConfigError> {
+        Self::from_toml_with(text, file, base, &controller::registry::builtin())
     }
 
     /// As [`Self::from_toml_in`], with the controller kinds of `reg` (a registry extended
@@ -475,54 +532,77 @@ impl Scenario {
         text: &str,
         file: &str,
         base: Option<&Path>,
-        reg: &Registry,
-    ) -> Result<Self, String> {
-        // One line, whatever an error quotes from the text (a key with a newline).
-        Self::parse_with(text, file, base, reg).map_err(|e| plant::ranges::escape_controls(&e))
-    }
-
-    fn parse_with(
-        text: &str,
-        file: &str,
-        base: Option<&Path>,
-        reg: &Registry,
-    ) -> Result<Self, String> {
-        let mut s: Scenario = guidance::outer::parse_toml(text, file)?;
+        reg: &controller::spec::Registry,
+    ) -> Result<Self, ConfigError> {
+        let mut s: Scenario = ghv_config::parse_toml(text, file)?;
+        s.source = ghv_config::parse_toml(text, file)?;
         s.validate(file)?;
-        let ctx = ParamCtx {
+        let ctx = |section| ParamCtx {
             file,
             base,
-            section: "controller",
+            section,
         };
-        s.slot = Some(controller_slot(&s.controller_table, &ctx, reg)?);
+        s.slot = Some(slot(&s.controller_table, &ctx("controller"), reg, false)?);
         if let Some(t) = &s.backup_table {
-            let ctx = ParamCtx {
-                file,
-                base,
-                section: "backup_controller",
-            };
-            s.backup = Some(controller_slot(t, &ctx, reg)?);
+            s.backup = Some(slot(t, &ctx("backup_controller"), reg, false)?);
         }
         s.validate_switching(file)?;
-        s.guidance_process = s.guidance_process_spec(file, base)?;
-        s.outer_loops = Some(match &s.guidance.gains {
-            Some(g) => {
-                let path = match base {
-                    Some(b) if g.is_relative() => b.join(g),
-                    _ => g.clone(),
-                };
-                OuterLoopConfig::load(&path).map_err(|e| format!("{file}: guidance.gains: {e}"))?
-            }
-            None => OuterLoopConfig::default_gains(),
-        });
+        let g = s
+            .guidance_table
+            .clone()
+            .unwrap_or_else(|| toml::Value::Table(toml::Table::new()));
+        s.guidance = Some(slot(
+            &g,
+            &ctx("guidance"),
+            &guidance::registry::builtin(),
+            true,
+        )?);
         Ok(s)
     }
 
-    /// Reads a scenario file.
-    pub fn load(path: &Path) -> Result<Self, String> {
+    /// Reads a scenario file; relative paths in it are read from its folder.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let file = path.display().to_string();
-        let text = plant::ranges::read_text(path)?;
-        Self::from_toml_in(&text, &file, path.parent())
+        let text = ghv_config::read_text(path).map_err(|e| {
+            ConfigError::file(&file, e.strip_prefix(&format!("{file}: ")).unwrap_or(&e))
+        })?;
+        // Absolute, so that what the scenario names stays found from another folder.
+        let base = path
+            .parent()
+            .map(|d| {
+                if d.as_os_str().is_empty() {
+                    Path::new(".")
+                } else {
+                    d
+                }
+            })
+            .map(|d| std::path::absolute(d).unwrap_or_else(|_| d.to_path_buf()));
+        Self::from_toml_in(&text, &file, base.as_deref())
+    }
+
+    /// The scenario written back resolved: the document as parsed with the mode and the
+    /// slots as configured (command-line overrides applied, every path absolute). Parsed
+    /// again, from any folder, it is the same scenario.
+    pub fn resolved_toml(&self) -> String {
+        let mut t = self.source.clone();
+        t.insert("mode".into(), self.mode.name().into());
+        t.insert(
+            "controller".into(),
+            toml::Value::Table(self.controller().params()),
+        );
+        match self.backup() {
+            Some(b) => {
+                t.insert("backup_controller".into(), toml::Value::Table(b.params()));
+            }
+            None => {
+                t.remove("backup_controller");
+            }
+        }
+        t.insert(
+            "guidance".into(),
+            toml::Value::Table(self.guidance().params()),
+        );
+        toml::to_string(&t).expect("a parsed TOML document serializes")
     }
 
     /// What flies in the controller slot.
@@ -542,8 +622,27 @@ impl Scenario {
         self.backup.as_ref()
     }
 
-    fn validate_switching(&self, file: &str) -> Result<(), String> {
-        let bad = |field: &str, msg: String| Err(format!("{file}: {field}: {msg}"));
+    /// What flies in the guidance slot.
+    pub fn guidance(&self) -> &GuidanceSlot {
+        self.guidance
+            .as_ref()
+            .expect("a parsed scenario has a configured guidance slot")
+    }
+
+    /// The guidance as an external process, if `[guidance] kind = "process"`.
+    pub fn guidance_process(&self) -> Option<&ProcessSpec> {
+        self.guidance().process()
+    }
+
+    /// Whether any slot holds an external process (only the launcher can fly it).
+    pub fn has_process_slot(&self) -> bool {
+        self.controller().process().is_some()
+            || self.backup().is_some_and(|b| b.process().is_some())
+            || self.guidance_process().is_some()
+    }
+
+    fn validate_switching(&self, file: &str) -> Result<(), ConfigError> {
+        let bad = |field: &str, msg: String| Err(ConfigError::new(file, field, msg));
         let sw = &self.switching;
         if !(sw.saturation_s.is_finite() && (0.0..=MAX_DURATION_S).contains(&sw.saturation_s)) {
             return bad(
@@ -580,55 +679,6 @@ impl Scenario {
         Ok(())
     }
 
-    /// The guidance as an external process, if `[guidance] kind = "process"`.
-    pub fn guidance_process(&self) -> Option<&ProcessSpec> {
-        self.guidance_process.as_ref()
-    }
-
-    fn guidance_process_spec(
-        &self,
-        file: &str,
-        base: Option<&Path>,
-    ) -> Result<Option<ProcessSpec>, String> {
-        let g = &self.guidance;
-        let ctx = ParamCtx {
-            file,
-            base,
-            section: "guidance",
-        };
-        if g.kind != "process" {
-            if g.command.is_some() || g.cwd.is_some() || !g.env.is_empty() {
-                return Err(ctx.err(
-                    "command",
-                    "only a guidance of kind = \"process\" has a command, cwd or env",
-                ));
-            }
-            return Ok(None);
-        }
-        let mut t = toml::Table::new();
-        if let Some(c) = &g.command {
-            t.insert(
-                "command".into(),
-                toml::Value::Array(c.iter().map(|a| toml::Value::String(a.clone())).collect()),
-            );
-        }
-        if let Some(c) = &g.cwd {
-            t.insert("cwd".into(), toml::Value::String(c.display().to_string()));
-        }
-        if !g.env.is_empty() {
-            t.insert(
-                "env".into(),
-                toml::Value::Table(
-                    g.env
-                        .iter()
-                        .map(|(k, v)| (k.clone(), toml::Value::String(v.clone())))
-                        .collect(),
-                ),
-            );
-        }
-        process_spec(&t, &ctx).map(Some)
-    }
-
     /// The command profile flown: the scenario's, or a hold of the initial condition.
     pub fn command_profile(&self) -> CommandProfile {
         self.profile.unwrap_or_else(|| {
@@ -640,19 +690,13 @@ impl Scenario {
         })
     }
 
-    /// The outer-loop gains in use.
-    pub fn outer_loop_config(&self) -> OuterLoopConfig {
-        self.outer_loops
-            .unwrap_or_else(OuterLoopConfig::default_gains)
-    }
-
     /// The scenario at `path` (default: the embedded one) with the command-line overrides
     /// applied and validated.
     pub fn resolve(
         path: Option<&Path>,
         mode: Option<Mode>,
         controller: Option<&str>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, ConfigError> {
         let mut s = match path {
             Some(p) => Self::load(p)?,
             None => Self::from_toml(DEFAULT_SCENARIO, DEFAULT_SCENARIO_NAME)?,
@@ -662,7 +706,7 @@ impl Scenario {
         }
         if let Some(c) = controller {
             s.slot = Some(ControllerSlot::Builtin(
-                Registry::builtin().configure_default(c)?,
+                controller::registry::builtin().configure_default(c, "--controller")?,
             ));
         }
         Ok(s)
@@ -673,10 +717,10 @@ impl Scenario {
         (self.duration_s * self.rates.bus_hz as f64).round() as u64
     }
 
-    fn validate(&self, file: &str) -> Result<(), String> {
+    fn validate(&self, file: &str) -> Result<(), ConfigError> {
         use plant::ranges::{check, check_condition};
-        let at = |e: String| format!("{file}: {e}");
-        let bad = |field: &str, msg: String| Err(format!("{file}: {field}: {msg}"));
+        let at = |e: FieldError| e.in_file(file);
+        let bad = |field: &str, msg: String| Err(ConfigError::new(file, field, msg));
         if self.name.trim().is_empty()
             || self.name.len() > 200
             || self.name.chars().any(char::is_control)
@@ -711,18 +755,6 @@ impl Scenario {
         .map_err(at)?;
         self.validate_rates(file)?;
         self.validate_failsafe(file)?;
-        if self.guidance.kind != "process"
-            && !guidance::GUIDANCE_LAWS.contains(&self.guidance.kind.as_str())
-        {
-            return bad(
-                "guidance.kind",
-                format!(
-                    "unknown guidance `{}` (available: {}, process)",
-                    self.guidance.kind,
-                    guidance::GUIDANCE_LAWS.join(", ")
-                ),
-            );
-        }
         if let Some(p) = &self.profile {
             p.validate("profile").map_err(at)?;
         }
@@ -731,8 +763,8 @@ impl Scenario {
         self.validate_criteria(file)
     }
 
-    fn validate_rates(&self, file: &str) -> Result<(), String> {
-        let bad = |field: &str, msg: String| Err(format!("{file}: {field}: {msg}"));
+    fn validate_rates(&self, file: &str) -> Result<(), ConfigError> {
+        let bad = |field: &str, msg: String| Err(ConfigError::new(file, field, msg));
         let r = &self.rates;
         if !(1..=MAX_BUS_HZ).contains(&r.bus_hz) {
             return bad(
@@ -766,8 +798,8 @@ impl Scenario {
         Ok(())
     }
 
-    fn validate_failsafe(&self, file: &str) -> Result<(), String> {
-        let bad = |field: &str, msg: String| Err(format!("{file}: {field}: {msg}"));
+    fn validate_failsafe(&self, file: &str) -> Result<(), ConfigError> {
+        let bad = |field: &str, msg: String| Err(ConfigError::new(file, field, msg));
         let f = &self.failsafe;
         if !(1..=10_000).contains(&f.deadline_periods) {
             return bad(
@@ -808,9 +840,9 @@ impl Scenario {
         Ok(())
     }
 
-    fn validate_criteria(&self, file: &str) -> Result<(), String> {
+    fn validate_criteria(&self, file: &str) -> Result<(), ConfigError> {
         use plant::ranges::check;
-        let at = |e: String| format!("{file}: {e}");
+        let at = |e: FieldError| e.in_file(file);
         let c = &self.criteria;
         for (f, v, hi, unit) in [
             (
@@ -962,6 +994,8 @@ mod tests {
         ];
         for (text, needle) in cases {
             let e = Scenario::from_toml(&text, "s.toml").unwrap_err();
+            assert_eq!(e.file, "s.toml");
+            let e = e.to_string();
             assert!(e.starts_with("s.toml: ") && e.contains(needle), "{e}");
             assert_eq!(e.lines().count(), 1, "{e}");
         }

@@ -2,9 +2,9 @@
 //! bit-identical to the nominal plant's (pinned to the history before dispersions
 //! existed), and each dispersion group changes it.
 
-use ghv_runtime::history::csv as history_csv;
-use ghv_runtime::runner::{run_in_process, setup};
-use ghv_runtime::scenario::{Scenario, DEFAULT_SCENARIO};
+use ghv_flight::history::csv as history_csv;
+use ghv_flight::runner::{run_in_process, setup};
+use ghv_flight::scenario::{Scenario, DEFAULT_SCENARIO};
 
 /// FNV-1a of the history file's bytes (stable across platforms and toolchains).
 fn fnv1a(s: &str) -> u64 {

@@ -1,9 +1,9 @@
 //! The in-process runner with the LQR baseline: it holds straight-and-level flight at its
 //! design point for 60 s, and it is deterministic.
 
-use ghv_runtime::history::csv as history_csv;
-use ghv_runtime::runner::{run_in_process, setup};
-use ghv_runtime::scenario::{Scenario, HOLD_SCENARIO};
+use ghv_flight::history::csv as history_csv;
+use ghv_flight::runner::{run_in_process, setup};
+use ghv_flight::scenario::{Scenario, HOLD_SCENARIO};
 
 #[test]
 fn lqr_point_holds_straight_and_level_for_60_s() {

@@ -9,11 +9,12 @@
 //! so a signal is never sent to a process id that was already reaped (and could have been
 //! reused).
 
-use crate::node::rt::LoopSummary;
-use crate::node::EXIT_INTERRUPTED;
-use crate::scenario::{Mode, Scenario};
+use bus_schema::process::{ProcessEnv, Role, ENV};
 use bus_schema::{hb_state, role, Fault, Heartbeat, LogLine, SCHEMA_VERSION};
 use bus_transport::{Bus, CleanupReport};
+use ghv_flight::scenario::{Mode, Scenario};
+use ghv_nodes::node::rt::LoopSummary;
+use ghv_nodes::node::EXIT_INTERRUPTED;
 use ghv_sys::Sig;
 use std::collections::BTreeMap;
 use std::os::unix::process::ExitStatusExt;
@@ -32,9 +33,11 @@ pub const NODE_EXE_ENV: &str = "GHV_NODE_EXE";
 /// What to launch.
 #[derive(Debug, Clone)]
 pub struct LaunchOptions {
-    /// Scenario file passed to every node (`None`: the embedded default).
-    pub scenario_file: Option<PathBuf>,
-    /// The resolved scenario (overrides applied), for timeouts and the report.
+    /// Where the scenario came from (a file, or the embedded default), for the header of
+    /// the resolved copy every process reads.
+    pub source: String,
+    /// The scenario (command-line overrides applied); written resolved to
+    /// `OUT/scenario.toml`, which every process reads (`GHV_SCENARIO`).
     pub scenario: Scenario,
     /// iceoryx2 service prefix of this run.
     pub prefix: String,
@@ -42,8 +45,6 @@ pub struct LaunchOptions {
     pub out: PathBuf,
     /// The node executable, started as `NODE_EXE ROLE ARGS` for each process.
     pub node_exe: PathBuf,
-    /// `--controller NAME` of the command line, passed on to the nodes.
-    pub controller_override: Option<String>,
     /// How long to wait for every node to connect.
     pub ready_timeout: Duration,
     /// `--live ADDR`: the recorder also serves the flight over the Foxglove WebSocket
@@ -196,16 +197,12 @@ enum BusCmd {
 
 /// The processes of a run, in start order: the recorder first, so it is subscribed to
 /// everything before anyone publishes; the standby (`backup`) when the scenario has one.
-fn roles(scn: &Scenario) -> Vec<(&'static str, u64)> {
-    let mut r = vec![
-        ("recorder", role::RECORDER),
-        ("guidance", role::GUIDANCE),
-        ("controller", role::CONTROLLER),
-    ];
+pub fn roles(scn: &Scenario) -> Vec<Role> {
+    let mut r = vec![Role::Recorder, Role::Guidance, Role::Controller];
     if scn.backup().is_some() {
-        r.push(("backup", role::CONTROLLER_BACKUP));
+        r.push(Role::Backup);
     }
-    r.push(("plant", role::PLANT));
+    r.push(Role::Plant);
     r
 }
 
@@ -339,12 +336,7 @@ fn level_of(line: &str) -> u64 {
 }
 
 /// Echoes a child's output lines with its role and forwards them to the Log channel.
-async fn stream<R: AsyncRead + Unpin>(
-    role_name: &'static str,
-    role_id: u64,
-    r: R,
-    log: std_mpsc::Sender<BusCmd>,
-) {
+async fn stream<R: AsyncRead + Unpin>(role: Role, r: R, log: std_mpsc::Sender<BusCmd>) {
     let mut r = BufReader::new(r);
     let mut line = Vec::new();
     loop {
@@ -354,20 +346,20 @@ async fn stream<R: AsyncRead + Unpin>(
             Ok(_) => {
                 let text = String::from_utf8_lossy(&line);
                 let text = text.trim_end();
-                ghv_sys::eprint_line(&format!("[{role_name}] {text}"));
+                ghv_sys::eprint_line(&format!("[{}] {text}", role.name()));
                 // The recorder's own lines would only echo what it is writing.
-                if role_id != role::RECORDER && !text.is_empty() {
-                    let _ = log.send(BusCmd::Log(role_id, level_of(text), text.to_string()));
+                if role != Role::Recorder && !text.is_empty() {
+                    let _ = log.send(BusCmd::Log(role.code(), level_of(text), text.to_string()));
                 }
             }
         }
     }
 }
 
-/// One child process; only [`Proc::reap`] collects its status.
+/// One child process, the leader of its own process group; only [`Proc::reap`] collects
+/// its status.
 struct Proc {
-    role: &'static str,
-    role_id: u64,
+    role: Role,
     pid: u32,
     child: tokio::process::Child,
     status: Option<ExitStatus>,
@@ -388,173 +380,145 @@ impl Proc {
         }
     }
 
-    /// Signals a child that has not been reaped yet: its pid cannot have been reused.
+    /// Whether the child or anything it started (its process group: the program behind a
+    /// wrapper such as `sh -c` or `uv run`) still runs.
+    fn alive(&self) -> bool {
+        self.status.is_none() || ghv_sys::group_alive(self.pid)
+    }
+
+    /// Signals the child's process group while any of it lives. The group id is the
+    /// child's pid, which the kernel does not reuse while the group has a member, so the
+    /// signal cannot reach another process.
     fn signal(&self, sig: Sig) {
-        if self.status.is_none() {
-            let _ = ghv_sys::send_signal(self.pid, sig);
+        if self.alive() {
+            let _ = ghv_sys::send_group_signal(self.pid, sig);
         }
     }
 
     fn outcome(&self) -> Option<ChildOutcome> {
         self.status.map(|status| ChildOutcome {
-            role: self.role,
+            role: self.role.name(),
             pid: self.pid,
             status,
         })
     }
 }
 
-/// The scenario file every process reads: the one given, or the embedded default written
-/// to the output folder (an external process needs a file).
-fn scenario_path(opts: &LaunchOptions) -> Result<PathBuf, LaunchError> {
-    if let Some(f) = &opts.scenario_file {
-        return std::fs::canonicalize(f).map_err(|err| LaunchError::Spawn {
-            bin: f.display().to_string(),
-            err,
-        });
-    }
+/// Writes the resolved scenario every process reads to `OUT/scenario.toml`: the command
+/// line's overrides applied and every path absolute, so a peer in another folder (and
+/// `ghv report` later) reads exactly what flies.
+pub fn write_resolved_scenario(opts: &LaunchOptions) -> Result<PathBuf, LaunchError> {
     let p = opts.out.join("scenario.toml");
-    std::fs::write(&p, crate::scenario::DEFAULT_SCENARIO).map_err(|err| LaunchError::Spawn {
+    let text = format!(
+        "# The scenario `{}` as flown by `ghv run` (from {}), resolved: command-line overrides\n# applied, paths absolute. Every process of the run reads this file (GHV_SCENARIO).\n{}",
+        opts.scenario.name,
+        opts.source,
+        opts.scenario.resolved_toml()
+    );
+    let io = |err| LaunchError::Spawn {
         bin: p.display().to_string(),
         err,
-    })?;
-    std::fs::canonicalize(&p).map_err(|err| LaunchError::Spawn {
-        bin: p.display().to_string(),
-        err,
-    })
+    };
+    std::fs::write(&p, text).map_err(io)?;
+    std::fs::canonicalize(&p).map_err(io)
 }
 
-/// The environment of an external process in a slot: everything the bus contract says a
-/// peer is handed (bus-schema/README.md, "External processes").
-pub fn process_env(
-    opts: &LaunchOptions,
-    role_name: &str,
-    scenario: &Path,
-) -> Vec<(String, String)> {
+/// The process contract of `role` in this run.
+pub fn process_env(opts: &LaunchOptions, role: Role, scenario: &Path) -> ProcessEnv {
     let scn = &opts.scenario;
-    let out = std::fs::canonicalize(&opts.out).unwrap_or_else(|_| opts.out.clone());
-    [
-        ("GHV_ROLE", role_name.to_string()),
-        ("GHV_PREFIX", opts.prefix.clone()),
-        ("GHV_MODE", mode_name(scn.mode).to_string()),
-        ("GHV_BUS_HZ", scn.rates.bus_hz.to_string()),
-        (
-            "GHV_PLANT_INTEGRATION_HZ",
-            scn.rates.plant_integration_hz.to_string(),
-        ),
-        ("GHV_TICKS", scn.ticks().to_string()),
-        ("GHV_DURATION_S", format!("{:?}", scn.duration_s)),
-        ("GHV_SCENARIO", scenario.display().to_string()),
-        ("GHV_OUT", out.display().to_string()),
-        ("GHV_SCHEMA_VERSION", SCHEMA_VERSION.to_string()),
-        (
-            "GHV_LOCKSTEP_TIMEOUT_MS",
-            scn.failsafe.lockstep_timeout_ms.to_string(),
-        ),
-        (
-            "GHV_DEADLINE_PERIODS",
-            scn.failsafe.deadline_periods.to_string(),
-        ),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect()
+    ProcessEnv {
+        role,
+        prefix: opts.prefix.clone(),
+        mode: scn.mode,
+        bus_hz: scn.rates.bus_hz,
+        plant_integration_hz: scn.rates.plant_integration_hz,
+        ticks: scn.ticks(),
+        duration_s: scn.duration_s,
+        scenario: scenario.to_path_buf(),
+        out: std::fs::canonicalize(&opts.out).unwrap_or_else(|_| opts.out.clone()),
+        schema_version: SCHEMA_VERSION,
+        lockstep_timeout_ms: scn.failsafe.lockstep_timeout_ms,
+        deadline_periods: scn.failsafe.deadline_periods,
+        recover_periods: scn.failsafe.recover_periods,
+    }
 }
 
-/// The command line of `role`: `ghv-node ROLE ...`, or the scenario's external process.
+/// The external process a role's slot holds, if any.
+fn external(scn: &Scenario, role: Role) -> Option<&ghv_flight::scenario::ProcessSpec> {
+    match role {
+        Role::Controller => scn.controller().process(),
+        Role::Backup => scn.backup().and_then(|b| b.process()),
+        Role::Guidance => scn.guidance_process(),
+        Role::Plant | Role::Recorder => None,
+    }
+}
+
+/// The command line of `role`: `ghv-node ROLE ...`, or the scenario's external process;
+/// either way with the process contract's environment.
 fn node_command(
     opts: &LaunchOptions,
-    role_name: &str,
+    role: Role,
     scenario: &Path,
 ) -> (tokio::process::Command, String) {
-    let scn = &opts.scenario;
-    fn process(
-        slot: Option<&crate::scenario::ControllerSlot>,
-    ) -> Option<&crate::scenario::ProcessSpec> {
-        match slot {
-            Some(crate::scenario::ControllerSlot::Process(p)) => Some(p),
-            _ => None,
-        }
-    }
-    let external = match role_name {
-        "controller" => process(Some(scn.controller())),
-        "backup" => process(scn.backup()),
-        "guidance" => scn.guidance_process(),
-        _ => None,
-    };
-    let (mut cmd, what) = match external {
+    let (mut cmd, what) = match external(&opts.scenario, role) {
         Some(p) => {
             let mut cmd = tokio::process::Command::new(&p.command[0]);
             cmd.args(&p.command[1..]);
             if let Some(d) = &p.cwd {
                 cmd.current_dir(d);
             }
-            cmd.envs(process_env(opts, role_name, scenario))
-                .envs(&p.env);
+            cmd.envs(&p.env);
             (
                 cmd,
-                format!("{role_name} command `{}`", p.command.join(" ")),
+                format!("{} command `{}`", role.label(), p.command.join(" ")),
             )
         }
         None => {
             let mut cmd = tokio::process::Command::new(&opts.node_exe);
-            match role_name {
-                "backup" => cmd.args(["controller", "--slot", "backup"]),
-                r => cmd.arg(r),
-            };
-            cmd.arg("--config").arg(scenario);
-            cmd.args(["--prefix", &opts.prefix, "--mode", mode_name(scn.mode)]);
-            if let Some(c) = &opts.controller_override {
-                cmd.args(["--controller", c]);
-            }
-            if role_name == "recorder" {
-                cmd.arg("--out").arg(opts.out.join("run.mcap"));
-                if let Some(addr) = &opts.live {
-                    cmd.args(["--live", addr]);
-                }
+            cmd.arg(if role == Role::Backup {
+                "controller"
             } else {
-                cmd.arg("--out").arg(&opts.out);
-            }
-            if role_name == "plant" {
-                cmd.args(["--wait-start", "--recorder"]);
+                role.name()
+            });
+            match role {
+                Role::Recorder => {
+                    if let Some(addr) = &opts.live {
+                        cmd.args(["--live", addr]);
+                    }
+                }
+                Role::Plant => {
+                    cmd.args(["--wait-start", "--recorder"]);
+                }
+                _ => {}
             }
             (
                 cmd,
-                format!("{} ({})", role_label(role_name), opts.node_exe.display()),
+                format!("{} ({})", role.label(), opts.node_exe.display()),
             )
         }
     };
+    // The contract, and none of its variables that do not apply (a stale GHV_SLOT in the
+    // launcher's own environment must not reach the guidance).
+    for v in ENV {
+        cmd.env_remove(v.name);
+    }
+    cmd.envs(process_env(opts, role, scenario).vars());
     cmd.stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         // Own process group: a terminal's Ctrl-C reaches only the launcher, which then
-        // stops the children in order.
+        // stops the children in order, and a signal to the group reaches what a wrapper
+        // (`sh -c`, `uv run`) started.
         .process_group(0)
         .kill_on_drop(true);
-    // SAFETY: the hook runs in the child between fork and exec and makes one system
-    // call (prctl), which is async-signal-safe; it allocates nothing and takes no lock.
-    // A child whose launcher dies gets SIGTERM and stops cleanly: nodes and external
-    // processes alike (the setting survives the exec).
+    // SAFETY: the hook runs in the child between fork and exec and makes two system calls
+    // (prctl, close_range), which are async-signal-safe; it allocates nothing and takes no
+    // lock. A child whose launcher dies gets SIGTERM and stops cleanly (the setting
+    // survives the exec), and the launcher's descriptors do not leak into it.
     unsafe {
-        cmd.pre_exec(ghv_sys::terminate_with_parent);
+        cmd.pre_exec(ghv_sys::launcher_child_setup);
     }
     (cmd, what)
-}
-
-/// How messages name a role: the standby is the `backup controller`.
-fn role_label(role_name: &str) -> &str {
-    if role_name == "backup" {
-        "backup controller"
-    } else {
-        role_name
-    }
-}
-
-fn mode_name(m: Mode) -> &'static str {
-    match m {
-        Mode::Lockstep => "lockstep",
-        Mode::Realtime => "realtime",
-    }
 }
 
 /// Starts every role in order; stops at the first that cannot be started and returns
@@ -562,16 +526,13 @@ fn mode_name(m: Mode) -> &'static str {
 /// they opened is left behind).
 fn spawn_all(
     opts: &LaunchOptions,
+    scenario: &Path,
     log: &std_mpsc::Sender<BusCmd>,
     streams: &mut Vec<tokio::task::JoinHandle<()>>,
 ) -> (Vec<Proc>, Option<LaunchError>) {
-    let scenario = match scenario_path(opts) {
-        Ok(p) => p,
-        Err(e) => return (Vec::new(), Some(e)),
-    };
     let mut procs: Vec<Proc> = Vec::new();
-    for (name, role_id) in roles(&opts.scenario) {
-        match spawn_one(opts, name, role_id, &scenario, log, streams) {
+    for role in roles(&opts.scenario) {
+        match spawn_one(opts, role, scenario, log, streams) {
             Ok(p) => procs.push(p),
             Err(e) => return (procs, Some(e)),
         }
@@ -582,27 +543,25 @@ fn spawn_all(
 /// Starts one role and streams its output.
 fn spawn_one(
     opts: &LaunchOptions,
-    name: &'static str,
-    role_id: u64,
+    role: Role,
     scenario: &Path,
     log: &std_mpsc::Sender<BusCmd>,
     streams: &mut Vec<tokio::task::JoinHandle<()>>,
 ) -> Result<Proc, LaunchError> {
-    let (mut cmd, what) = node_command(opts, name, scenario);
+    let (mut cmd, what) = node_command(opts, role, scenario);
     let mut child = cmd
         .spawn()
         .map_err(|err| LaunchError::Spawn { bin: what, err })?;
     let pid = child.id().unwrap_or(0);
-    say(&format!("started {name} (pid {pid})"));
+    say(&format!("started {} (pid {pid})", role.name()));
     if let Some(o) = child.stdout.take() {
-        streams.push(tokio::spawn(stream(name, role_id, o, log.clone())));
+        streams.push(tokio::spawn(stream(role, o, log.clone())));
     }
     if let Some(e) = child.stderr.take() {
-        streams.push(tokio::spawn(stream(name, role_id, e, log.clone())));
+        streams.push(tokio::spawn(stream(role, e, log.clone())));
     }
     Ok(Proc {
-        role: name,
-        role_id,
+        role,
         pid,
         child,
         status: None,
@@ -612,17 +571,19 @@ fn spawn_one(
 /// The supervisor's state over one run.
 struct Supervisor<'a> {
     opts: &'a LaunchOptions,
-    roles: Vec<(&'static str, u64)>,
+    /// The resolved scenario file every process reads.
+    scenario: PathBuf,
+    roles: Vec<Role>,
     procs: Vec<Proc>,
     /// Output streams of every child, restarted ones included.
     streams: Vec<tokio::task::JoinHandle<()>>,
     /// Restarts done per role.
-    restarts: BTreeMap<&'static str, u32>,
+    restarts: BTreeMap<Role, u32>,
     /// Processes that were replaced by a restart (reaped), for the report.
     retired: Vec<Proc>,
     cmd_tx: std_mpsc::Sender<BusCmd>,
     ready: usize,
-    ready_roles: Vec<u64>,
+    ready_roles: Vec<Role>,
     started_at: Option<Instant>,
     wall_s: f64,
     flight_s: Option<f64>,
@@ -689,10 +650,10 @@ impl Supervisor<'_> {
                     ));
                     return;
                 }
-                if self.roles.iter().any(|(_, x)| *x == r) {
+                if let Some(x) = Role::from_code(r).filter(|x| self.roles.contains(x)) {
                     self.ready += 1;
-                    self.ready_roles.push(r);
-                    say(&format!("{} connected", role::name(r)));
+                    self.ready_roles.push(x);
+                    say(&format!("{} connected", x.label()));
                 }
                 if self.ready == self.roles.len() && self.started_at.is_none() {
                     let _ = self.cmd_tx.send(BusCmd::Start);
@@ -701,7 +662,7 @@ impl Supervisor<'_> {
                     say(&format!(
                         "all {} nodes connected; clock started ({}, prefix {})",
                         self.roles.len(),
-                        mode_name(self.opts.scenario.mode),
+                        self.opts.scenario.mode.name(),
                         self.opts.prefix
                     ));
                 }
@@ -735,14 +696,25 @@ impl Supervisor<'_> {
             };
             let o = self.procs[i].outcome().expect("reaped");
             say(&o.describe());
+            let stopping = self.int_deadline.is_some() || self.kill_deadline.is_some();
+            if !stopping && self.procs[i].alive() {
+                // A wrapper died under its program: what it started must not fly on
+                // unsupervised.
+                say(&format!(
+                    "{} (pid {}) left processes behind; killing its process group",
+                    self.procs[i].role.label(),
+                    self.procs[i].pid
+                ));
+                self.procs[i].signal(Sig::Kill);
+            }
             if st.signal().is_some() {
                 // Now, not after the run: cleaning a dead node's resources tells its
                 // subscribers at once (event 3) that their publisher is gone.
                 self.any_killed = true;
                 let _ = self.cmd_tx.send(BusCmd::Cleanup);
             }
-            let role_name = self.procs[i].role;
-            if role_name == "plant" {
+            let role = self.procs[i].role;
+            if role == Role::Plant {
                 if let Some(t) = self.started_at {
                     self.wall_s = t.elapsed().as_secs_f64();
                 }
@@ -753,10 +725,10 @@ impl Supervisor<'_> {
             let flying = self
                 .procs
                 .iter()
-                .filter(|p| p.role != "recorder" && p.status.is_none())
+                .filter(|p| p.role != Role::Recorder && p.status.is_none())
                 .count();
             if flying == 0 {
-                for p in self.procs.iter().filter(|p| p.role == "recorder") {
+                for p in self.procs.iter().filter(|p| p.role == Role::Recorder) {
                     p.signal(Sig::Terminate);
                 }
             }
@@ -768,7 +740,7 @@ impl Supervisor<'_> {
                 // A node died before the start: the others would wait for it in vain.
                 self.start_error = Some(format!("{} before every node connected", o.describe()));
                 self.stop_all();
-            } else if role_name == "plant" && !stopping {
+            } else if role == Role::Plant && !stopping {
                 // The plant owns the clock; its peers finish within a period of it.
                 self.int_deadline = Some(Instant::now() + Duration::from_secs(3));
             }
@@ -790,11 +762,11 @@ impl Supervisor<'_> {
         }
         let how = p.outcome().map_or_else(String::new, |o| o.describe());
         let (code, text) = match p.role {
-            "plant" => (
+            Role::Plant => (
                 bus_schema::fault_code::PLANT_DIED,
                 format!("{how}; the flight ended early"),
             ),
-            "recorder" => (
+            Role::Recorder => (
                 bus_schema::fault_code::RECORDER_DIED,
                 format!("{how}; the flight goes on unrecorded"),
             ),
@@ -807,14 +779,14 @@ impl Supervisor<'_> {
     /// Restarts the crashed controller of `procs[i]` under the scenario's policy; true if
     /// it did. The new process rejoins as the standby (the plant switched away from it).
     fn restart(&mut self, i: usize, st: ExitStatus, stopping: bool) -> bool {
-        let role_name = self.procs[i].role;
+        let role = self.procs[i].role;
         let sw = &self.opts.scenario.switching;
         let plant_flies = self
             .procs
             .iter()
-            .any(|p| p.role == "plant" && p.status.is_none());
-        if !matches!(role_name, "controller" | "backup")
-            || sw.restart != crate::scenario::RestartPolicy::OnFailure
+            .any(|p| p.role == Role::Plant && p.status.is_none());
+        if !role.is_controller()
+            || sw.restart != ghv_flight::scenario::RestartPolicy::OnFailure
             || st.success()
             || self.started_at.is_none()
             || stopping
@@ -823,37 +795,30 @@ impl Supervisor<'_> {
         {
             return false;
         }
-        let n = self.restarts.entry(role_name).or_insert(0);
+        let n = self.restarts.entry(role).or_insert(0);
         if *n >= sw.restart_limit {
             say(&format!(
                 "{} crashed again; restart limit {} reached, it stays down",
-                role_label(role_name),
+                role.label(),
                 sw.restart_limit
             ));
             return false;
         }
         *n += 1;
         let n = *n;
-        let scenario = match scenario_path(self.opts) {
-            Ok(p) => p,
-            Err(e) => {
-                say(&format!("cannot restart {}: {e}", role_label(role_name)));
-                return false;
-            }
-        };
-        let role_id = self.procs[i].role_id;
+        // What the crashed process started must not outlive it.
+        self.procs[i].signal(Sig::Kill);
         match spawn_one(
             self.opts,
-            role_name,
-            role_id,
-            &scenario,
+            role,
+            &self.scenario,
             &self.cmd_tx,
             &mut self.streams,
         ) {
             Ok(p) => {
                 say(&format!(
                     "restarted {} (restart {n} of {}); it rejoins as the standby",
-                    role_label(role_name),
+                    role.label(),
                     sw.restart_limit
                 ));
                 let old = std::mem::replace(&mut self.procs[i], p);
@@ -861,7 +826,7 @@ impl Supervisor<'_> {
                 true
             }
             Err(e) => {
-                say(&format!("cannot restart {}: {e}", role_label(role_name)));
+                say(&format!("cannot restart {}: {e}", role.label()));
                 false
             }
         }
@@ -874,8 +839,8 @@ impl Supervisor<'_> {
             let missing: Vec<&str> = self
                 .roles
                 .iter()
-                .filter(|(_, r)| !self.ready_roles.contains(r))
-                .map(|(n, _)| *n)
+                .filter(|r| !self.ready_roles.contains(r))
+                .map(|r| r.label())
                 .collect();
             let e = format!(
                 "not every node connected within {:.0} s ({} of {}): no RUNNING heartbeat from {}",
@@ -895,10 +860,16 @@ impl Supervisor<'_> {
         }
         if self.kill_deadline.is_some_and(|d| now >= d) {
             self.kill_deadline = None;
-            for p in self.procs.iter().filter(|p| p.status.is_none()) {
+            for p in self.procs.iter().filter(|p| p.alive()) {
                 say(&format!(
-                    "{} (pid {}) did not stop; killing it",
-                    p.role, p.pid
+                    "{} (pid {}) did not stop; killing it{}",
+                    p.role.label(),
+                    p.pid,
+                    if p.status.is_some() {
+                        " (what it started is still running)"
+                    } else {
+                        ""
+                    }
                 ));
                 p.signal(Sig::Kill);
             }
@@ -946,9 +917,16 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
         _ => return Err(LaunchError::Bus("supervisor thread ended".into())),
     }
     let mut streams = Vec::new();
-    let (procs, spawn_error) = spawn_all(opts, &cmd_tx, &mut streams);
+    let (scenario, procs, spawn_error) = match write_resolved_scenario(opts) {
+        Ok(p) => {
+            let (procs, e) = spawn_all(opts, &p, &cmd_tx, &mut streams);
+            (p, procs, e)
+        }
+        Err(e) => (PathBuf::new(), Vec::new(), Some(e)),
+    };
     let mut sup = Supervisor {
         opts,
+        scenario,
         roles: roles(&opts.scenario),
         streams,
         restarts: BTreeMap::new(),
@@ -990,8 +968,15 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
             _ = tokio::time::sleep_until(next) => sup.on_deadline(),
         }
     }
+    stop_leftovers(&sup.procs, &sup.retired).await;
+    // Output ends when the last holder of a child's pipe is gone, which is now; a process
+    // that left its group to keep the pipe open is not waited for.
+    let deadline = Instant::now() + Duration::from_secs(2);
     for s in std::mem::take(&mut sup.streams) {
-        let _ = s.await;
+        let abort = s.abort_handle();
+        if tokio::time::timeout_at(deadline, s).await.is_err() {
+            abort.abort();
+        }
     }
     if sup.any_killed {
         // A killed process leaves its ports behind; remove them the iceoryx2 way now so the
@@ -1013,7 +998,7 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
             &opts.out,
             &roles(&opts.scenario)
                 .iter()
-                .map(|r| r.0)
+                .map(|r| r.name())
                 .collect::<Vec<_>>(),
         )
     } else {
@@ -1033,6 +1018,35 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
         realtime,
         wall_s: sup.flight_s.unwrap_or(sup.wall_s),
     })
+}
+
+/// Ends what the children started and left running after they ended (a wrapper's program,
+/// a background job): SIGTERM to each such process group, then SIGKILL after 2 s.
+async fn stop_leftovers(procs: &[Proc], retired: &[Proc]) {
+    let left: Vec<&Proc> = procs.iter().chain(retired).filter(|p| p.alive()).collect();
+    if left.is_empty() {
+        return;
+    }
+    for p in &left {
+        say(&format!(
+            "{} (pid {}) ended, but what it started still runs; stopping its process group",
+            p.role.label(),
+            p.pid
+        ));
+        p.signal(Sig::Terminate);
+    }
+    let end = Instant::now() + Duration::from_secs(2);
+    while Instant::now() < end && left.iter().any(|p| p.alive()) {
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    for p in left.iter().filter(|p| p.alive()) {
+        say(&format!(
+            "the process group of {} (pid {}) did not stop; killing it",
+            p.role.label(),
+            p.pid
+        ));
+        p.signal(Sig::Kill);
+    }
 }
 
 async fn recv_cleaned(rx: &mut mpsc::UnboundedReceiver<BusEvent>) -> Option<BusEvent> {
@@ -1094,9 +1108,8 @@ mod tests {
 
     fn opts(dir: &Path, exe: PathBuf, ready_s: f64) -> LaunchOptions {
         LaunchOptions {
-            scenario_file: None,
+            source: "test".into(),
             scenario: Scenario::resolve(None, None, Some("lqr-point")).unwrap(),
-            controller_override: None,
             prefix: format!(
                 "ghvlt{}{}",
                 std::process::id(),

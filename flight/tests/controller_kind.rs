@@ -3,15 +3,14 @@
 
 use bus_schema::{ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
 use controller::law::Controller;
-use controller::registry::{ControlError, Kind, ParamCtx, Registry, Spec};
-use ghv_runtime::runner::{run_in_process, setup};
-use ghv_runtime::scenario::{Scenario, HOLD_SCENARIO};
-use plant::eom::{Input, State};
+use controller::registry::{ConfigError, ControlError, Kind, ParamCtx, Registry, Spec};
+use ghv_flight::runner::{run_in_process, setup};
+use ghv_flight::scenario::{Scenario, HOLD_SCENARIO};
+use plant::eom::Input;
 use std::sync::Arc;
 
 /// Holds a fixed elevator offset from the trim it was built at: trivial, and visible.
 struct Offset {
-    x: State,
     u: Input,
     elevator_offset_deg: f64,
     status: ControllerStatus,
@@ -20,9 +19,6 @@ struct Offset {
 impl Controller for Offset {
     fn name(&self) -> &'static str {
         "elevator-offset"
-    }
-    fn trim(&self) -> (&State, &Input) {
-        (&self.x, &self.u)
     }
     fn step(&mut self, m: &Measurement, _r: &InnerLoopRef, _dt_s: f64) -> SurfaceCommand {
         self.status.seq = m.seq;
@@ -49,13 +45,18 @@ impl Spec for OffsetSpec {
     fn kind(&self) -> &'static str {
         "elevator-offset"
     }
+    fn params(&self) -> toml::Table {
+        let mut t = toml::Table::new();
+        t.insert("kind".into(), self.kind().into());
+        t.insert("offset_deg".into(), self.0.into());
+        t
+    }
     fn describe(&self) -> String {
         format!("elevator-offset {} deg", self.0)
     }
     fn build(&self, plant: &plant::Plant) -> Result<Box<dyn Controller>, ControlError> {
         let t = plant::trim::trim(plant, 6.0, 80_000.0, 200_000.0, &Default::default())?;
         Ok(Box::new(Offset {
-            x: t.state,
             u: t.input,
             elevator_offset_deg: self.0,
             status: ControllerStatus::default(),
@@ -63,7 +64,7 @@ impl Spec for OffsetSpec {
     }
 }
 
-fn configure(t: &toml::Table, ctx: &ParamCtx) -> Result<Arc<dyn Spec>, String> {
+fn configure(t: &toml::Table, ctx: &ParamCtx) -> Result<Arc<dyn Spec>, ConfigError> {
     #[derive(serde::Deserialize)]
     #[serde(deny_unknown_fields)]
     struct P {
@@ -84,12 +85,12 @@ fn scenario(reg: &Registry, table: &str) -> Result<Scenario, String> {
     let text = HOLD_SCENARIO
         .replace("duration_s = 60.0", "duration_s = 5.0")
         .replace("kind = \"lqr-point\"", table);
-    Scenario::from_toml_with(&text, "s.toml", None, reg)
+    Scenario::from_toml_with(&text, "s.toml", None, reg).map_err(|e| e.to_string())
 }
 
 #[test]
 fn a_kind_registered_from_outside_the_controller_crate_flies() {
-    let reg = Registry::builtin().with(OFFSET);
+    let reg = controller::registry::builtin().with(OFFSET);
     let scn = scenario(&reg, "kind = \"elevator-offset\"\noffset_deg = 0.5").unwrap();
     assert_eq!(scn.controller_name(), "elevator-offset");
     let mut s = setup(&scn).unwrap();
@@ -116,7 +117,7 @@ fn a_kind_registered_from_outside_the_controller_crate_flies() {
     );
     // Without the registration line the kind is unknown, with the list of what is.
     let e = scenario(
-        &Registry::builtin(),
+        &controller::registry::builtin(),
         "kind = \"elevator-offset\"\noffset_deg = 0.5",
     )
     .unwrap_err();

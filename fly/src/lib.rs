@@ -1,0 +1,490 @@
+//! A flight as a library: [`fly`] a scenario (in this process, or as the process set
+//! through the launcher) and [`report`] what it flew. `ghv run`, `ghv report` and `ghv
+//! campaign rerun` are these calls plus parsing and printing; [`open`] finds a recorded
+//! run (its log and the resolved scenario it flew) for a report later.
+//!
+//! A disturbed flight's spectra are compared with its nominal twin: the same scenario
+//! without `[sensors]`, flown in lockstep by the same [`fly`] (in this process when every
+//! slot is built in, else as the process set, external processes included).
+
+use bus_schema::Fault;
+use ghv_config::ConfigError;
+use ghv_flight::runner::{run_in_process, setup, SetupError};
+use ghv_flight::scenario::{ControllerSlot, Mode, Scenario, SCENARIO_TOML_KEY};
+use ghv_launcher::{launch, node_exe, LaunchError, LaunchOptions, LaunchReport};
+use ghv_report::{summarize, write_report, FlightData, Summary};
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// Why a flight, or its report, could not be made; every message is one line.
+#[derive(Debug, thiserror::Error)]
+pub enum FlyError {
+    /// The scenario (or a file it names) is unusable.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The in-process flight could not be set up.
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    /// The launcher failed.
+    #[error(transparent)]
+    Launch(#[from] LaunchError),
+    /// An option does not fit the flight.
+    #[error("{0}")]
+    Usage(String),
+    /// A file could not be read or written.
+    #[error("{path}: {err}")]
+    Io {
+        /// The file.
+        path: String,
+        /// Why.
+        err: std::io::Error,
+    },
+    /// The log or the report could not be made.
+    #[error("{0}")]
+    Report(String),
+}
+
+fn io(path: &Path) -> impl FnOnce(std::io::Error) -> FlyError + '_ {
+    move |err| FlyError::Io {
+        path: path.display().to_string(),
+        err,
+    }
+}
+
+/// Where a run's log lives in its folder.
+pub const LOG: &str = "run.mcap";
+/// Where a run's resolved scenario lives in its folder.
+pub const SCENARIO: &str = "scenario.toml";
+
+/// How to fly.
+#[derive(Debug, Clone)]
+pub struct FlyOptions {
+    /// The run folder (history.csv, scenario.toml, run.mcap, realtime.json, report/).
+    pub out: PathBuf,
+    /// Step plant, controller and guidance in this process, without the bus.
+    pub in_process: bool,
+    /// iceoryx2 service prefix of the process set (default `ghv<pid>`).
+    pub prefix: Option<String>,
+    /// How long the process set may take to connect.
+    pub ready_timeout: Duration,
+    /// Serve the flight live over the Foxglove WebSocket protocol on this address.
+    pub live: Option<String>,
+    /// Where the scenario came from (a file, or the embedded default), for the resolved
+    /// copy's header.
+    pub source: String,
+}
+
+impl FlyOptions {
+    /// Options for a flight into `out`: the process set, the default prefix and timeout.
+    pub fn new(out: impl Into<PathBuf>, source: impl Into<String>) -> Self {
+        Self {
+            out: out.into(),
+            in_process: false,
+            prefix: None,
+            ready_timeout: Duration::from_secs(30),
+            live: None,
+            source: source.into(),
+        }
+    }
+}
+
+/// How a flight was flown.
+#[derive(Debug)]
+pub enum How {
+    /// In this process: what it recorded, and its wall time.
+    InProcess {
+        /// Every series of the flight.
+        data: Box<FlightData>,
+        /// Wall time of the loop, s.
+        wall_s: f64,
+    },
+    /// As the process set: the launcher's account (the data is in the log).
+    ProcessSet(Box<LaunchReport>),
+    /// Recorded earlier (`ghv report RUN`): the data is in the log.
+    Recorded,
+}
+
+/// A flown (or recorded) flight.
+#[derive(Debug)]
+pub struct Flown {
+    /// The scenario it flew.
+    pub scenario: Scenario,
+    /// Its run folder.
+    pub out: PathBuf,
+    /// Its log, if it was flown as the process set or recorded.
+    pub log: Option<PathBuf>,
+    /// The prefix its process set ran on.
+    pub prefix: Option<String>,
+    /// How it was flown.
+    pub how: How,
+    /// Things worth a line to the user (a recovered log, a scenario of another name).
+    pub notes: Vec<String>,
+}
+
+impl Flown {
+    /// Wall time of the flight, s, when it was just flown.
+    pub fn wall_s(&self) -> Option<f64> {
+        match &self.how {
+            How::InProcess { wall_s, .. } => Some(*wall_s),
+            How::ProcessSet(r) => Some(r.wall_s),
+            How::Recorded => None,
+        }
+    }
+
+    /// The launcher's account of a process-set flight.
+    pub fn launch(&self) -> Option<&LaunchReport> {
+        match &self.how {
+            How::ProcessSet(r) => Some(r),
+            _ => None,
+        }
+    }
+
+    /// Whether the flight's report can be made: the data is in hand, or the log exists
+    /// and the process set started and was not interrupted.
+    pub fn reportable(&self) -> bool {
+        match &self.how {
+            How::InProcess { .. } | How::Recorded => true,
+            How::ProcessSet(r) => {
+                r.start_error.is_none()
+                    && !r.interrupted
+                    && self.log.as_ref().is_some_and(|l| l.exists())
+            }
+        }
+    }
+
+    /// Simulated time flown, s: the plant's end, or the newest state in the log (a plant
+    /// that died sent no end).
+    pub fn flown_s(&self) -> Option<f64> {
+        match &self.how {
+            How::InProcess { data, .. } => data.truth.last().map(|t| t.sim_time_ns as f64 * 1e-9),
+            How::ProcessSet(r) if r.flown_s > 0.0 => Some(r.flown_s),
+            _ => self.log.as_deref().and_then(last_recorded_state_s),
+        }
+    }
+}
+
+/// Files of an earlier flight in the run folder that must not pass for this one's.
+const STALE: [&str; 8] = [
+    "history.csv",
+    SCENARIO,
+    "realtime.json",
+    "realtime_plant.json",
+    "realtime_controller.json",
+    "realtime_backup.json",
+    "realtime_guidance.json",
+    LOG,
+];
+
+/// Flies `scn` as `opts` say: in this process (lockstep, every slot built in) or as the
+/// process set. The run folder gets `scenario.toml` (the scenario resolved) and
+/// `history.csv`; a process-set flight also `run.mcap` and, in real time, `realtime.json`.
+pub fn fly(scn: &Scenario, opts: &FlyOptions) -> Result<Flown, FlyError> {
+    if !(opts.ready_timeout.as_secs_f64() >= 0.1 && opts.ready_timeout.as_secs_f64() <= 3600.0) {
+        return Err(FlyError::Usage(format!(
+            "--ready-timeout-s {}: must be in [0.1, 3600] s",
+            opts.ready_timeout.as_secs_f64()
+        )));
+    }
+    if opts.in_process {
+        if scn.mode == Mode::Realtime {
+            return Err(FlyError::Usage(
+                "--in-process runs lockstep only (it has no wall-clock deadlines)".into(),
+            ));
+        }
+        if opts.live.is_some() {
+            return Err(FlyError::Usage("--live serves the bus through the recorder process: it needs the process set, not --in-process".into()));
+        }
+    }
+    std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
+    for f in STALE {
+        let _ = std::fs::remove_file(opts.out.join(f));
+    }
+    if opts.in_process {
+        fly_in_process(scn, opts)
+    } else {
+        fly_processes(scn, opts)
+    }
+}
+
+fn fly_in_process(scn: &Scenario, opts: &FlyOptions) -> Result<Flown, FlyError> {
+    let mut s = setup(scn)?;
+    let t0 = std::time::Instant::now();
+    let out = run_in_process(&mut s, scn.ticks());
+    let wall_s = t0.elapsed().as_secs_f64();
+    let hist = opts.out.join("history.csv");
+    std::fs::write(&hist, ghv_flight::history::csv(&out.history)).map_err(io(&hist))?;
+    let sp = opts.out.join(SCENARIO);
+    std::fs::write(&sp, scn.resolved_toml()).map_err(io(&sp))?;
+    let mut data = FlightData::from_run(out);
+    if let ControllerSlot::Builtin(spec) = scn.controller() {
+        data.metadata = spec.metadata();
+    }
+    Ok(Flown {
+        scenario: scn.clone(),
+        out: opts.out.clone(),
+        log: None,
+        prefix: None,
+        how: How::InProcess {
+            data: Box::new(data),
+            wall_s,
+        },
+        notes: Vec::new(),
+    })
+}
+
+fn fly_processes(scn: &Scenario, opts: &FlyOptions) -> Result<Flown, FlyError> {
+    // Once here, with a progress bar (e.g. building a missing schedule), so the controller
+    // processes only load and the start barrier is not spent synthesizing.
+    let plant = plant::build_plant(plant::AeroKind::Ghv, None)
+        .map_err(|e| FlyError::Report(e.to_string()))?;
+    for slot in std::iter::once(scn.controller()).chain(scn.backup()) {
+        if let ControllerSlot::Builtin(spec) = slot {
+            spec.prepare(&plant)
+                .map_err(|e| FlyError::Setup(SetupError::Controller(e, false)))?;
+        }
+    }
+    let prefix = opts
+        .prefix
+        .clone()
+        .unwrap_or_else(|| format!("ghv{}", std::process::id()));
+    let r = launch(&LaunchOptions {
+        source: opts.source.clone(),
+        scenario: scn.clone(),
+        prefix: prefix.clone(),
+        out: opts.out.clone(),
+        node_exe: node_exe()?,
+        ready_timeout: opts.ready_timeout,
+        live: opts.live.clone(),
+    })?;
+    Ok(Flown {
+        scenario: scn.clone(),
+        out: opts.out.clone(),
+        log: Some(opts.out.join(LOG)),
+        prefix: Some(prefix),
+        how: How::ProcessSet(Box::new(r)),
+        notes: Vec::new(),
+    })
+}
+
+/// A recorded run (a run folder holding `run.mcap`, or the MCAP file itself), judged
+/// against the scenario it flew: the resolved scenario its log records (or, for a log
+/// written before logs recorded it, its folder's `scenario.toml`). `scenario` overrides
+/// it; a scenario of another name than the log's is noted.
+pub fn open(run: &Path, scenario: Option<Scenario>) -> Result<Flown, FlyError> {
+    let (log, dir) = if run.is_dir() {
+        (run.join(LOG), run.to_path_buf())
+    } else {
+        let parent = run
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .map(PathBuf::from)
+            .unwrap_or_else(|| PathBuf::from("."));
+        (run.to_path_buf(), parent)
+    };
+    if !log.is_file() {
+        return Err(FlyError::Usage(format!(
+            "{}: no such log (expected a run folder or an MCAP file)",
+            log.display()
+        )));
+    }
+    let meta = recorder::tools::metadata(&log)
+        .ok()
+        .and_then(|mut m| m.remove(recorder::tools::FLIGHT_METADATA))
+        .unwrap_or_default();
+    let logged = match meta.get(SCENARIO_TOML_KEY) {
+        Some(text) => Some(Scenario::from_toml(
+            text,
+            &format!("{} (metadata {SCENARIO_TOML_KEY})", log.display()),
+        )?),
+        None if dir.join(SCENARIO).is_file() => Some(Scenario::load(&dir.join(SCENARIO))?),
+        None => None,
+    };
+    let logged_name = logged
+        .as_ref()
+        .map(|s| s.name.clone())
+        .or_else(|| meta.get("scenario").cloned());
+    let mut notes = Vec::new();
+    let scenario = match (scenario, logged) {
+        (Some(s), _) => {
+            if let Some(n) = logged_name.filter(|n| *n != s.name) {
+                notes.push(format!(
+                    "--scenario flies `{}`, but the log recorded a flight of `{n}`: judged against `{}` as asked",
+                    s.name, s.name
+                ));
+            }
+            s
+        }
+        (None, Some(s)) => s,
+        (None, None) => {
+            return Err(FlyError::Usage(format!(
+                "{}: the run holds no scenario (its log records none and {} has no {SCENARIO}); give the one it flew with --scenario FILE",
+                log.display(),
+                dir.display()
+            )))
+        }
+    };
+    Ok(Flown {
+        scenario,
+        out: dir,
+        log: Some(log),
+        prefix: None,
+        how: How::Recorded,
+        notes,
+    })
+}
+
+/// How to report.
+#[derive(Debug, Clone, Default)]
+pub struct ReportOptions {
+    /// The report folder (default: the run folder's `report/`).
+    pub dir: Option<PathBuf>,
+    /// Fly no nominal twin for a disturbed flight's spectra (the report says they have no
+    /// noise-free baseline).
+    pub no_twin: bool,
+}
+
+/// The report of a flown flight: summary, criteria, plots, spectra (against the nominal
+/// twin of a disturbed flight), real-time statistics. Notes for the user are appended to
+/// `notes` (a recovered log).
+pub fn report(
+    f: &Flown,
+    opts: &ReportOptions,
+    notes: &mut Vec<String>,
+) -> Result<Summary, FlyError> {
+    let dir = opts.dir.clone().unwrap_or_else(|| f.out.join("report"));
+    let scn = &f.scenario;
+    let data = match &f.how {
+        How::InProcess { data, .. } => (**data).clone(),
+        How::ProcessSet(r) => {
+            let mut d = read_log(f.log.as_deref(), notes)?;
+            // The launcher's own faults (a dead recorder) may not be in the log.
+            add_supervisor_faults(&mut d, &r.faults);
+            d
+        }
+        How::Recorded => read_log(f.log.as_deref(), notes)?,
+    };
+    let (nominal, baseline_note) = if !scn.sensors.is_active() {
+        (None, None)
+    } else if opts.no_twin {
+        (
+            None,
+            Some(
+                "the spectra have no noise-free baseline: no nominal twin was flown (--no-twin)"
+                    .to_string(),
+            ),
+        )
+    } else {
+        (Some(nominal_twin(f)?), None)
+    };
+    let grid = data.schedule_grid().or_else(|| match scn.controller() {
+        ControllerSlot::Builtin(spec) => {
+            let mut d = FlightData::default();
+            d.metadata = spec.metadata();
+            d.schedule_grid()
+        }
+        ControllerSlot::Process(_) => None,
+    });
+    let mut sum = summarize(scn, &data, grid.as_ref());
+    let wall_s = f.wall_s();
+    sum.wall_s = wall_s;
+    sum.speedup = wall_s.map(|w| sum.simulated_s / w.max(1e-9));
+    sum.realtime = std::fs::read_to_string(f.out.join("realtime.json"))
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    sum.spectra_note = baseline_note;
+    write_report(&dir, &data, nominal.as_ref(), grid.as_ref(), sum).map_err(FlyError::Report)
+}
+
+fn add_supervisor_faults(d: &mut FlightData, faults: &[Fault]) {
+    for f in faults
+        .iter()
+        .filter(|f| f.role == bus_schema::role::SUPERVISOR)
+    {
+        if !d
+            .faults
+            .iter()
+            .any(|g| g.code == f.code && g.role == f.role)
+        {
+            d.faults.push(*f);
+        }
+    }
+}
+
+/// The same flight without noise or disturbance, in lockstep: the spectra's baseline.
+/// Flown in this process when every slot is built in, else as the process set (into the
+/// run folder's `nominal/`).
+fn nominal_twin(f: &Flown) -> Result<FlightData, FlyError> {
+    let mut twin = f.scenario.clone();
+    twin.sensors = Default::default();
+    twin.mode = Mode::Lockstep;
+    if !twin.has_process_slot() {
+        let mut s = setup(&twin)?;
+        return Ok(FlightData::from_run(run_in_process(&mut s, twin.ticks())));
+    }
+    let mut opts = FlyOptions::new(f.out.join("nominal"), "the nominal twin of the flight");
+    opts.prefix = Some(format!(
+        "{}n",
+        f.prefix
+            .clone()
+            .unwrap_or_else(|| format!("ghv{}", std::process::id()))
+    ));
+    let t = fly(&twin, &opts)?;
+    let r = t.launch().expect("flown as the process set");
+    if let Some(e) = &r.start_error {
+        return Err(FlyError::Report(format!(
+            "the nominal twin (the flight without [sensors], for the spectra's baseline) did not start: {e}"
+        )));
+    }
+    if let Some(c) = r.children.iter().find(|c| !c.status.success()) {
+        return Err(FlyError::Report(format!(
+            "the nominal twin (the flight without [sensors], for the spectra's baseline) failed: {}",
+            c.describe()
+        )));
+    }
+    read_log(t.log.as_deref(), &mut Vec::new())
+}
+
+/// A run's log as flight data: `run.mcap`, or when its recorder died before finalizing it,
+/// what `ghv log recover` makes of it (`run.recovered.mcap`, noted).
+fn read_log(log: Option<&Path>, notes: &mut Vec<String>) -> Result<FlightData, FlyError> {
+    let log = log.ok_or_else(|| FlyError::Report("the flight has no log".into()))?;
+    let readable = if recorder::tools::info(log).is_ok() {
+        log.to_path_buf()
+    } else {
+        let fixed = log.with_file_name("run.recovered.mcap");
+        let r =
+            recorder::tools::recover(log, &fixed).map_err(|e| FlyError::Report(e.to_string()))?;
+        notes.push(format!(
+            "log: {} was not finalized; recovered {} messages up to {:.3} s into {}{}",
+            log.display(),
+            r.messages,
+            r.last_ns as f64 * 1e-9,
+            fixed.display(),
+            match r.problems.len() {
+                0 => String::new(),
+                n => format!(" ({n} problem(s): `ghv log recover` lists them)"),
+            }
+        ));
+        fixed
+    };
+    FlightData::from_mcap(&readable).map_err(FlyError::Report)
+}
+
+/// Simulated time of the newest plant state in the log (recovering a log its recorder did
+/// not finalize into a scratch copy), s.
+fn last_recorded_state_s(log: &Path) -> Option<f64> {
+    let read = |p: &Path| recorder::tools::read_payloads::<bus_schema::PlantState>(p).ok();
+    let states = read(log).or_else(|| {
+        let scratch = log.with_file_name("run.flown.partial.mcap");
+        let r = recorder::tools::recover(log, &scratch)
+            .ok()
+            .and_then(|_| read(&scratch));
+        let _ = std::fs::remove_file(&scratch);
+        r
+    })?;
+    states
+        .iter()
+        .map(|s| s.sim_time_ns)
+        .max()
+        .map(|ns| ns as f64 * 1e-9)
+}
