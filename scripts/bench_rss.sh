@@ -23,7 +23,8 @@ while kill -0 "$launcher" 2>/dev/null; do
   fi
   now=$(date +%s.%N)
   for pid in $(pgrep -P "$launcher" || true); do
-    role=$( { tr '\0' ' ' < "/proc/$pid/cmdline"; } 2>/dev/null | awk '{print $2 ($3=="--slot" ? "-"$4 : "")}' ) || continue
+    # The node's role is its GHV_ROLE (and GHV_SLOT for a controller), as the launcher set them.
+    role=$( { tr '\0' '\n' < "/proc/$pid/environ"; } 2>/dev/null | awk -F= '$1=="GHV_ROLE"{r=$2} $1=="GHV_SLOT"{s=$2} END {print r (s=="backup" ? "-backup" : "")}' ) || continue
     [ -n "$role" ] || continue
     rss=$(awk '/^(VmRSS|RssAnon|RssFile|RssShmem):/{v[$1] = $2} END {if ("VmRSS:" in v) printf "%s\t%s\t%s\t%s", v["VmRSS:"], v["RssAnon:"], v["RssFile:"], v["RssShmem:"]}' /proc/$pid/status 2>/dev/null || true)
     [ -n "$rss" ] && printf '%s\t%s\t%s\t%s\n' "$now" "${started:-0}" "$role" "$rss" >> "$samples"

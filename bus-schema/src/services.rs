@@ -9,6 +9,31 @@
 /// Default service-name prefix of a production run.
 pub const DEFAULT_PREFIX: &str = "ghv";
 
+/// Longest service-name prefix of a run, bytes.
+pub const MAX_PREFIX_LEN: usize = 64;
+
+/// Checks a run's service-name prefix: 1 to [`MAX_PREFIX_LEN`] ASCII letters, digits, `_`
+/// or `-` (it becomes part of every service and node name, and of file names iceoryx2
+/// makes from them).
+pub fn check_prefix(p: &str) -> Result<(), String> {
+    if p.is_empty() {
+        return Err("must not be empty".into());
+    }
+    if p.len() > MAX_PREFIX_LEN {
+        return Err(format!("{} bytes, more than {MAX_PREFIX_LEN}", p.len()));
+    }
+    if let Some(c) = p
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || *c == '_' || *c == '-'))
+    {
+        return Err(format!(
+            "{:?} is not allowed (letters, digits, `_` and `-` only)",
+            c
+        ));
+    }
+    Ok(())
+}
+
 /// Rate of every bus topic in a normal run (plant state, measurements, commands), Hz.
 pub const BUS_RATE_HZ: u32 = 100;
 /// Plant integration rate, Hz; the plant publishes every `PLANT_INTEGRATION_HZ / BUS_RATE_HZ` steps.

@@ -136,7 +136,7 @@ pub struct Decision {
 }
 
 /// A scheduled switch.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Event {
     /// When, simulated s.

@@ -4,10 +4,10 @@
 
 use bus_schema::SurfaceCommand;
 use plant::eom::Input;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// What the plant does when no controller's command may fly.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum FailsafePolicy {
     /// Hold the plant's trim input (the initial trim of the flight).

@@ -7,7 +7,7 @@
 use ghv_config::{ConfigError, FieldError, ParamCtx};
 use guidance::CommandProfile;
 use plant::sensors::SensorConfig;
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -38,7 +38,7 @@ pub const MAX_LOCKSTEP_TIMEOUT_MS: u64 = 600_000;
 pub use crate::failsafe::FailsafePolicy;
 
 /// Where the processes run (`[cpu] affinity`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum CpuAffinity {
     /// Plant, controller and guidance share one CPU, the recorder another.
@@ -49,7 +49,7 @@ pub enum CpuAffinity {
 }
 
 /// The `[cpu]` section.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CpuSection {
     /// Process placement policy.
@@ -75,7 +75,7 @@ fn default_realtime_priority() -> u8 {
 }
 
 /// Bus and integration rates.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Rates {
     /// Bus (controller, guidance, publication) rate, Hz.
@@ -85,7 +85,7 @@ pub struct Rates {
 }
 
 /// Initial straight-and-level trim condition.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Initial {
     /// Mach.
@@ -100,7 +100,7 @@ pub struct Initial {
 }
 
 /// Supervision settings.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Failsafe {
     /// Policy once the controller is declared lost.
@@ -364,7 +364,7 @@ fn slot<S: ?Sized>(
 }
 
 /// Whether the launcher restarts a controller process that crashed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum RestartPolicy {
     /// A crashed controller stays down.
@@ -376,7 +376,7 @@ pub enum RestartPolicy {
 }
 
 /// The `[switching]` section: what makes a controller unhealthy, and restarts.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Switching {
     /// A clamped gain schedule (the flight left its envelope) is unhealthy.
@@ -411,7 +411,7 @@ impl Switching {
 }
 
 /// Pass criteria of the report (issue 7 defaults), overridable per scenario.
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Copy, Deserialize, Serialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Criteria {
     /// Largest altitude overshoot, percent of the commanded change.
@@ -509,9 +509,6 @@ pub struct Scenario {
     /// Process placement.
     #[serde(default)]
     pub cpu: CpuSection,
-    /// The document as parsed, for [`Scenario::resolved_toml`].
-    #[serde(skip)]
-    source: toml::Table,
 }
 
 impl Scenario {
@@ -535,7 +532,6 @@ impl Scenario {
         reg: &controller::spec::Registry,
     ) -> Result<Self, ConfigError> {
         let mut s: Scenario = ghv_config::parse_toml(text, file)?;
-        s.source = ghv_config::parse_toml(text, file)?;
         s.validate(file)?;
         let ctx = |section| ParamCtx {
             file,
@@ -580,29 +576,52 @@ impl Scenario {
         Self::from_toml_in(&text, &file, base.as_deref())
     }
 
-    /// The scenario written back resolved: the document as parsed with the mode and the
-    /// slots as configured (command-line overrides applied, every path absolute). Parsed
-    /// again, from any folder, it is the same scenario.
+    /// The scenario written back resolved: every section as it is now (a nominal twin
+    /// without its `[sensors]` writes none), the slots as configured (command-line
+    /// overrides applied, every path absolute). Parsed again, from any folder, it is the
+    /// same scenario.
     pub fn resolved_toml(&self) -> String {
-        let mut t = self.source.clone();
-        t.insert("mode".into(), self.mode.name().into());
-        t.insert(
-            "controller".into(),
-            toml::Value::Table(self.controller().params()),
-        );
-        match self.backup() {
-            Some(b) => {
-                t.insert("backup_controller".into(), toml::Value::Table(b.params()));
-            }
-            None => {
-                t.remove("backup_controller");
-            }
+        #[derive(Serialize)]
+        struct Resolved<'a> {
+            name: &'a str,
+            duration_s: f64,
+            mode: Mode,
+            controller: toml::Table,
+            #[serde(skip_serializing_if = "Option::is_none")]
+            backup_controller: Option<toml::Table>,
+            guidance: toml::Table,
+            rates: &'a Rates,
+            initial: &'a Initial,
+            failsafe: &'a Failsafe,
+            switching: &'a Switching,
+            #[serde(skip_serializing_if = "<[_]>::is_empty")]
+            events: &'a [crate::arbiter::Event],
+            #[serde(skip_serializing_if = "Option::is_none")]
+            profile: Option<&'a CommandProfile>,
+            sensors: &'a SensorConfig,
+            criteria: &'a Criteria,
+            dispersion: &'a plant::dispersion::Dispersion,
+            cpu: &'a CpuSection,
         }
-        t.insert(
-            "guidance".into(),
-            toml::Value::Table(self.guidance().params()),
-        );
-        toml::to_string(&t).expect("a parsed TOML document serializes")
+        toml::to_string(&Resolved {
+            name: &self.name,
+            duration_s: self.duration_s,
+            mode: self.mode,
+            controller: self.controller().params(),
+            backup_controller: self.backup().map(SlotSpec::params),
+            guidance: self.guidance().params(),
+            rates: &self.rates,
+            initial: &self.initial,
+            failsafe: &self.failsafe,
+            switching: &self.switching,
+            events: &self.events,
+            profile: self.profile.as_ref(),
+            sensors: &self.sensors,
+            criteria: &self.criteria,
+            dispersion: &self.dispersion,
+            cpu: &self.cpu,
+        })
+        .expect("a scenario's sections serialize to TOML")
     }
 
     /// What flies in the controller slot.
@@ -784,6 +803,17 @@ impl Scenario {
             );
         }
         let ticks = self.duration_s * r.bus_hz as f64;
+        if self.ticks() == 0 {
+            return bad(
+                "duration_s",
+                format!(
+                    "{} s is shorter than one bus period ({} s at {} Hz): the flight would have no tick",
+                    plant::ranges::show(self.duration_s),
+                    plant::ranges::show(1.0 / f64::from(r.bus_hz)),
+                    r.bus_hz
+                ),
+            );
+        }
         if ticks > MAX_TICKS as f64 {
             return bad(
                 "duration_s",
@@ -887,6 +917,41 @@ mod tests {
         let d = Scenario::from_toml(DEFAULT_SCENARIO, DEFAULT_SCENARIO_NAME).unwrap();
         assert_eq!(d.controller_name(), "hinf-schedule");
         assert_eq!(d.command_profile().mach, 7.0);
+    }
+
+    #[test]
+    fn the_resolved_scenario_is_the_same_scenario_from_any_folder() {
+        let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../configs/scenarios");
+        let mut n = 0;
+        for e in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = e.path();
+            if p.extension().is_none_or(|x| x != "toml") {
+                continue;
+            }
+            let s = Scenario::load(&p).unwrap();
+            let text = s.resolved_toml();
+            // Read back in another folder: every path in it is absolute.
+            let back =
+                Scenario::from_toml_in(&text, "resolved.toml", Some(Path::new("/"))).unwrap();
+            assert_eq!(back.resolved_toml(), text, "{}", p.display());
+            assert_eq!(back.ticks(), s.ticks());
+            assert_eq!(back.controller().describe(), s.controller().describe());
+            n += 1;
+        }
+        assert!(n >= 6, "{n} scenarios");
+        // A changed section is written as it is now, an override too.
+        let mut s = Scenario::resolve(
+            Some(Path::new(&format!("{dir}/climb_m5_m7_disturbed.toml"))),
+            Some(Mode::Realtime),
+            Some("lqr-point"),
+        )
+        .unwrap();
+        assert!(s.sensors.is_active());
+        s.sensors = Default::default();
+        let back = Scenario::from_toml(&s.resolved_toml(), "r.toml").unwrap();
+        assert!(!back.sensors.is_active());
+        assert_eq!(back.mode, Mode::Realtime);
+        assert_eq!(back.controller_name(), "lqr-point");
     }
 
     #[test]

@@ -175,6 +175,76 @@ const STALE: [&str; 8] = [
     LOG,
 ];
 
+/// Everything `ghv run` refuses before it flies, checked without flying (what `ghv
+/// scenario check` runs): the plant trims at the initial condition (inside the aero data,
+/// above the empty weight), and every external process can be started (its working
+/// folder exists, its program is found and executable).
+pub fn check(scn: &Scenario) -> Result<(), FlyError> {
+    ghv_flight::runner::setup_plant(scn)?;
+    let slots = [
+        ("controller", scn.controller().process()),
+        ("backup controller", scn.backup().and_then(|b| b.process())),
+        ("guidance", scn.guidance_process()),
+    ];
+    for (role, p) in slots {
+        if let Some(p) = p {
+            startable(p).map_err(|err| {
+                FlyError::Launch(LaunchError::Spawn {
+                    bin: format!("{role} command `{}`", p.command.join(" ")),
+                    err,
+                })
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// Whether the launcher could start `p`: the error `exec` would give, without starting it.
+fn startable(p: &ghv_flight::scenario::ProcessSpec) -> std::io::Result<()> {
+    use std::os::unix::fs::PermissionsExt as _;
+    let not_found = || std::io::Error::from_raw_os_error(2);
+    let cwd = match &p.cwd {
+        Some(d) if !d.is_dir() => {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!("working folder {}: {}", d.display(), not_found()),
+            ))
+        }
+        Some(d) => d.clone(),
+        None => PathBuf::from("."),
+    };
+    let prog = Path::new(&p.command[0]);
+    let candidates: Vec<PathBuf> = if p.command[0].contains('/') {
+        vec![cwd.join(prog)]
+    } else {
+        // The program is looked up in the PATH the process gets (its `env` may set one).
+        let path = p
+            .env
+            .get("PATH")
+            .cloned()
+            .or_else(|| std::env::var("PATH").ok())
+            .unwrap_or_default();
+        path.split(':')
+            .filter(|d| !d.is_empty())
+            .map(|d| cwd.join(d).join(prog))
+            .collect()
+    };
+    let mut denied = false;
+    for c in candidates {
+        if let Ok(m) = std::fs::metadata(&c) {
+            if m.is_file() && m.permissions().mode() & 0o111 != 0 {
+                return Ok(());
+            }
+            denied = true;
+        }
+    }
+    Err(if denied {
+        std::io::Error::from_raw_os_error(13)
+    } else {
+        not_found()
+    })
+}
+
 /// Flies `scn` as `opts` say: in this process (lockstep, every slot built in) or as the
 /// process set. The run folder gets `scenario.toml` (the scenario resolved) and
 /// `history.csv`; a process-set flight also `run.mcap` and, in real time, `realtime.json`.
@@ -184,6 +254,10 @@ pub fn fly(scn: &Scenario, opts: &FlyOptions) -> Result<Flown, FlyError> {
             "--ready-timeout-s {}: must be in [0.1, 3600] s",
             opts.ready_timeout.as_secs_f64()
         )));
+    }
+    if let Some(p) = &opts.prefix {
+        bus_schema::services::check_prefix(p)
+            .map_err(|e| FlyError::Usage(format!("--prefix {p:?}: {e}")))?;
     }
     if opts.in_process {
         if scn.mode == Mode::Realtime {
@@ -195,6 +269,7 @@ pub fn fly(scn: &Scenario, opts: &FlyOptions) -> Result<Flown, FlyError> {
             return Err(FlyError::Usage("--live serves the bus through the recorder process: it needs the process set, not --in-process".into()));
         }
     }
+    check(scn)?;
     std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
     for f in STALE {
         let _ = std::fs::remove_file(opts.out.join(f));

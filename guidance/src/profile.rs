@@ -2,10 +2,10 @@
 //! simulated time, with their rates (the outer loops use the altitude rate as a
 //! flight-path feedforward).
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// How a transition moves from its initial to its final value.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Shape {
     /// Constant rate (rate steps at both ends).
@@ -42,7 +42,7 @@ impl Shape {
 
 /// The scenario's `[profile]`: from the initial trim, a transition to the final Mach and
 /// altitude starting at `start_s`; sideslip and heading are held at their commands.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CommandProfile {
     /// When both transitions start, s.

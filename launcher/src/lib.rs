@@ -225,9 +225,11 @@ fn say(msg: &str) {
 /// faults as events, beats for the supervisor once started, publishes children's log lines.
 fn bus_thread(
     prefix: String,
+    bus_hz: u32,
     events: mpsc::UnboundedSender<BusEvent>,
     cmds: std_mpsc::Receiver<BusCmd>,
 ) {
+    let period_ns = 1_000_000_000 / u64::from(bus_hz.max(1));
     let run = || -> Result<(), bus_transport::BusError> {
         let bus = Bus::new(&bus_transport::node_name("ghv-launcher", &prefix), &prefix)?;
         let _ = events.send(BusEvent::Cleaned(bus.cleanup_dead_nodes()?));
@@ -266,6 +268,8 @@ fn bus_thread(
                 }
                 Ok(BusCmd::Fault(code, text)) => {
                     let mut f = Fault {
+                        // The tick the plant had reached when the launcher saw it.
+                        seq: sim_ns / period_ns,
                         sim_time_ns: sim_ns,
                         role: role::SUPERVISOR,
                         pid: u64::from(std::process::id()),
@@ -908,7 +912,8 @@ async fn supervise(opts: &LaunchOptions) -> Result<LaunchReport, LaunchError> {
     let (ev_tx, mut ev_rx) = mpsc::unbounded_channel();
     let (cmd_tx, cmd_rx) = std_mpsc::channel();
     let prefix = opts.prefix.clone();
-    let bus = std::thread::spawn(move || bus_thread(prefix, ev_tx, cmd_rx));
+    let bus_hz = opts.scenario.rates.bus_hz;
+    let bus = std::thread::spawn(move || bus_thread(prefix, bus_hz, ev_tx, cmd_rx));
     // The bus thread cleans dead nodes and subscribes to heartbeats before any child exists,
     // so no RUNNING heartbeat can be missed.
     match ev_rx.recv().await {

@@ -8,7 +8,7 @@
 //! holds the newest command and publishes every `integration_hz / bus_hz` steps.
 
 use crate::node::{Cadence, Flow, Node, NodeArgs, NodeError, Step, Tick, Transition, Watch};
-use crate::standby::Slots;
+use crate::standby::{Slots, Verdict};
 use bus_schema::{fault_code, role};
 use bus_schema::{Heartbeat, Measurement, PlantState, SurfaceCommand};
 use bus_transport::{BusError, BusPublisher, BusSubscriber, RecorderGate};
@@ -226,20 +226,24 @@ impl Step for PlantNode {
             let decided = if tick_start {
                 sb.realtime(node, k, sim_ns, now)?
             } else {
-                sb.active_latest()
+                match sb.active_latest() {
+                    Some(c) => Verdict::Fly(c),
+                    None => Verdict::NotYet,
+                }
             };
             match decided {
-                Some(c) => {
+                Verdict::Fly(c) => {
                     r.held = input_of(&c);
                     r.in_failsafe = false;
                 }
-                None if tick_start && !r.in_failsafe => {
+                Verdict::NotYet => {}
+                Verdict::Failsafe if tick_start && !r.in_failsafe => {
                     r.in_failsafe = true;
                     self.lost_at.get_or_insert(k);
                     let held = r.held;
                     self.failsafe_u = failsafe_input(self.policy, &self.s.trim_input, &held);
                 }
-                None => {}
+                Verdict::Failsafe => {}
             }
             let u = if r.in_failsafe {
                 self.failsafe_u

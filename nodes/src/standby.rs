@@ -76,6 +76,16 @@ impl SlotPorts {
     }
 }
 
+/// What the plant applies at a real-time tick with a standby.
+pub(crate) enum Verdict {
+    /// The chosen controller's command.
+    Fly(SurfaceCommand),
+    /// No healthy controller: the failsafe's input.
+    Failsafe,
+    /// No controller has answered yet (the first ticks): the plant's trim, no failsafe.
+    NotYet,
+}
+
 /// Both slots, the arbiter, the operator's requests and the verdict publisher.
 pub(crate) struct Slots {
     primary: SlotPorts,
@@ -85,6 +95,8 @@ pub(crate) struct Slots {
     arb_pub: BusPublisher<Arbitration>,
     last_request: (u64, u64),
     rejoin_after: u32,
+    /// Real time: how long a slot may be silent, ns.
+    deadline_ns: u64,
 }
 
 impl Slots {
@@ -103,6 +115,7 @@ impl Slots {
             arb_pub: bus.publisher::<Arbitration>()?,
             last_request: (0, arbitration::RESULT_NONE),
             rejoin_after: rejoin_after.max(1),
+            deadline_ns: watch.allowed_ns(),
         })
     }
 
@@ -233,14 +246,35 @@ impl Slots {
         p.latest.map(|l| l.0)
     }
 
-    /// Real time, once per bus tick: supervises both slots and decides.
+    /// Real time, once per bus tick: supervises both slots and decides. Before either
+    /// slot's first command (the controllers answer half a period after the plant's first
+    /// tick) nothing is decided: the plant holds its trim, as it does without a standby,
+    /// and the start is no failsafe.
     pub fn realtime(
         &mut self,
         node: &mut Node,
         k: u64,
         sim_ns: u64,
         now_ns: u64,
-    ) -> Result<Option<SurfaceCommand>, NodeError> {
+    ) -> Result<Verdict, NodeError> {
+        let first_pending = self.primary.latest.is_none()
+            && self.backup.latest.is_none()
+            && !self.primary.watch.is_lost()
+            && !self.backup.watch.is_lost();
+        if first_pending && self.primary.watch.silent_ns(now_ns) <= self.deadline_ns {
+            self.arb_pub.publish(&Arbitration {
+                seq: k,
+                sim_time_ns: sim_ns,
+                active_slot: self.arbiter.active().code(),
+                reason: arbitration::REASON_START,
+                primary_state: self.arbiter.state_of(Slot::Primary),
+                backup_state: self.arbiter.state_of(Slot::Backup),
+                request_id: self.last_request.0,
+                request_result: self.last_request.1,
+                ..Default::default()
+            })?;
+            return Ok(Verdict::NotYet);
+        }
         let mut answers = [Answer::Lost, Answer::Lost];
         for (i, s) in [Slot::Primary, Slot::Backup].into_iter().enumerate() {
             let p = self.slot_mut(s);
@@ -271,7 +305,10 @@ impl Slots {
                 _ => Answer::Lost,
             };
         }
-        self.decide(node, k, sim_ns, answers)
+        Ok(match self.decide(node, k, sim_ns, answers)? {
+            Some(c) => Verdict::Fly(c),
+            None => Verdict::Failsafe,
+        })
     }
 
     fn decide(

@@ -7,7 +7,7 @@ use bus_schema::{meas_flags, Measurement, PlantState};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 /// The channels noise and disturbance can be configured on, with the unit of their
@@ -50,7 +50,7 @@ pub fn channel_unit(name: &str) -> &'static str {
 }
 
 /// Settings of one channel, in the channel's unit.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ChannelConfig {
     /// Standard deviation of the white sensor noise added every bus tick.
@@ -72,7 +72,7 @@ fn default_corner_hz() -> f64 {
 }
 
 /// The scenario's `[sensors]` section.
-#[derive(Debug, Clone, PartialEq, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct SensorConfig {
     /// Seed of every draw: the same seed gives the same measurements.

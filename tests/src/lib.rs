@@ -47,6 +47,40 @@ pub fn ghv_node() -> PathBuf {
     bin("ghv-node")
 }
 
+/// `ghv-node ROLE` started by hand on `prefix` as the launcher would start it: with the
+/// process contract's environment for `role`, the scenario file `scn` and output `out`.
+pub fn node_command(
+    role: bus_schema::process::Role,
+    scn: &Path,
+    prefix: &str,
+    out: &Path,
+) -> Command {
+    let s = ghv_flight::scenario::Scenario::load(scn).expect("a valid scenario");
+    let env = bus_schema::process::ProcessEnv {
+        role,
+        prefix: prefix.to_string(),
+        mode: s.mode,
+        bus_hz: s.rates.bus_hz,
+        plant_integration_hz: s.rates.plant_integration_hz,
+        ticks: s.ticks(),
+        duration_s: s.duration_s,
+        scenario: std::fs::canonicalize(scn).expect("the scenario exists"),
+        out: out.to_path_buf(),
+        schema_version: bus_schema::SCHEMA_VERSION,
+        lockstep_timeout_ms: s.failsafe.lockstep_timeout_ms,
+        deadline_periods: s.failsafe.deadline_periods,
+        recover_periods: s.failsafe.recover_periods,
+    };
+    let mut c = Command::new(ghv_node());
+    c.arg(if role == bus_schema::process::Role::Backup {
+        "controller"
+    } else {
+        role.name()
+    });
+    c.envs(env.vars());
+    c
+}
+
 /// A `ghv` command whose nodes are this build's (`GHV_NODE_EXE`).
 pub fn ghv_cmd() -> Command {
     let mut c = Command::new(ghv());

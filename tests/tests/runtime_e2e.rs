@@ -3,13 +3,11 @@
 
 use bus_schema::SurfaceCommand;
 use bus_transport::Bus;
-use ghv_e2e::{
-    ghv_cmd, ghv_node, hold_scenario as scenario, prefix, signal, text, tmp, Flight, Sig,
-};
+use ghv_e2e::{ghv_cmd, hold_scenario as scenario, prefix, signal, text, tmp, Flight, Sig};
 use ghv_flight::scenario::HOLD_SCENARIO;
 use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Output, Stdio};
 use std::time::Duration;
 
 fn ghv_run(scn: &Path, pfx: &str, out: &Path, extra: &[&str]) -> Output {
@@ -185,14 +183,15 @@ fn a_stale_resource_of_a_killed_run_does_not_block_the_next_run() {
     let scn = scenario(&d, 2.0, "lockstep");
     let pfx = prefix("stale");
     // A controller that owns the single surface_cmd publisher slot, then dies by SIGKILL.
-    let mut c = Command::new(ghv_node())
-        .arg("controller")
-        .arg("--config")
-        .arg(&scn)
-        .args(["--prefix", &pfx])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut c = ghv_e2e::node_command(
+        bus_schema::process::Role::Controller,
+        &scn,
+        &pfx,
+        &d.join("by-hand"),
+    )
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
     let err = c.stderr.take().unwrap();
     let mut lines = BufReader::new(err).lines().map_while(Result::ok);
     assert!(

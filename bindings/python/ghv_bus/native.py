@@ -2,7 +2,7 @@
 
 ``run_controller(step)`` has the signature and the exit statuses of
 ``ghv_bus.peer.run_controller``, but the ports, heartbeats, lockstep waits, real-time
-deadlines, failsafe and shutdown run in Rust (``ghv_runtime::nodes::controller``, through
+deadlines, failsafe and shutdown run in Rust (``ghv_nodes::controller``, through
 the ``ghv_bus_native`` extension built with the workspace: ``cargo build --release`` makes
 ``target/release/libghv_bus_native.so``); Python runs only ``step``, once a tick.
 

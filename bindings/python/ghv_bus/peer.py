@@ -55,6 +55,7 @@ Needs PyPI ``iceoryx2==0.10.0``.
 """
 
 import ctypes
+import json
 import os
 import signal
 import sys
@@ -71,7 +72,12 @@ U64_MAX = (1 << 64) - 1
 _WAIT_SLICE_NS = 50_000_000  # longest single blocking wait: bounds signal and liveness latency
 _HEARTBEAT_PERIOD_NS = 1_000_000_000 // 10  # README: heartbeats 10 Hz
 
-_ROLES = {"controller": m.role.CONTROLLER, "guidance": m.role.GUIDANCE}
+# (GHV_ROLE, GHV_SLOT) -> the role code heartbeats and faults carry.
+_ROLE_CODES = {
+    ("controller", "primary"): m.role.CONTROLLER,
+    ("controller", "backup"): m.role.CONTROLLER_BACKUP,
+    ("guidance", None): m.role.GUIDANCE,
+}
 
 
 class BusError(Exception):
@@ -95,7 +101,9 @@ def log(text):
 
 
 class Env:
-    """The variables of README "External processes", parsed and checked."""
+    """The variables of README "External processes" (``ghv_bus.messages.ENVIRONMENT``, the
+    generated contract), parsed and checked: every variable the contract sets for this
+    role must be there."""
 
     def __init__(self, environ=None):
         e = os.environ if environ is None else environ
@@ -124,8 +132,25 @@ class Env:
                 raise BusError(f"{name}={text!r} is not a number", 2) from None
 
         self.role = get("GHV_ROLE")
-        if self.role not in _ROLES:
+        if self.role not in ("controller", "guidance"):
             raise BusError(f"GHV_ROLE={self.role!r} is neither 'controller' nor 'guidance'", 2)
+        # Every variable the contract sets for this role is required, whether this helper
+        # uses it or not: a launcher that forgets one is a broken contract.
+        applies = ("every process", "controllers") if self.role == "controller" else ("every process",)
+        for var in m.ENVIRONMENT:
+            if var.applies in applies:
+                get(var.name)
+        self.slot = get("GHV_SLOT") if self.role == "controller" else None
+        if self.role == "controller" and self.slot not in ("primary", "backup"):
+            raise BusError(f"GHV_SLOT={self.slot!r} is neither 'primary' nor 'backup'", 2)
+        self.role_code = integer("GHV_ROLE_CODE", 0)
+        expected = _ROLE_CODES[(self.role, self.slot)]
+        if self.role_code != expected:
+            raise BusError(f"GHV_ROLE_CODE={self.role_code} is not the code {expected} of "
+                           f"GHV_ROLE={self.role}" + (f", GHV_SLOT={self.slot}" if self.slot else ""), 2)
+        # The standby publishes on its own topics, which it learns here.
+        self.command_topic = get("GHV_COMMAND_TOPIC") if self.slot else None
+        self.status_topic = get("GHV_STATUS_TOPIC") if self.slot else None
         self.prefix = get("GHV_PREFIX")
         self.mode = get("GHV_MODE")
         if self.mode not in ("lockstep", "realtime"):
@@ -134,8 +159,8 @@ class Env:
         self.plant_integration_hz = integer("GHV_PLANT_INTEGRATION_HZ", 1)
         self.ticks = integer("GHV_TICKS", 1)
         self.duration_s = number("GHV_DURATION_S")
-        self.scenario = e.get("GHV_SCENARIO", "")
-        self.out = e.get("GHV_OUT", "")
+        self.scenario = get("GHV_SCENARIO")
+        self.out = get("GHV_OUT")
         self.schema_version = integer("GHV_SCHEMA_VERSION", 0)
         if self.schema_version != m.SCHEMA_VERSION:
             raise BusError(
@@ -145,11 +170,17 @@ class Env:
             )
         self.lockstep_timeout_ms = integer("GHV_LOCKSTEP_TIMEOUT_MS", 1)
         self.deadline_periods = integer("GHV_DEADLINE_PERIODS", 1)
+        self.recover_periods = integer("GHV_RECOVER_PERIODS", 0)
 
     @property
     def period_ns(self):
         """Bus period, ns (README: ``10^9 / GHV_BUS_HZ``)."""
         return 1_000_000_000 // self.bus_hz
+
+    @property
+    def name(self):
+        """The role as the launcher names it: ``controller``, ``backup`` or ``guidance``."""
+        return "backup" if self.slot == "backup" else self.role
 
 
 # ----------------------------------------------------------------------------------- bus
@@ -165,14 +196,15 @@ def _copy(sample, payload_type):
 class Subscriber:
     """A subscriber plus the listener of its event service."""
 
-    def __init__(self, peer, payload_type):
+    def __init__(self, peer, payload_type, topic=None):
         self.peer = peer
         self.type = payload_type
-        self.service, event = peer.open_services(payload_type)
-        settings = payload_type.SERVICE
+        self.service, event = peer.open_services(payload_type, topic)
+        settings = peer.settings(payload_type, topic)
         self.port = (
             self.service.subscriber_builder().buffer_size(settings.subscriber_buffer_size).create()
         )
+        self.service_topic = settings.topic
         self.listener = event.listener_builder().create()
         self.publisher_event = False  # event 2 or 3 seen since the last check
         self.wait_errors = 0
@@ -200,7 +232,7 @@ class Subscriber:
             # An interrupted wait (a signal) is an early wake-up; a persistent error is not.
             self.wait_errors += 1
             if self.wait_errors > 100:
-                raise BusError(f"waiting on '{self.peer.env.prefix}/{self.type.SERVICE.topic}'"
+                raise BusError(f"waiting on '{self.peer.env.prefix}/{self.service_topic}'"
                                f" fails: {e}") from None
             activations = []
         for activation in activations:
@@ -220,9 +252,9 @@ class Subscriber:
 class Publisher:
     """A publisher plus a notifier (default event id 1) of its event service."""
 
-    def __init__(self, peer, payload_type):
+    def __init__(self, peer, payload_type, topic=None):
         self.type = payload_type
-        service, event = peer.open_services(payload_type)
+        service, event = peer.open_services(payload_type, topic)
         self.port = service.publisher_builder().create()
         self.notifier = (
             event.notifier_builder().default_event_id(iox2.EventId.new(m.EVENT_SAMPLE)).create()
@@ -249,7 +281,7 @@ class Peer:
 
     def __init__(self, env):
         self.env = env
-        self.role = _ROLES[env.role]
+        self.role = env.role_code
         self.stop_requested = False
         self.newest_sim_time_ns = 0
         self.ports = []
@@ -270,9 +302,21 @@ class Peer:
 
     # -- services
 
-    def open_services(self, payload_type):
-        """Open or create the publish-subscribe and event service of ``payload_type``."""
-        s = payload_type.SERVICE
+    @staticmethod
+    def settings(payload_type, topic=None):
+        """The service settings of ``payload_type`` on ``topic`` (default: its own)."""
+        if topic is None:
+            return payload_type.SERVICE
+        for s in payload_type.SERVICES:
+            if s.topic == topic:
+                return s
+        raise BusError(f"{payload_type.__name__} does not travel on topic '{topic}' "
+                       f"(its topics: {', '.join(s.topic for s in payload_type.SERVICES)})", 2)
+
+    def open_services(self, payload_type, topic=None):
+        """Open or create the publish-subscribe and event service of ``payload_type`` (on
+        ``topic``, one of its ``SERVICES``, or its own)."""
+        s = self.settings(payload_type, topic)
         name = f"{self.env.prefix}/{s.topic}"
         try:
             service_name = iox2.ServiceName.new(name)
@@ -327,21 +371,22 @@ class Peer:
             pass
         return None
 
-    def subscriber(self, payload_type):
-        return self._port(Subscriber, payload_type)
+    def subscriber(self, payload_type, topic=None):
+        return self._port(Subscriber, payload_type, topic)
 
-    def publisher(self, payload_type):
-        return self._port(Publisher, payload_type)
+    def publisher(self, payload_type, topic=None):
+        return self._port(Publisher, payload_type, topic)
 
-    def _port(self, cls, payload_type):
+    def _port(self, cls, payload_type, topic=None):
         try:
-            port = cls(self, payload_type)
+            port = cls(self, payload_type, topic)
         except BusError:
             raise
         except Exception as e:  # noqa: BLE001
             raise BusError(
                 f"cannot create a {cls.__name__.lower()} on "
-                f"'{self.env.prefix}/{payload_type.SERVICE.topic}': {type(e).__name__} {e}"
+                f"'{self.env.prefix}/{self.settings(payload_type, topic).topic}': "
+                f"{type(e).__name__} {e}"
             ) from None
         self.ports.append(port)
         return port
@@ -455,8 +500,12 @@ class _Controller:
         # Ports first (start barrier, step 1); the heartbeat comes after.
         self.meas = peer.subscriber(m.Measurement)
         self.ref_sub = peer.subscriber(m.InnerLoopRef)
-        self.cmd_pub = peer.publisher(m.SurfaceCommand)
-        self.status_pub = peer.publisher(m.ControllerStatus) if publish_status else None
+        # The slot's own topics (the standby's are `*_backup`): GHV_COMMAND_TOPIC and
+        # GHV_STATUS_TOPIC.
+        self.cmd_pub = peer.publisher(m.SurfaceCommand, self.env.command_topic)
+        self.status_pub = (
+            peer.publisher(m.ControllerStatus, self.env.status_topic) if publish_status else None
+        )
         self.fault_pub = peer.publisher(m.Fault)
         self.pending_meas = []  # received, not yet answered, oldest first
         self.newest_ref = None
@@ -539,7 +588,7 @@ class _Controller:
         fault = m.Fault(
             seq=max(self.answered + 1, 0),
             sim_time_ns=self.peer.newest_sim_time_ns,
-            role=m.role.CONTROLLER,
+            role=self.peer.role,
             pid=os.getpid(),
             code=code,
             severity=severity,
@@ -611,16 +660,42 @@ class _Controller:
         epoch = first.mono_ns - first.sim_time_ns
         k = first.source_seq
         lateness = []  # wake-up lateness, ns (the loop's jitter)
+        self.stats = {"overruns": 0, "work_overruns": 0, "late_wakeups": 0, "work_max_ns": 0}
         try:
             self._realtime_loop(epoch, k, lateness)
         finally:
             if lateness:
-                lateness.sort()
-                us = [lateness[int(q * (len(lateness) - 1))] / 1e3 for q in (0.5, 0.99, 1.0)]
+                ordered = sorted(lateness)
+                us = [ordered[round(q * (len(ordered) - 1))] / 1e3 for q in (0.5, 0.99, 1.0)]
                 log(f"INFO realtime: controller loop at {self.env.bus_hz} Hz: {len(lateness)} "
                     f"wake-ups, jitter p50 {us[0]:.1f} us, p99 {us[1]:.1f} us, max {us[2]:.1f} us, "
                     f"{self.deadline_misses} deadline misses, longest step "
                     f"{self.longest_step_ns / 1e3:.1f} us")
+                self._write_stats(len(lateness), us)
+
+    def _write_stats(self, iterations, us):
+        """The loop's statistics as the Rust nodes write theirs (``GHV_OUT/
+        realtime_<role>.json``, README "Real time"), so that they land in the run's
+        ``realtime.json`` and its report."""
+        st = self.stats
+        summary = [{
+            "name": "controller (python)",
+            "rate_hz": float(self.env.bus_hz),
+            "iterations": iterations,
+            "overruns": st["overruns"],
+            "work_overruns": st["work_overruns"],
+            "late_wakeups": st["late_wakeups"],
+            "work_max_us": st["work_max_ns"] / 1e3,
+            "jitter_p50_us": us[0],
+            "jitter_p99_us": us[1],
+            "jitter_max_us": us[2],
+        }]
+        path = os.path.join(self.env.out, f"realtime_{self.env.name}.json")
+        try:
+            with open(path, "w", encoding="utf-8") as f:
+                json.dump(summary, f, indent=2)
+        except OSError as e:
+            log(f"WARN cannot write {path}: {e.strerror}")
 
     def _realtime_loop(self, epoch, k, lateness):
         period = self.env.period_ns
@@ -628,7 +703,10 @@ class _Controller:
         while self.answered < self.env.ticks - 1:
             deadline = epoch + k * period + half
             _sleep_until(deadline, self.peer)
-            lateness.append(time.monotonic_ns() - deadline)
+            woke = time.monotonic_ns()
+            lateness.append(max(woke - deadline, 0))
+            if woke - deadline > period:
+                self.stats["late_wakeups"] += 1
             self._take_measurements()
             self._take_refs()
             if self.pending_meas:
@@ -637,8 +715,13 @@ class _Controller:
                 if measurement.source_seq > self.answered:
                     self._answer(measurement, self.newest_ref)
             now = time.monotonic_ns()
+            self.stats["work_max_ns"] = max(self.stats["work_max_ns"], now - woke)
             if now > deadline + half:  # answered after the plant's next tick
                 self.deadline_misses += 1
+            if now > deadline + period:  # the next wake-up's deadline passed: an overrun
+                self.stats["overruns"] += 1
+                if now - woke > period:
+                    self.stats["work_overruns"] += 1
             # Next wake-up: the next deadline not yet passed (lateness never accumulates).
             k = max(k + 1, (now - epoch - half) // period + 1)
 

@@ -36,6 +36,9 @@ pub fn run(c: &CtlCommand) -> Result<()> {
 }
 
 fn switch(target: Slot, prefix: &str, timeout_s: f64) -> Result<()> {
+    if let Err(e) = bus_schema::services::check_prefix(prefix) {
+        anyhow::bail!("--prefix {prefix:?}: {e}");
+    }
     if !(timeout_s.is_finite() && timeout_s > 0.0 && timeout_s <= 3600.0) {
         bail!("--timeout-s: must be within (0, 3600], got {timeout_s}");
     }

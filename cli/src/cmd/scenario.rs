@@ -1,6 +1,7 @@
-//! `ghv scenario check FILE...`: parse and validate scenario files without flying them
-//! (every field against its documented range, the controller slots configured, the
-//! guidance gains loaded); one line per file, non-zero exit if any is refused.
+//! `ghv scenario check FILE...`: everything `ghv run` checks before it flies, without
+//! flying (every field against its documented range, the slots configured, the guidance
+//! gains loaded, the trim at the initial condition, every external process startable); one
+//! line per file, non-zero exit if any is refused.
 
 use anyhow::{bail, Result};
 use ghv_flight::scenario::Scenario;
@@ -9,7 +10,8 @@ use std::path::PathBuf;
 /// `ghv scenario ...` subcommands.
 #[derive(clap::Subcommand)]
 pub enum ScenarioCommand {
-    /// Parse and validate scenario files (nothing is flown, no schedule is built).
+    /// Check scenario files as `ghv run` does before it flies (nothing is flown, no
+    /// schedule is built).
     Check {
         /// Scenario files.
         #[arg(required = true)]
@@ -23,7 +25,10 @@ pub fn run(c: &ScenarioCommand) -> Result<()> {
         ScenarioCommand::Check { files } => {
             let mut refused = 0;
             for f in files {
-                match Scenario::load(f) {
+                match Scenario::load(f)
+                    .map_err(anyhow::Error::from)
+                    .and_then(|s| ghv_fly::check(&s).map(|()| s).map_err(Into::into))
+                {
                     Ok(s) => println!(
                         "{}: ok: `{}`, {} s {:?} ({} bus ticks at {} Hz), controller {}{}",
                         f.display(),

@@ -169,12 +169,15 @@ fn rebuild_hint(origin: &str) -> String {
 pub fn decode(bytes: &[u8], origin: &str) -> Result<Schedule, ScheduleError> {
     let fail =
         |why: String| ScheduleError::Artifact(format!("{origin}: {why}; {}", rebuild_hint(origin)));
-    if bytes.len() < HEADER || &bytes[..8] != MAGIC {
-        return Err(fail(if bytes.len() >= 8 && &bytes[..8] != MAGIC {
-            "not a GHV schedule artifact (bad magic)".into()
-        } else {
-            format!("truncated header ({} bytes)", bytes.len())
-        }));
+    if bytes.len() >= 8 && &bytes[..8] != MAGIC {
+        // Not an artifact at all (a scenario or weights file given as `schedule`, say):
+        // writing a schedule over it would destroy the user's file, so no rebuild hint.
+        return Err(ScheduleError::Artifact(format!(
+            "{origin}: not a GHV schedule artifact (bad magic); point `schedule` at a file `ghv design schedule` wrote, or leave it out for the default one"
+        )));
+    }
+    if bytes.len() < HEADER {
+        return Err(fail(format!("truncated header ({} bytes)", bytes.len())));
     }
     let ver = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
     if ver != FORMAT_VERSION {

@@ -320,6 +320,11 @@ impl Watch {
         self.last_ns = now_ns;
     }
 
+    /// How long the peer may be silent before it is lost, ns.
+    pub fn allowed_ns(&self) -> u64 {
+        self.allowed_ns
+    }
+
     /// True while the peer is lost.
     pub fn is_lost(&self) -> bool {
         self.lost
