@@ -273,7 +273,7 @@ pub const ENV: &[EnvVar] = &[
     EnvVar {
         name: "GHV_RECOVER_PERIODS",
         applies: Applies::Every,
-        meaning: "real time: on-time periods after which a lost peer is taken back (0: never)",
+        meaning: "on-time periods (real time) or answered ticks (lockstep) after which a lost controller or guidance is taken back (0: never)",
     },
 ];
 

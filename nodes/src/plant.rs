@@ -7,7 +7,9 @@
 //! Realtime: a 1 kHz (configurable) integration loop on absolute deadlines that samples and
 //! holds the newest command and publishes every `integration_hz / bus_hz` steps.
 
-use crate::node::{Cadence, Flow, Node, NodeArgs, NodeError, Step, Tick, Transition, Watch};
+use crate::node::{
+    Cadence, Flow, Node, NodeArgs, NodeError, Step, Tick, Transition, Watch, REJOIN_WAIT,
+};
 use crate::standby::{Slots, Verdict};
 use bus_schema::{fault_code, role};
 use bus_schema::{Heartbeat, Measurement, PlantState, SurfaceCommand};
@@ -43,6 +45,11 @@ struct PlantNode {
     non_finite: bool,
     /// Tick at which the controller was first lost.
     lost_at: Option<u64>,
+    /// Lockstep without a standby: the controller is lost now, and how many ticks in a
+    /// row it answered since (taken back at `recover_periods`; 0 latches the loss).
+    lost: bool,
+    answered_while_lost: u32,
+    recover_periods: u32,
     failsafe_u: Input,
     /// Wall time spent integrating (lockstep), ns: the rest of the run is the bus.
     integrate_ns: u64,
@@ -166,7 +173,7 @@ impl Step for PlantNode {
             .cmd
             .as_ref()
             .expect("a plant without a standby subscribes its controller");
-        if self.lost_at.is_none() {
+        if !self.lost {
             let why = match node.wait(cmd, truth.sim_time_ns, self.timeout, |c| c.plant_seq == k) {
                 Ok(Some(c)) => {
                     let t = monotonic_ns();
@@ -179,13 +186,42 @@ impl Step for PlantNode {
                 Err(e) => return Err(e),
             };
             self.failsafe_u = self.failsafe_input(self.s.plant.applied());
-            self.lost_at = Some(k);
+            self.lost = true;
+            self.answered_while_lost = 0;
+            self.lost_at.get_or_insert(k);
             node.fault(
                 k,
                 truth.sim_time_ns,
                 fault_code::CONTROLLER_LOST,
                 &format!("controller lost: {why}; {}", self.policy.name()),
             );
+        } else if self.recover_periods > 0 && cmd.publisher_count() > 0 {
+            // A lost controller that answers again (it was late, or stalled and resumed)
+            // is taken back after `recover_periods` answered ticks, as in real time; the
+            // failsafe flies until then.
+            match node.wait(cmd, truth.sim_time_ns, REJOIN_WAIT, |c| c.plant_seq == k) {
+                Ok(Some(c)) => {
+                    self.answered_while_lost += 1;
+                    if self.answered_while_lost >= self.recover_periods {
+                        self.lost = false;
+                        node.fault(
+                            k,
+                            truth.sim_time_ns,
+                            fault_code::CONTROLLER_RECOVERED,
+                            &format!(
+                                "controller recovered: answered {} ticks in a row; its commands apply again",
+                                self.recover_periods
+                            ),
+                        );
+                        self.s.plant.advance(&c);
+                        return Ok(Flow::Continue);
+                    }
+                }
+                Ok(None) | Err(NodeError::Bus(BusError::PublisherGone { .. })) => {
+                    self.answered_while_lost = 0;
+                }
+                Err(e) => return Err(e),
+            }
         }
         let u = self.failsafe_u;
         self.s.plant.advance_input(&u);
@@ -355,6 +391,9 @@ pub fn run(args: &NodeArgs) -> Result<(), NodeError> {
         timeout: Duration::from_millis(scn.failsafe.lockstep_timeout_ms),
         ticks: scn.ticks(),
         lost_at: None,
+        lost: false,
+        answered_while_lost: 0,
+        recover_periods: scn.failsafe.recover_periods,
         failsafe_u: trim_u,
         integrate_ns: 0,
         rt,

@@ -2,7 +2,7 @@
 //! supervision (lost, rejoined), operator requests, and the [`Arbiter`] between them. The
 //! plant node asks it for each tick's command and publishes its verdict (`Arbitration`).
 
-use crate::node::{Node, NodeError, Watch};
+use crate::node::{Node, NodeError, Watch, REJOIN_WAIT};
 use bus_schema::services::{
     CONTROLLER_STATUS, CONTROLLER_STATUS_BACKUP, SURFACE_CMD, SURFACE_CMD_BACKUP,
 };
@@ -13,10 +13,6 @@ use bus_transport::{Bus, BusError, BusPublisher, BusSubscriber};
 use ghv_flight::arbiter::{describe, Answer, Arbiter, Decision, Slot};
 use ghv_flight::runner::arbitration_of;
 use std::time::Duration;
-
-/// How long the plant waits each lockstep tick for a lost controller that has a publisher
-/// again (a restarted process catching up), before flying on without it.
-const REJOIN_WAIT: Duration = Duration::from_millis(50);
 
 /// One controller slot as the plant sees it.
 struct SlotPorts {

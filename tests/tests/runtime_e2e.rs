@@ -123,6 +123,54 @@ fn a_stalled_controller_is_declared_lost_then_taken_back_when_it_resumes() {
 }
 
 #[test]
+fn a_late_controller_in_lockstep_is_lost_then_taken_back_when_it_answers_again() {
+    let d = tmp("lstall");
+    let text = ghv_flight::scenario::HOLD_SCENARIO
+        .replace("duration_s = 60.0", "duration_s = 600.0")
+        .replace(
+            "deadline_periods = 3",
+            "deadline_periods = 3\nlockstep_timeout_ms = 200",
+        );
+    let scn = d.join("s.toml");
+    std::fs::write(&scn, text).unwrap();
+    let pfx = prefix("lstall");
+    let mut f = Flight::start(&scn, &pfx, &d.join("out"), &["--no-report"]);
+    f.wait_line("clock started", Duration::from_secs(20));
+    let pid = f.pid_of("controller");
+    // Stall the controller past the 200 ms timeout once the flight is under way.
+    let bus = bus_transport::Bus::new("test-staller", &pfx).unwrap();
+    let states = bus.subscriber::<bus_schema::PlantState>().unwrap();
+    let end = std::time::Instant::now() + Duration::from_secs(30);
+    loop {
+        assert!(
+            std::time::Instant::now() < end,
+            "the flight never reached 100 s"
+        );
+        if states
+            .latest()
+            .unwrap()
+            .is_some_and(|s| s.sim_time_ns >= 100_000_000_000)
+        {
+            break;
+        }
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    signal(pid, Sig::Stop);
+    std::thread::sleep(Duration::from_millis(600));
+    signal(pid, Sig::Continue);
+    let (st, all) = f.finish();
+    assert!(
+        st.success(),
+        "a late controller finishes the flight:\n{all}"
+    );
+    let lost = all.find("controller lost: no cmd in 200 ms").expect(&all);
+    let back = all
+        .find("controller recovered: answered 10 ticks in a row")
+        .expect(&all);
+    assert!(lost < back, "{all}");
+}
+
+#[test]
 fn a_second_surface_command_publisher_is_refused() {
     let d = tmp("twopub");
     let scn = scenario(&d, 2.0, "lockstep");

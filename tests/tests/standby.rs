@@ -317,3 +317,33 @@ fn a_restarted_primary_rejoins_as_standby_and_the_restart_limit_holds() {
     let (_, all) = f.finish();
     assert!(all.contains("primary -> backup (lost)"), "{all}");
 }
+
+#[test]
+fn ten_real_time_standby_flights_in_a_row_start_clean() {
+    // Issue 26: every real-time flight with a standby started with both controllers "lost"
+    // (silence counted from before the start barrier) and flew its first ticks on the
+    // failsafe. Nothing injected must mean no fault and no failsafe time, every time.
+    let _serial = ghv_e2e::serial();
+    let d = tmp("sb-clean");
+    let scn = hold_pair(&d, 2.0, "");
+    for i in 0..10 {
+        let out = d.join(format!("run{i}"));
+        let o = ghv_cmd()
+            .arg("run")
+            .arg(&scn)
+            .args(["--prefix", &prefix(&format!("sbclean{i}")), "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        let all = text(&o);
+        assert!(o.status.success(), "run {i}: {all}");
+        let s = summary(&out);
+        assert_eq!(s["pass"], true, "run {i}: {all}");
+        assert!(
+            s["faults"].as_array().unwrap().is_empty(),
+            "run {i}: {:?}",
+            s["faults"]
+        );
+        assert_eq!(s["metrics"]["failsafe_s"], 0.0, "run {i}");
+    }
+}

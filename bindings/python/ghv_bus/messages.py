@@ -486,5 +486,5 @@ ENVIRONMENT = (
     EnvVar("GHV_SCHEMA_VERSION", "every process", "the bus schema version the runtime speaks"),
     EnvVar("GHV_LOCKSTEP_TIMEOUT_MS", "every process", "the plant's wait for a command in lockstep, ms"),
     EnvVar("GHV_DEADLINE_PERIODS", "every process", "real time: periods without a command before the failsafe"),
-    EnvVar("GHV_RECOVER_PERIODS", "every process", "real time: on-time periods after which a lost peer is taken back (0: never)"),
+    EnvVar("GHV_RECOVER_PERIODS", "every process", "on-time periods (real time) or answered ticks (lockstep) after which a lost controller or guidance is taken back (0: never)"),
 )

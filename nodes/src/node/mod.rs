@@ -27,6 +27,10 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+/// How long the plant waits each lockstep tick for a lost controller that has a publisher
+/// again (a late or restarted process catching up), before flying on without it.
+pub const REJOIN_WAIT: Duration = Duration::from_millis(50);
+
 /// Exit code of a node stopped by SIGINT/SIGTERM (128 + SIGINT, the shell convention).
 pub const EXIT_INTERRUPTED: u8 = 130;
 
