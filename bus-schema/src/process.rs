@@ -364,9 +364,9 @@ impl ProcessEnv {
                 }),
             }
         };
-        fn num<T: std::str::FromStr>(name: &'static str, v: String, min: T) -> Result<T, EnvError>
+        fn num<T>(name: &'static str, v: String, min: T) -> Result<T, EnvError>
         where
-            T: PartialOrd + std::fmt::Display,
+            T: std::str::FromStr + PartialOrd + std::fmt::Display,
         {
             match v.parse::<T>() {
                 Ok(x) if x >= min => Ok(x),

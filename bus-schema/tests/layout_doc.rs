@@ -85,3 +85,39 @@ fn spot_check_offsets() {
     assert_eq!(offset_of!(SurfaceCommand, right_elevon_deg), 24 + 6 * 8);
     assert_eq!(core::mem::size_of::<SurfaceCommand>(), 80);
 }
+
+/// The examples of the README's prose name the payload as this build has it: a C++ peer's
+/// `IOX2_TYPE_NAME` line and the refusal a peer of another version gets (the transport's
+/// format; its `tests/transport.rs` produces the real message).
+#[test]
+fn prose_examples_name_the_current_layout() {
+    use bus_schema::{BusPayload, SurfaceCommand};
+    let readme = std::fs::read_to_string(README).unwrap();
+    let cpp = format!(
+        "static constexpr const char* IOX2_TYPE_NAME = \"{}\";",
+        SurfaceCommand::bus_type_name()
+    );
+    assert!(readme.contains(&cpp), "README lacks `{cpp}`");
+    let refusal = format!(
+        "service 'ghv/surface_cmd' carries ghv.SurfaceCommand v{} (fingerprint {:016x}, {} bytes) but this peer speaks ghv.SurfaceCommand v",
+        bus_schema::SCHEMA_VERSION,
+        SurfaceCommand::FINGERPRINT,
+        std::mem::size_of::<SurfaceCommand>()
+    );
+    assert!(readme.contains(&refusal), "README lacks `{refusal}...`");
+    // Untagged code blocks would be compiled as Rust by the transport's README doctest.
+    let mut open = false;
+    for (i, l) in readme.lines().enumerate() {
+        let Some(tag) = l.trim_start().strip_prefix("```") else {
+            continue;
+        };
+        if !open {
+            assert!(
+                !tag.is_empty(),
+                "line {}: a code block without a language tag",
+                i + 1
+            );
+        }
+        open = !open;
+    }
+}

@@ -1077,3 +1077,9 @@ impl RecorderGate {
         }
     }
 }
+
+/// The contract's code examples (`bus-schema/README.md`), compiled as doctests of this crate
+/// so that a snippet that no longer builds fails the suite.
+#[cfg(doctest)]
+#[doc = include_str!("../../bus-schema/README.md")]
+pub struct ReadmeExamples;

@@ -1,10 +1,25 @@
 //! The LQR point controller: full-state LQR about one trim point, the runtime's baseline.
+//!
+//! It tracks the inner-loop references the way the H-infinity inner loop does (roll,
+//! pitch, sideslip and Mach: `y = [phi, theta, beta, mach]`): the state it regulates to is
+//! the design trim moved to the references,
+//!
+//! - `phi = phi_ref`, `theta = theta_ref`;
+//! - `u`, `w` the trim's scaled by `V_ref / V_trim`, with `V_ref = mach_ref * vt / mach`
+//!   (the airspeed of the reference Mach at the measured speed of sound);
+//! - `v = V_ref * sin(beta_ref)`;
+//! - `alt` the measured altitude (the outer loops fly the altitude through `theta_ref`);
+//! - `p`, `q`, `r` the trim's (zero),
+//!
+//! then `u = u_trim - K (x - x_ref)` on the design states. With `track_references =
+//! false` (or before any reference: `mach_ref` not positive) it regulates to its design
+//! trim and ignores the references, as the baseline first did.
 
 use crate::law::{limit_command, measured_state, Controller, DESIGN_STATES};
 use crate::spec::ControlError;
 use bus_schema::{ControllerStatus, InnerLoopRef, Measurement, SurfaceCommand};
 use nalgebra::{DMatrix, SMatrix};
-use plant::eom::{Input, State};
+use plant::eom::{ix, Input, State};
 use plant::vehicle::Limits;
 use plant::Plant;
 
@@ -40,6 +55,10 @@ pub struct LqrPoint {
     closed_loop_abscissa: f64,
     status: ControllerStatus,
     design: (f64, f64, f64),
+    /// Track the inner-loop references (else regulate to the design trim).
+    track_references: bool,
+    /// Trim airspeed, ft/s.
+    v_trim_fps: f64,
 }
 
 impl LqrPoint {
@@ -92,7 +111,42 @@ impl LqrPoint {
                 ..Default::default()
             },
             design: (mach, alt_ft, weight_lb),
+            track_references: true,
+            v_trim_fps: (t.state[ix::U] * t.state[ix::U]
+                + t.state[ix::V] * t.state[ix::V]
+                + t.state[ix::W] * t.state[ix::W])
+                .sqrt(),
         })
+    }
+
+    /// This design, tracking the inner-loop references (`true`, the default) or
+    /// regulating to its design trim (`false`).
+    pub fn with_reference_tracking(mut self, on: bool) -> Self {
+        self.track_references = on;
+        self
+    }
+
+    /// Whether it tracks the inner-loop references.
+    pub fn tracks_references(&self) -> bool {
+        self.track_references
+    }
+
+    /// The state it regulates to at this tick (see the module docs): the trim, moved to
+    /// the references when it tracks them and has one.
+    pub fn target_state(&self, m: &Measurement, r: &InnerLoopRef) -> State {
+        let mut x = self.x_trim;
+        if !(self.track_references && r.mach_ref > 0.0 && r.mach_ref.is_finite()) {
+            return x;
+        }
+        let v_ref = r.mach_ref * (m.vt_fps / m.mach);
+        let scale = v_ref / self.v_trim_fps;
+        x[ix::ALT] = m.alt_ft;
+        x[ix::U] = self.x_trim[ix::U] * scale;
+        x[ix::W] = self.x_trim[ix::W] * scale;
+        x[ix::V] = v_ref * r.beta_ref_rad.sin();
+        x[ix::PHI] = r.phi_ref_rad;
+        x[ix::THETA] = r.theta_ref_rad;
+        x
     }
 
     /// Largest real part of the designed (linear, design-state) closed loop.
@@ -120,13 +174,12 @@ impl Controller for LqrPoint {
         "lqr-point"
     }
 
-    fn step(&mut self, m: &Measurement, _r: &InnerLoopRef, _dt_s: f64) -> SurfaceCommand {
-        // A regulator about its design trim: references are not tracked (that is the
-        // gain-scheduled H-infinity loop's job); it holds straight-and-level flight.
+    fn step(&mut self, m: &Measurement, r: &InnerLoopRef, _dt_s: f64) -> SurfaceCommand {
         let x = measured_state(m);
+        let target = self.target_state(m, r);
         let mut dx = SMatrix::<f64, 9, 1>::zeros();
         for (i, &s) in DESIGN_STATES.iter().enumerate() {
-            dx[i] = x[s] - self.x_trim[s];
+            dx[i] = x[s] - target[s];
         }
         let du = self.gain * dx;
         let raw = [

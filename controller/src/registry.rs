@@ -38,7 +38,8 @@ pub fn build_controller(name: &str, plant: &Plant) -> Result<Box<dyn Controller>
 }
 
 /// `[controller] kind = "lqr-point"`: `mach`, `alt_ft`, `weight_lb` of the design point
-/// (default [`LQR_POINT`]).
+/// (default [`LQR_POINT`]) and `track_references` (default true: track the inner-loop
+/// references like the H-infinity loop; false: regulate to the design trim).
 pub const LQR_POINT_KIND: Kind = Kind {
     name: "lqr-point",
     about: "full-state LQR about one trim point (the baseline)",
@@ -55,6 +56,12 @@ struct LqrParams {
     alt_ft: f64,
     #[serde(default = "default_weight")]
     weight_lb: f64,
+    #[serde(default = "default_track")]
+    track_references: bool,
+}
+
+fn default_track() -> bool {
+    true
 }
 
 fn default_mach() -> f64 {
@@ -76,6 +83,8 @@ pub struct LqrSpec {
     pub alt_ft: f64,
     /// Design weight, lb.
     pub weight_lb: f64,
+    /// Track the inner-loop references (else regulate to the design trim).
+    pub track_references: bool,
 }
 
 fn configure_lqr(t: &toml::Table, ctx: &ParamCtx) -> Result<Arc<dyn Spec>, ConfigError> {
@@ -88,6 +97,7 @@ fn configure_lqr(t: &toml::Table, ctx: &ParamCtx) -> Result<Arc<dyn Spec>, Confi
         mach: p.mach,
         alt_ft: p.alt_ft,
         weight_lb: p.weight_lb,
+        track_references: p.track_references,
     }))
 }
 
@@ -98,8 +108,15 @@ impl Spec for LqrSpec {
 
     fn describe(&self) -> String {
         format!(
-            "lqr-point at Mach {}, {} ft, {} lb",
-            self.mach, self.alt_ft, self.weight_lb
+            "lqr-point at Mach {}, {} ft, {} lb{}",
+            self.mach,
+            self.alt_ft,
+            self.weight_lb,
+            if self.track_references {
+                ", tracking the inner-loop references"
+            } else {
+                ", regulating to its trim (references ignored)"
+            }
         )
     }
 
@@ -109,17 +126,21 @@ impl Spec for LqrSpec {
         t.insert("mach".into(), self.mach.into());
         t.insert("alt_ft".into(), self.alt_ft.into());
         t.insert("weight_lb".into(), self.weight_lb.into());
+        t.insert("track_references".into(), self.track_references.into());
         t
     }
 
     fn build(&self, plant: &Plant) -> Result<Box<dyn Controller>, ControlError> {
-        Ok(Box::new(LqrPoint::design(
-            plant,
-            self.mach,
-            self.alt_ft,
-            self.weight_lb,
-            &LqrWeights::default(),
-        )?))
+        Ok(Box::new(
+            LqrPoint::design(
+                plant,
+                self.mach,
+                self.alt_ft,
+                self.weight_lb,
+                &LqrWeights::default(),
+            )?
+            .with_reference_tracking(self.track_references),
+        ))
     }
 }
 

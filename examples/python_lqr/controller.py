@@ -3,13 +3,16 @@
 
 The law comes from the runtime's own export of the design, `ghv design lqr` (JSON):
 
-    u = u_trim - gain * (x[design_states] - x_trim[design_states]),
+    u = u_trim - gain * (x[design_states] - x_ref[design_states]),
     each input clamped to its limits (NaN: mid-range),
     elevons = (aileron + elevator, -aileron + elevator)
 
 where x is the 13-state vector named by `state_names`, read from the `Measurement` fields
-of the same names. The reference (`InnerLoopRef`) is not used by this law: the lockstep
-rule still waits for it (the helper does that).
+of the same names, and x_ref the design trim moved to the inner-loop references
+(`InnerLoopRef`) as the export's `target` says: phi and theta their references, u and w
+the trim's scaled to the reference Mach's airspeed, v from the sideslip reference, the
+altitude the measured one (the outer loops fly it). A design exported with
+`track_references = false` regulates to x_trim and ignores the references.
 
 Where the design comes from (first that applies):
 
@@ -25,8 +28,9 @@ refusing to fly (exit 1) if the closed loop is not stable.
 
 Then `ghv_bus.peer.run_controller(step)` does the bus (bus-schema/README.md); with
 `--native`, `ghv_bus.native.run_controller(step)` does (the runtime's controller node,
-in Rust, calls `step` once a tick; `hold_m6_python_native.toml`). Needs
-`pip install iceoryx2==0.10.0 numpy`.
+in Rust, calls `step` once a tick; `hold_m6_python_native.toml`). Needs the `ghv_bus`
+package (`pip install ./bindings/python`, which brings `iceoryx2==0.10.0`); numpy only for
+the eigenvalue log of the sanity check.
 """
 
 import argparse
@@ -37,8 +41,6 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
-
-import numpy as np
 
 try:
     from ghv_bus import messages
@@ -71,35 +73,57 @@ class LqrLaw:
         if design.get("controller") != "lqr-point":
             fail(f"the design file is for {design.get('controller')!r}, not 'lqr-point'")
         self.state_names = design["state_names"]
-        self.design_states = np.array(design["design_states"], dtype=int)
+        self.design_states = [int(i) for i in design["design_states"]]
         self.input_names = design["input_names"]
-        self.gain = np.array(design["gain"], dtype=float)
-        self.x_trim = np.array(design["x_trim"], dtype=float)
-        self.u_trim = np.array(design["u_trim"], dtype=float)
+        self.gain = [[float(g) for g in row] for row in design["gain"]]
+        self.x_trim = [float(v) for v in design["x_trim"]]
+        self.u_trim = [float(v) for v in design["u_trim"]]
         limits = design["limits"]
         self.lo = [float(limits[n][0]) for n in self.input_names]
         self.hi = [float(limits[n][1]) for n in self.input_names]
         self.elevon = limits.get("elevon_deg")
         self.law = design.get("law", "")
         self.design = design
+        self.track = bool(design.get("track_references", False))
+        self.v_trim = float(design.get("v_trim_fps", 0.0))
+        self._index = {n: k for k, n in enumerate(self.state_names[i] for i in self.design_states)}
         self._design_fields = [(self.state_names[i], float(self.x_trim[i]))
                                for i in self.design_states]
-        self._gain_rows = self.gain.tolist()
-        self._u_trim = self.u_trim.tolist()
+        self._gain_rows = self.gain
+        self._u_trim = self.u_trim
         expected = (len(self.input_names), len(self.design_states))
-        if self.gain.shape != expected:
-            fail(f"gain is {self.gain.shape}, expected {expected}")
+        shape = (len(self.gain), len(self.gain[0]) if self.gain else 0)
+        if shape != expected or any(len(row) != expected[1] for row in self.gain):
+            fail(f"gain is {shape}, expected {expected}")
         missing = [n for n in self.state_names if not hasattr(messages.Measurement, n)]
         if missing:
             fail(f"states {missing} are not Measurement fields")
         if self.input_names != ["aileron_deg", "elevator_deg", "rudder_deg", "equivalence_ratio"]:
             fail(f"unexpected input order {self.input_names}")
 
-    def step(self, measurement, _reference):
+    def target(self, m, r):
+        """The state regulated to: the design trim, moved to the references (the same
+        operations, in the same order, as the built-in law's `target_state`)."""
+        t = [v for _, v in self._design_fields]
+        if not (self.track and r is not None and r.mach_ref > 0 and math.isfinite(r.mach_ref)):
+            return t
+        v_ref = r.mach_ref * (m.vt_fps / m.mach)
+        scale = v_ref / self.v_trim
+        i = self._index
+        t[i["alt_ft"]] = m.alt_ft
+        t[i["u_fps"]] = self._design_fields[i["u_fps"]][1] * scale
+        t[i["w_fps"]] = self._design_fields[i["w_fps"]][1] * scale
+        t[i["v_fps"]] = v_ref * math.sin(r.beta_ref_rad)
+        t[i["phi_rad"]] = r.phi_ref_rad
+        t[i["theta_rad"]] = r.theta_ref_rad
+        return t
+
+    def step(self, measurement, reference):
         # Plain floats, each gain row summed left to right in design-state order: this
-        # reproduces the built-in controller bit for bit on hold_m6 (numpy's `gain @ dx`
-        # rounds differently, ~1e-16 relative per step).
-        dx = [getattr(measurement, n) - t for n, t in self._design_fields]
+        # reproduces the built-in controller bit for bit (numpy's `gain @ dx` rounds
+        # differently, ~1e-16 relative per step).
+        target = self.target(measurement, reference)
+        dx = [getattr(measurement, n) - t for (n, _), t in zip(self._design_fields, target)]
         u = []
         for row, trim in zip(self._gain_rows, self._u_trim):
             acc = 0.0
@@ -136,7 +160,17 @@ def eigen_lines(title, values):
 
 
 def sanity_check(ghv, law):
-    """Open- and closed-loop eigenvalues of the design model at the design point."""
+    """Open- and closed-loop eigenvalues of the design model at the design point (with
+    numpy; without it, the closed-loop abscissa the export carries)."""
+    exported = law.design.get("closed_loop_abscissa")
+    try:
+        import numpy as np
+    except ImportError:
+        if exported is None or not exported < 0:
+            fail(f"the exported closed loop is not stable (max real part {exported})")
+        print(f"INFO closed-loop abscissa {exported:.6g} (from the export; install numpy to "
+              "recompute the eigenvalues here)", flush=True)
+        return
     p = law.design["design_point"]
     op = ghv_json(ghv, "trim", "--mach", str(p["mach"]), "--alt-ft", str(p["alt_ft"]),
                   "--weight-lb", str(p["weight_lb"]), "--json")
@@ -152,7 +186,7 @@ def sanity_check(ghv, law):
     a = np.array(lin["A"], dtype=float)[np.ix_(ds, ds)]
     b = np.array(lin["B"], dtype=float)[ds, :]
     open_loop = np.linalg.eigvals(a)
-    closed_loop = np.linalg.eigvals(a - b @ law.gain)
+    closed_loop = np.linalg.eigvals(a - b @ np.array(law.gain))
     names = ", ".join(law.state_names[i] for i in ds)
     print(f"INFO design model: {len(ds)} states ({names})", flush=True)
     for line in eigen_lines("open-loop eigenvalues of A", open_loop):
@@ -160,7 +194,6 @@ def sanity_check(ghv, law):
     for line in eigen_lines("closed-loop eigenvalues of A - B K", closed_loop):
         print(line, flush=True)
     abscissa = max(z.real for z in closed_loop)
-    exported = law.design.get("closed_loop_abscissa")
     if exported is not None:
         print(f"INFO closed-loop abscissa {abscissa:.6g} (the export says {exported:.6g})",
               flush=True)

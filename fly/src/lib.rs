@@ -452,11 +452,11 @@ pub fn report(
         (Some(nominal_twin(f)?), None)
     };
     let grid = data.schedule_grid().or_else(|| match scn.controller() {
-        ControllerSlot::Builtin(spec) => {
-            let mut d = FlightData::default();
-            d.metadata = spec.metadata();
-            d.schedule_grid()
+        ControllerSlot::Builtin(spec) => FlightData {
+            metadata: spec.metadata(),
+            ..Default::default()
         }
+        .schedule_grid(),
         ControllerSlot::Process(_) => None,
     });
     let mut sum = summarize(scn, &data, grid.as_ref());

@@ -2,15 +2,16 @@
 
 ``run_controller(step)`` has the signature and the exit statuses of
 ``ghv_bus.peer.run_controller``, but the ports, heartbeats, lockstep waits, real-time
-deadlines, failsafe and shutdown run in Rust (``ghv_nodes::controller``, through
-the ``ghv_bus_native`` extension built with the workspace: ``cargo build --release`` makes
-``target/release/libghv_bus_native.so``); Python runs only ``step``, once a tick.
+deadlines, failsafe and shutdown run in Rust (``ghv_nodes::controller``, through the
+``ghv_bus_native`` extension); Python runs only ``step``, once a tick.
 
 The pure-Python helper (``ghv_bus.peer``) is the reference implementation of the bus
 contract (bus-schema/README.md); this one exists for speed (BENCHMARKS.md, "A controller
-in Python"). Where the extension is looked for: the ``library`` argument, else
-``$GHV_BUS_NATIVE``, else the release build of the checkout this file is in
-(``target/release``, or ``target/release/deps`` after a ``cargo test`` alone).
+in Python"). The extension looked for: the ``library`` argument, else ``$GHV_BUS_NATIVE``,
+else the one installed with the package (``pip install ./bindings/python`` builds it:
+``ghv_bus.ghv_bus_native``), else the release build of the checkout this file is in
+(``target/release``, or ``target/release/deps`` after a ``cargo test`` alone). Without any,
+``run_controller`` flies through the pure-Python helper and says so on its first line.
 """
 
 import importlib.machinery
@@ -35,6 +36,13 @@ def _default_library():
 
 def load(library=None):
     """The ``ghv_bus_native`` extension module (``ImportError`` naming the file if absent)."""
+    if library is None and not os.environ.get("GHV_BUS_NATIVE"):
+        try:
+            from . import ghv_bus_native  # installed with the package
+
+            return ghv_bus_native
+        except ImportError:
+            pass
     path = Path(library) if library else _default_library()
     if not path.is_file():
         raise ImportError(f"ghv_bus_native: {path} not found (build it with "
@@ -56,8 +64,14 @@ def run_controller(step, library=None):
     try:
         module = load(library)
     except ImportError as e:
-        print(f"error: {e}", file=sys.stderr, flush=True)
-        sys.exit(1)
+        if library is not None or os.environ.get("GHV_BUS_NATIVE"):
+            print(f"error: {e}", file=sys.stderr, flush=True)
+            sys.exit(1)
+        # Nothing built: the pure-Python helper flies the same step.
+        print(f"WARN {e}; flying through the pure-Python helper (ghv_bus.peer)", flush=True)
+        from . import peer
+
+        peer.run_controller(step)
     status = 0
     try:
         module.run_controller(step)

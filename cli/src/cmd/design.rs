@@ -445,6 +445,7 @@ fn search(
 /// `ghv design lqr`: the LQR point design as JSON on stdout.
 fn lqr_json(mach: f64, alt_ft: f64, weight_lb: f64) -> anyhow::Result<()> {
     use controller::law::DESIGN_STATES;
+    use plant::eom::ix;
     plant::ranges::check_condition(
         ["--mach", "--alt-ft", "--weight-lb"],
         mach,
@@ -473,7 +474,10 @@ fn lqr_json(mach: f64, alt_ft: f64, weight_lb: f64) -> anyhow::Result<()> {
         "u_trim": u,
         "input_names": ["aileron_deg", "elevator_deg", "rudder_deg", "equivalence_ratio"],
         "gain": (0..4).map(|i| (0..9).map(|jj| k[(i, jj)]).collect::<Vec<f64>>()).collect::<Vec<_>>(),
-        "law": "u = u_trim - gain * (x[design_states] - x_trim[design_states]) (each row summed left to right), then each of the four inputs clamped to its limits (NaN: mid-range); elevons = (aileron + elevator, -aileron + elevator), not clamped (an elevon past elevon_deg only sets its saturation bit)",
+        "law": "u = u_trim - gain * (x[design_states] - x_ref[design_states]) (each row summed left to right), then each of the four inputs clamped to its limits (NaN: mid-range); elevons = (aileron + elevator, -aileron + elevator), not clamped (an elevon past elevon_deg only sets its saturation bit)",
+        "track_references": true,
+        "v_trim_fps": (x[ix::U] * x[ix::U] + x[ix::V] * x[ix::V] + x[ix::W] * x[ix::W]).sqrt(),
+        "target": "x_ref = x_trim, except (with track_references and a reference whose mach_ref is positive): alt_ft = measured alt_ft; u_fps, w_fps = x_trim's * (V_ref / v_trim_fps) with V_ref = mach_ref * (vt_fps / mach) of the measurement; v_fps = V_ref * sin(beta_ref_rad); phi_rad = phi_ref_rad; theta_rad = theta_ref_rad",
         "limits": {
             "aileron_deg": l.aileron_deg,
             "elevator_deg": l.elevator_deg,
