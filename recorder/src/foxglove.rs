@@ -1,13 +1,29 @@
 //! Foxglove well-known messages (JSON encoding with their `foxglove.*` schema names):
-//! the world -> vehicle transform for the 3D panel, the position fix for the Map panel,
-//! log lines, and a scene entity that draws the vehicle.
+//! the transforms for the 3D panel, the position fix for the Map panel, log lines, and the
+//! scene entities that draw the vehicle (the winged cone of [`crate::airframe`]) and its
+//! trail.
 //!
-//! Frames: `world` is north-west-up (x north, y west, z up, metres) so Foxglove's z-up
-//! camera sees the vehicle upright; `vehicle` is forward-left-up at the c.g. Both are
-//! the NED / FRD frames of the plant turned 180 deg about x.
+//! Frames follow ROS REP-103/REP-105, what Foxglove, ROS 2 and PX4-ROS users expect on
+//! these channels: `map` is east-north-up (x east, y north, z up, metres, at the north/east
+//! origin on the ground), `base_link` is forward-left-up at the c.g.; `mrc` (FLU at the
+//! moment reference center) carries the airframe mesh, and `left_elevon`, `right_elevon`
+//! and `rudder` the surfaces at their hinges. The `ghv.*` bus payloads stay in the
+//! aerospace convention of the plant: NED position and Euler angles of the FRD body
+//! (`north_ft`, `east_ft`, `phi_rad`, ...); the conversion is here and only here
+//! ([`quat_map_base_link`], [`map_position_m`]).
+//!
+//! Every time stamp inside these messages is the message's log time (see
+//! [`crate::logtime`]): the transforms and the entities must agree with the clock the
+//! viewer plays on.
 
+use crate::airframe::{self, Mesh};
 use bus_schema::PlantState;
 use serde_json::{json, Value};
+
+/// The world frame of the `foxglove.*` channels: east-north-up (REP-103/REP-105 `map`).
+pub const FRAME_MAP: &str = "map";
+/// The body frame of the `foxglove.*` channels: forward-left-up at the c.g. (`base_link`).
+pub const FRAME_BASE_LINK: &str = "base_link";
 
 /// Metres per foot.
 pub const M_PER_FT: f64 = 0.3048;
@@ -46,32 +62,70 @@ pub fn quat_ned_frd(phi: f64, theta: f64, psi: f64) -> [f64; 4] {
     [x, y, z, w]
 }
 
-/// World (NWU) -> vehicle (FLU) rotation: conjugating by a half turn about x flips y and z.
-pub fn quat_world_vehicle(phi: f64, theta: f64, psi: f64) -> [f64; 4] {
-    let [x, y, z, w] = quat_ned_frd(phi, theta, psi);
-    [x, -y, -z, w]
+/// Rotation of the FLU body in the ENU `map` (the `map -> base_link` quaternion) from the
+/// 3-2-1 Euler angles of the FRD body in NED: ENU <- NED (x and y swapped, z negated: a
+/// half turn about (1, 1, 0)/sqrt 2), then NED <- FRD, then FRD <- FLU (a half turn about x).
+pub fn quat_map_base_link(phi: f64, theta: f64, psi: f64) -> [f64; 4] {
+    const H: f64 = std::f64::consts::FRAC_1_SQRT_2;
+    let enu_ned = [H, H, 0.0, 0.0];
+    let frd_flu = [1.0, 0.0, 0.0, 0.0];
+    airframe::quat_mul(
+        airframe::quat_mul(enu_ned, quat_ned_frd(phi, theta, psi)),
+        frd_flu,
+    )
 }
 
-/// The vehicle's position in `world` (north, west, up; m).
-pub fn world_position_m(s: &PlantState) -> [f64; 3] {
+/// The vehicle's c.g. in `map` (east, north, up; m).
+pub fn map_position_m(s: &PlantState) -> [f64; 3] {
     [
+        s.east_ft * M_PER_FT,
         s.north_ft * M_PER_FT,
-        -s.east_ft * M_PER_FT,
         s.alt_ft * M_PER_FT,
     ]
 }
 
-/// `foxglove.FrameTransforms` for one plant state.
-pub fn frame_transforms(s: &PlantState) -> Value {
-    let [qx, qy, qz, qw] = quat_world_vehicle(s.phi_rad, s.theta_rad, s.psi_rad);
-    let [x, y, z] = world_position_m(s);
-    json!({"transforms": [{
-        "timestamp": stamp(s.sim_time_ns),
-        "parent_frame_id": "world",
-        "child_frame_id": "vehicle",
-        "translation": {"x": x, "y": y, "z": z},
-        "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
-    }]})
+fn transform(time_ns: u64, parent: &str, child: &str, t: [f64; 3], q: [f64; 4]) -> Value {
+    json!({
+        "timestamp": stamp(time_ns),
+        "parent_frame_id": parent,
+        "child_frame_id": child,
+        "translation": {"x": t[0], "y": t[1], "z": t[2]},
+        "rotation": {"x": q[0], "y": q[1], "z": q[2], "w": q[3]},
+    })
+}
+
+/// `foxglove.FrameTransforms` for one plant state at log time `time_ns`: `map ->
+/// base_link` (position and attitude), `base_link -> mrc` (the c.g. is `x_cg_ft` aft of the
+/// moment reference center) and `mrc -> left_elevon / right_elevon / rudder`, each turned
+/// by the deflection applied in this tick (elevons mixed from aileron and elevator, eq.
+/// 2-20).
+pub fn frame_transforms(s: &PlantState, time_ns: u64) -> Value {
+    let q = quat_map_base_link(s.phi_rad, s.theta_rad, s.psi_rad);
+    let deflections = airframe::surface_deflections_deg(
+        s.applied_aileron_deg,
+        s.applied_elevator_deg,
+        s.applied_rudder_deg,
+    );
+    let mut list = vec![
+        transform(time_ns, FRAME_MAP, FRAME_BASE_LINK, map_position_m(s), q),
+        transform(
+            time_ns,
+            FRAME_BASE_LINK,
+            airframe::FRAME_MRC,
+            [s.x_cg_ft * M_PER_FT, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+        ),
+    ];
+    for (surface, deg) in airframe::airframe().surfaces.iter().zip(deflections) {
+        list.push(transform(
+            time_ns,
+            airframe::FRAME_MRC,
+            surface.frame_id,
+            surface.origin_m,
+            surface.rotation(deg),
+        ));
+    }
+    json!({ "transforms": list })
 }
 
 /// Latitude and longitude (deg) of a north/east offset (ft) from `origin` (deg).
@@ -82,12 +136,13 @@ pub fn lat_lon(north_ft: f64, east_ft: f64, origin: (f64, f64)) -> (f64, f64) {
     (lat.to_degrees(), lon.to_degrees())
 }
 
-/// `foxglove.LocationFix` for one plant state around `origin` (lat, lon deg).
-pub fn location_fix(s: &PlantState, origin: (f64, f64)) -> Value {
+/// `foxglove.LocationFix` for one plant state around `origin` (lat, lon deg) at log time
+/// `time_ns`.
+pub fn location_fix(s: &PlantState, origin: (f64, f64), time_ns: u64) -> Value {
     let (lat, lon) = lat_lon(s.north_ft, s.east_ft, origin);
     json!({
-        "timestamp": stamp(s.sim_time_ns),
-        "frame_id": "vehicle",
+        "timestamp": stamp(time_ns),
+        "frame_id": FRAME_BASE_LINK,
         "latitude": lat,
         "longitude": lon,
         "altitude": s.alt_ft * M_PER_FT,
@@ -96,10 +151,10 @@ pub fn location_fix(s: &PlantState, origin: (f64, f64)) -> Value {
     })
 }
 
-/// `foxglove.Log` line.
-pub fn log(sim_time_ns: u64, level: Level, name: &str, message: &str) -> Value {
+/// `foxglove.Log` line at log time `time_ns`.
+pub fn log(time_ns: u64, level: Level, name: &str, message: &str) -> Value {
     json!({
-        "timestamp": stamp(sim_time_ns),
+        "timestamp": stamp(time_ns),
         "level": level as u8,
         "message": message,
         "name": name,
@@ -108,38 +163,86 @@ pub fn log(sim_time_ns: u64, level: Level, name: &str, message: &str) -> Value {
     })
 }
 
-/// `foxglove.SceneUpdate` drawing the vehicle as a 200 ft x 60 ft x 25 ft box at the c.g.
-pub fn vehicle_scene(sim_time_ns: u64) -> Value {
-    let ft = |v: f64| v * M_PER_FT;
+/// Colour of the airframe (fuselage, wing, fin): a blue-grey.
+pub const AIRFRAME_RGBA: [f64; 4] = [0.50, 0.58, 0.72, 1.0];
+/// Colour of the moving surfaces (elevons, rudder): orange, to stand out from the airframe.
+pub const SURFACE_RGBA: [f64; 4] = [0.95, 0.45, 0.10, 1.0];
+/// Colour of the trail: purple (the map's track is red, the airframe blue-grey).
+pub const TRAIL_RGBA: [f64; 4] = [0.60, 0.25, 0.85, 1.0];
+
+fn color(c: [f64; 4]) -> Value {
+    json!({"r": c[0], "g": c[1], "b": c[2], "a": c[3]})
+}
+
+fn identity_pose() -> Value {
+    json!({"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}})
+}
+
+/// Millimetres are plenty for a 61 m vehicle, and a third of the message's bytes.
+fn mm(v: f64) -> f64 {
+    (v * 1000.0).round() / 1000.0
+}
+
+/// A scene entity `id` in `frame_id` drawn by one triangle list (indexed) of colour `c`.
+fn mesh_entity(time_ns: u64, id: &str, frame_id: &str, mesh: &Mesh, c: [f64; 4]) -> Value {
+    let points: Vec<Value> = mesh
+        .points
+        .iter()
+        .map(|p| json!({"x": mm(p[0]), "y": mm(p[1]), "z": mm(p[2])}))
+        .collect();
     json!({
-        "deletions": [],
-        "entities": [{
-            "timestamp": stamp(sim_time_ns),
-            "frame_id": "vehicle",
-            "id": "ghv",
-            "lifetime": {"sec": 0, "nsec": 0},
-            "frame_locked": true,
-            "metadata": [],
-            "arrows": [], "spheres": [], "cylinders": [], "lines": [], "triangles": [], "texts": [], "models": [],
-            "cubes": [{
-                "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
-                "size": {"x": ft(200.0), "y": ft(60.0), "z": ft(25.0)},
-                "color": {"r": 0.8, "g": 0.35, "b": 0.1, "a": 1.0}
-            }]
+        "timestamp": stamp(time_ns),
+        "frame_id": frame_id,
+        "id": id,
+        "lifetime": {"sec": 0, "nsec": 0},
+        "frame_locked": true,
+        "metadata": [],
+        "arrows": [], "cubes": [], "spheres": [], "cylinders": [], "lines": [], "texts": [], "models": [],
+        "triangles": [{
+            "pose": identity_pose(),
+            "points": points,
+            "color": color(c),
+            "colors": [],
+            "indices": mesh.indices,
         }]
     })
 }
 
-/// `foxglove.SceneUpdate` drawing the path flown so far as a line strip in `world`.
-pub fn trail_scene<'a>(sim_time_ns: u64, points_m: impl Iterator<Item = &'a [f64; 3]>) -> Value {
+/// `foxglove.SceneUpdate` drawing the vehicle at log time `time_ns`, true to scale: the
+/// airframe in `mrc` and the elevons and rudder each in its hinge frame, so that the
+/// transforms of every `/tf` message move them (written once; nothing here changes).
+pub fn vehicle_scene(time_ns: u64) -> Value {
+    let a = airframe::airframe();
+    let mut entities = vec![mesh_entity(
+        time_ns,
+        "ghv/airframe",
+        airframe::FRAME_MRC,
+        &a.body,
+        AIRFRAME_RGBA,
+    )];
+    for s in &a.surfaces {
+        entities.push(mesh_entity(
+            time_ns,
+            &format!("ghv/{}", s.frame_id),
+            s.frame_id,
+            &s.mesh,
+            SURFACE_RGBA,
+        ));
+    }
+    json!({"deletions": [], "entities": entities})
+}
+
+/// `foxglove.SceneUpdate` drawing the path flown so far (points in `map`, m) as a line
+/// strip, at log time `time_ns`.
+pub fn trail_scene<'a>(time_ns: u64, points_m: impl Iterator<Item = &'a [f64; 3]>) -> Value {
     let points: Vec<Value> = points_m
         .map(|p| json!({"x": p[0], "y": p[1], "z": p[2]}))
         .collect();
     json!({
         "deletions": [],
         "entities": [{
-            "timestamp": stamp(sim_time_ns),
-            "frame_id": "world",
+            "timestamp": stamp(time_ns),
+            "frame_id": FRAME_MAP,
             "id": "trail",
             "lifetime": {"sec": 0, "nsec": 0},
             "frame_locked": false,
@@ -147,11 +250,11 @@ pub fn trail_scene<'a>(sim_time_ns: u64, points_m: impl Iterator<Item = &'a [f64
             "arrows": [], "spheres": [], "cylinders": [], "cubes": [], "triangles": [], "texts": [], "models": [],
             "lines": [{
                 "type": 0,
-                "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}},
+                "pose": identity_pose(),
                 "thickness": 3.0,
                 "scale_invariant": true,
                 "points": points,
-                "color": {"r": 0.1, "g": 0.45, "b": 0.9, "a": 1.0},
+                "color": color(TRAIL_RGBA),
                 "colors": [],
                 "indices": []
             }]
@@ -338,38 +441,91 @@ pub fn json_schemas() -> Vec<(&'static str, Value)> {
 mod tests {
     use super::*;
 
-    fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
-        let [x, y, z, w] = q;
-        let u = [x, y, z];
-        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-        let cross = |a: [f64; 3], b: [f64; 3]| {
-            [
-                a[1] * b[2] - a[2] * b[1],
-                a[2] * b[0] - a[0] * b[2],
-                a[0] * b[1] - a[1] * b[0],
-            ]
-        };
-        let c = cross(u, v);
-        let s = w * w - dot(u, u);
-        [0, 1, 2].map(|i| 2.0 * dot(u, v) * u[i] + s * v[i] + 2.0 * w * c[i])
+    use crate::airframe::rotate;
+
+    #[test]
+    fn map_base_link_rotation_matches_the_plant_dcm() {
+        for (phi, theta, psi) in [(0.3, -0.2, 1.1), (0.0, 0.0, 0.0), (-1.2, 0.7, -2.5)] {
+            let c = plant::eom::body_to_ned(phi, theta, psi);
+            let q = quat_map_base_link(phi, theta, psi);
+            // A NED vector (n, e, d) is (e, n, -d) in ENU; FLU (f, l, u) is FRD (f, -l, -u).
+            let enu = |ned: [f64; 3]| [ned[1], ned[0], -ned[2]];
+            let col = |j: usize| [c[0][j], c[1][j], c[2][j]];
+            let want_fwd = enu(col(0));
+            let want_left = enu(col(1)).map(|v| -v);
+            let want_up = enu(col(2)).map(|v| -v);
+            for (flu, want) in [
+                ([1.0, 0.0, 0.0], want_fwd),
+                ([0.0, 1.0, 0.0], want_left),
+                ([0.0, 0.0, 1.0], want_up),
+            ] {
+                let got = rotate(q, flu);
+                for i in 0..3 {
+                    assert!((got[i] - want[i]).abs() < 1e-12, "{got:?} vs {want:?}");
+                }
+            }
+        }
+        // Level, heading north: the nose points along map +y (north), the left wing west (-x).
+        let q = quat_map_base_link(0.0, 0.0, 0.0);
+        let f = rotate(q, [1.0, 0.0, 0.0]);
+        let l = rotate(q, [0.0, 1.0, 0.0]);
+        assert!((f[1] - 1.0).abs() < 1e-12 && (l[0] + 1.0).abs() < 1e-12);
     }
 
     #[test]
-    fn world_vehicle_rotation_matches_the_plant_dcm() {
-        let (phi, theta, psi) = (0.3, -0.2, 1.1);
-        let c = plant::eom::body_to_ned(phi, theta, psi);
-        let q = quat_world_vehicle(phi, theta, psi);
-        // Body forward (FLU x) must map to the NED forward axis expressed in NWU.
-        let f = rotate(q, [1.0, 0.0, 0.0]);
-        let want = [c[0][0], -c[1][0], -c[2][0]];
-        for i in 0..3 {
-            assert!((f[i] - want[i]).abs() < 1e-12, "{f:?} vs {want:?}");
+    fn transforms_chain_map_to_every_surface() {
+        let s = PlantState {
+            north_ft: 1000.0,
+            east_ft: -500.0,
+            alt_ft: 80_000.0,
+            x_cg_ft: 12.0,
+            applied_elevator_deg: -8.0,
+            applied_aileron_deg: 1.0,
+            applied_rudder_deg: 2.0,
+            ..Default::default()
+        };
+        let v = frame_transforms(&s, 1_700_000_000_250_000_000);
+        let tf = v["transforms"].as_array().unwrap();
+        let pairs: Vec<(String, String)> = tf
+            .iter()
+            .map(|t| {
+                (
+                    t["parent_frame_id"].as_str().unwrap().into(),
+                    t["child_frame_id"].as_str().unwrap().into(),
+                )
+            })
+            .collect();
+        assert_eq!(pairs[0], ("map".into(), "base_link".into()));
+        assert_eq!(pairs[1], ("base_link".into(), "mrc".into()));
+        assert_eq!(
+            &pairs[2..].iter().map(|p| p.1.as_str()).collect::<Vec<_>>(),
+            &["left_elevon", "right_elevon", "rudder"]
+        );
+        assert!(tf
+            .iter()
+            .all(|t| t["timestamp"] == json!({"sec": 1_700_000_000u64, "nsec": 250_000_000u64})));
+        assert!((tf[0]["translation"]["x"].as_f64().unwrap() + 500.0 * M_PER_FT).abs() < 1e-9);
+        assert!((tf[0]["translation"]["y"].as_f64().unwrap() - 1000.0 * M_PER_FT).abs() < 1e-9);
+        assert!((tf[1]["translation"]["x"].as_f64().unwrap() - 12.0 * M_PER_FT).abs() < 1e-12);
+        // Left elevon = aileron + elevator = -7 deg, a turn of -7 deg about +y.
+        let qy = tf[2]["rotation"]["y"].as_f64().unwrap();
+        assert!((2.0 * qy.asin() - (-7.0f64).to_radians()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_vehicle_scene_is_the_airframe_and_three_surfaces() {
+        let v = vehicle_scene(5);
+        let e = v["entities"].as_array().unwrap();
+        let frames: Vec<&str> = e.iter().map(|x| x["frame_id"].as_str().unwrap()).collect();
+        assert_eq!(frames, ["mrc", "left_elevon", "right_elevon", "rudder"]);
+        for x in e {
+            let t = &x["triangles"][0];
+            let n = t["points"].as_array().unwrap().len() as u64;
+            let idx = t["indices"].as_array().unwrap();
+            assert!(idx.len() % 3 == 0 && idx.iter().all(|i| i.as_u64().unwrap() < n));
         }
-        let l = rotate(q, [0.0, 1.0, 0.0]); // FLU left = -FRD right
-        let want = [-c[0][1], c[1][1], c[2][1]];
-        for i in 0..3 {
-            assert!((l[i] - want[i]).abs() < 1e-12);
-        }
+        // Written once, it must stay a modest message.
+        assert!(v.to_string().len() < 120_000, "{}", v.to_string().len());
     }
 
     #[test]

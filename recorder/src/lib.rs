@@ -11,8 +11,10 @@
 //! The reader side is `scan` (verifying) and, in the tests, the `mcap` crate, PyPI `mcap`,
 //! npm `@mcap/core` and Foxglove itself.
 
+pub mod airframe;
 pub mod foxglove;
 pub mod live;
+pub mod logtime;
 pub mod mcap_out;
 pub mod proto;
 pub mod scan;

@@ -3,6 +3,7 @@
 //! (the verifying reader of [`crate::scan`]), never a panic, a hang or an unbounded
 //! allocation; `recover` keeps only what verifies and says what it dropped.
 
+use crate::logtime::Convention;
 use crate::mcap_out::McapOut;
 use crate::proto::{self, Value};
 use crate::scan::{self, Event, Mode, Problem};
@@ -43,9 +44,9 @@ pub struct ChannelInfo {
     pub encoding: String,
     /// Messages.
     pub count: u64,
-    /// First and last log time, ns.
+    /// Simulated time of the first message, ns (its log time less the log's epoch).
     pub first_ns: u64,
-    /// Last log time, ns.
+    /// Simulated time of the last message, ns.
     pub last_ns: u64,
     /// Gaps: intervals longer than 2.5x the channel's median interval.
     pub gaps: u64,
@@ -65,8 +66,16 @@ pub struct LogInfo {
     /// True if the file has its summary section and every CRC of the file verifies
     /// (finalized cleanly; a corrupt file is an error, never "finalized").
     pub has_summary: bool,
-    /// Metadata records by name (`ghv.flight`: wall-clock start, scenario, controller, ...).
+    /// Metadata records by name (`ghv.flight`: wall-clock start, scenario, controller, ...;
+    /// `ghv.log_time`: how the times are stamped).
     pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    /// How the log's times are stamped: `epoch+sim` (log time = epoch + simulated time)
+    /// or `simulated-time` (logs written before issue 28: simulated time from 0).
+    pub log_time_convention: String,
+    /// Log time of simulated time 0, ns since 1970 (0 for `simulated-time`).
+    pub log_time_epoch_ns: u64,
+    /// The first message's log time as a date (RFC 3339, UTC), what a viewer's timeline shows.
+    pub start: String,
 }
 
 /// A message handed to the tools' closures.
@@ -97,7 +106,14 @@ pub type LogMessage = (u64, u16, Vec<u8>);
 /// equal times), with the channels they are on.
 pub type LogMessages = (Vec<crate::live::LiveChannel>, Vec<LogMessage>);
 
-/// Reads a whole log for replay: its channels and every message in time order.
+/// How the times of the log at `path` are stamped (from its metadata records: logs without
+/// a `ghv.log_time` record are on simulated time from 0).
+pub fn convention(path: &Path) -> Result<Convention, LogError> {
+    Convention::of(&metadata(path)?).map_err(|e| err(path, e))
+}
+
+/// Reads a whole log for replay: its channels and every message in time order (log times
+/// as recorded; [`convention`] says how they relate to the simulated time).
 pub fn messages(path: &Path) -> Result<LogMessages, LogError> {
     let buf = read(path)?;
     let mut channels: Vec<crate::live::LiveChannel> = Vec::new();
@@ -164,6 +180,7 @@ pub fn info(path: &Path) -> Result<LogInfo, LogError> {
             metadata.insert(name.to_string(), entries.clone());
         },
     )?;
+    let conv = Convention::of(&metadata).map_err(|e| err(path, e))?;
     let mut channels = Vec::new();
     let (mut t0, mut t1, mut total) = (u64::MAX, 0u64, 0u64);
     for (topic, (schema, encoding, mut times)) in per {
@@ -187,8 +204,8 @@ pub fn info(path: &Path) -> Result<LogInfo, LogError> {
             schema,
             encoding,
             count: times.len() as u64,
-            first_ns: first,
-            last_ns: last,
+            first_ns: conv.sim_ns(first),
+            last_ns: conv.sim_ns(last),
             gaps,
             longest_interval_ns: longest,
         });
@@ -203,6 +220,13 @@ pub fn info(path: &Path) -> Result<LogInfo, LogError> {
         },
         has_summary: sc.complete && sc.has_summary,
         metadata,
+        log_time_convention: match conv {
+            Convention::SimulatedTime => "simulated-time",
+            Convention::EpochPlusSim { .. } => crate::logtime::EPOCH_PLUS_SIM,
+        }
+        .into(),
+        log_time_epoch_ns: conv.epoch_ns(),
+        start: crate::logtime::format_rfc3339(if total > 0 { t0 } else { conv.epoch_ns() }),
     })
 }
 
@@ -316,12 +340,14 @@ pub fn export_csv(path: &Path, dir: &Path) -> Result<Vec<(String, u64)>, LogErro
 pub struct Recovered {
     /// Messages rewritten.
     pub messages: u64,
+    /// How the log's times are stamped (its metadata, copied).
+    pub convention: Convention,
     /// True if the input was complete (data-end record, footer, end magic) and nothing
     /// was dropped.
     pub input_was_complete: bool,
-    /// First log time recovered, ns.
+    /// Simulated time of the first message recovered, ns (log time less the epoch).
     pub first_ns: u64,
-    /// Last log time recovered, ns.
+    /// Simulated time of the last message recovered, ns.
     pub last_ns: u64,
     /// What was dropped or could not be verified, in file order.
     pub problems: Vec<Problem>,
@@ -361,12 +387,14 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
     let mut failure: Option<String> = None;
     let (mut first_ns, mut last_ns) = (u64::MAX, 0u64);
     let mut newest: Option<u64> = None;
+    let mut meta = BTreeMap::new();
     let mut visit = |ev: Event<'_>| -> scan::Verdict {
         if failure.is_some() {
             return Ok(());
         }
         match ev {
             Event::Metadata { name, entries, .. } => {
+                meta.insert(name.to_string(), entries.clone());
                 if let Err(e) = w.write_metadata(name, entries) {
                     failure = Some(e.to_string());
                 }
@@ -453,11 +481,15 @@ pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
     w.finish()
         .map_err(|e| cleanup(err(output, e.to_string())))?;
     std::fs::rename(&tmp, output).map_err(|e| cleanup(err(output, e.to_string())))?;
+    // A damaged convention record reads as the old convention: the times are then shown as
+    // they are, and the record is in the output as it was.
+    let convention = Convention::of(&meta).unwrap_or(Convention::SimulatedTime);
     Ok(Recovered {
         messages: sc.messages,
+        convention,
         input_was_complete: sc.complete && sc.problems.is_empty(),
-        first_ns,
-        last_ns,
+        first_ns: convention.sim_ns(first_ns),
+        last_ns: convention.sim_ns(last_ns),
         problems: sc.problems,
         dropped_chunks,
         dropped_messages,

@@ -1,13 +1,16 @@
 //! The MCAP writer: one channel per bus topic (protobuf, schema from the payload's field
 //! table), the Foxglove well-known channels derived from the plant state, and log lines.
-//! Log time is simulation time. Chunks are closed and flushed to the OS at least every
-//! simulated second, so a killed recorder loses at most the last second.
+//! Log time is the flight's clock: the configured epoch (the wall-clock start of the
+//! flight) plus simulated time, declared in the log's `ghv.log_time` metadata record
+//! (`crate::logtime`). Chunks are closed and flushed to the OS at least every simulated
+//! second, so a killed recorder loses at most the last second.
 
 use crate::foxglove::{self, Level};
 use crate::live::{LiveChannel, LiveServer};
+use crate::logtime::{Convention, LOG_TIME_METADATA};
 use crate::mcap_out::McapOut;
 use crate::proto;
-use bus_schema::{BusPayload, PlantState};
+use bus_schema::{BusPayload, Heartbeat, PlantState};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -19,7 +22,7 @@ pub const TOPIC_LOCATION: &str = "/location";
 pub const TOPIC_LOG: &str = "/log";
 /// Topic of the vehicle scene entity.
 pub const TOPIC_SCENE: &str = "/vehicle_model";
-/// Topic of the vehicle's trajectory trail (`foxglove.SceneUpdate`, a line strip in `world`).
+/// Topic of the vehicle's trajectory trail (`foxglove.SceneUpdate`, a line strip in `map`).
 pub const TOPIC_TRAIL: &str = "/vehicle_trail";
 /// Simulated time between two points of the trail, ns.
 pub const TRAIL_POINT_PERIOD_NS: u64 = 1_000_000_000;
@@ -51,6 +54,9 @@ pub struct RecorderConfig {
     pub flush_interval_ns: u64,
     /// Target uncompressed chunk size, bytes.
     pub chunk_size: u64,
+    /// Log time of simulated time 0, ns since the Unix epoch: the recorder process gives
+    /// the wall-clock start of the flight, or the `--log-epoch` a user pinned.
+    pub log_epoch_ns: u64,
 }
 
 impl Default for RecorderConfig {
@@ -60,6 +66,9 @@ impl Default for RecorderConfig {
             origin_deg: (34.905, -117.884),
             flush_interval_ns: 1_000_000_000,
             chunk_size: 256 * 1024,
+            // A library user's log starts on 1970-01-01 unless it says otherwise: the
+            // recorder process always does (it is the only writer of flight logs).
+            log_epoch_ns: 0,
         }
     }
 }
@@ -87,12 +96,15 @@ pub struct McapRecorder {
     trail_next_ns: u64,
     /// Points added since the last trail message.
     trail_unsent: usize,
+    /// Newest simulated time recorded, ns (when unstamped heartbeats arrive).
+    newest_sim_ns: u64,
     /// The live view, if one is served: every channel and message goes to it too.
     live: Option<LiveServer>,
 }
 
 impl McapRecorder {
-    /// Creates `path` and writes the header.
+    /// Creates `path` and writes the header and the `ghv.log_time` metadata record (how
+    /// the log's times are stamped, with the epoch).
     pub fn create(path: &Path, cfg: RecorderConfig) -> Result<Self, RecordError> {
         let p = path.display().to_string();
         // Compression runs in the recorder's own thread: a zstd worker per core would take
@@ -103,7 +115,7 @@ impl McapRecorder {
                 source,
             }
         })?;
-        Ok(Self {
+        let mut rec = Self {
             w,
             path: p,
             cfg,
@@ -118,8 +130,19 @@ impl McapRecorder {
             trail_m: std::collections::VecDeque::with_capacity(TRAIL_MAX_POINTS),
             trail_next_ns: 0,
             trail_unsent: 0,
+            newest_sim_ns: 0,
             live: None,
-        })
+        };
+        let convention = Convention::EpochPlusSim {
+            epoch_ns: cfg.log_epoch_ns,
+        };
+        rec.write_metadata(LOG_TIME_METADATA, &convention.record())?;
+        Ok(rec)
+    }
+
+    /// The log time of simulated time `sim_ns`.
+    fn at(&self, sim_ns: u64) -> u64 {
+        self.cfg.log_epoch_ns.saturating_add(sim_ns)
     }
 
     /// Writes a metadata record `name` (MCAP `Metadata`): facts about the flight that are
@@ -184,6 +207,8 @@ impl McapRecorder {
         Ok(cid)
     }
 
+    /// Writes one message at log time `time_ns`, its publish time too (see
+    /// `crate::logtime`: on the flight's clock the two are the same instant).
     fn write(
         &mut self,
         key: &'static str,
@@ -249,11 +274,36 @@ impl McapRecorder {
     }
 
     /// Records one bus sample that travelled on the service `topic` (e.g. the standby
-    /// controller's `surface_cmd_backup`), on the MCAP topic `/<topic>`.
+    /// controller's `surface_cmd_backup`), on the MCAP topic `/<topic>`, at its own
+    /// simulated time.
     pub fn record_on<T: BusPayload>(
         &mut self,
         topic: &'static str,
         p: &T,
+    ) -> Result<(), RecordError> {
+        self.newest_sim_ns = self.newest_sim_ns.max(p.sim_time_ns());
+        let t = self.at(p.sim_time_ns());
+        self.record_at(topic, p, t)
+    }
+
+    /// Records a heartbeat: at its own simulated time, or when it carries none (the
+    /// launcher's, which has no simulated clock) at the newest simulated time recorded,
+    /// the moment it was received on the flight's clock.
+    pub fn record_heartbeat(&mut self, h: &Heartbeat) -> Result<(), RecordError> {
+        let sim = if h.sim_time_ns == 0 {
+            self.newest_sim_ns
+        } else {
+            h.sim_time_ns
+        };
+        let t = self.at(sim);
+        self.record_at(Heartbeat::SERVICE.topic, h, t)
+    }
+
+    fn record_at<T: BusPayload>(
+        &mut self,
+        topic: &'static str,
+        p: &T,
+        time_ns: u64,
     ) -> Result<(), RecordError> {
         let key = topic;
         let cid = match self.channels.get(key) {
@@ -272,39 +322,43 @@ impl McapRecorder {
         };
         let mut buf = std::mem::take(&mut self.buf);
         proto::encode(p, &mut buf);
-        let r = self.write(key, cid, p.sim_time_ns(), &buf);
+        let r = self.write(key, cid, time_ns, &buf);
         self.buf = buf;
         r
     }
 
     /// Records a plant state plus its transform, position fix (and the vehicle model once).
+    /// The transforms come before the vehicle model at the same time, and the model with
+    /// the first state, so that a viewer opening the log at its first time stamp draws the
+    /// vehicle before any seek.
     pub fn record_plant_state(&mut self, s: &PlantState) -> Result<(), RecordError> {
         self.record(s)?;
+        let t = self.at(s.sim_time_ns);
+        self.write_json(
+            TOPIC_TF,
+            "foxglove.FrameTransforms",
+            foxglove::frame_transforms_schema,
+            t,
+            &foxglove::frame_transforms(s, t),
+        )?;
         if !self.scene_written {
             self.write_json(
                 TOPIC_SCENE,
                 "foxglove.SceneUpdate",
                 foxglove::scene_update_schema,
-                s.sim_time_ns,
-                &foxglove::vehicle_scene(s.sim_time_ns),
+                t,
+                &foxglove::vehicle_scene(t),
             )?;
             self.scene_written = true;
         }
-        self.write_json(
-            TOPIC_TF,
-            "foxglove.FrameTransforms",
-            foxglove::frame_transforms_schema,
-            s.sim_time_ns,
-            &foxglove::frame_transforms(s),
-        )?;
         self.record_trail(s)?;
         let origin = self.cfg.origin_deg;
         self.write_json(
             TOPIC_LOCATION,
             "foxglove.LocationFix",
             foxglove::location_fix_schema,
-            s.sim_time_ns,
-            &foxglove::location_fix(s, origin),
+            t,
+            &foxglove::location_fix(s, origin, t),
         )
     }
 
@@ -319,18 +373,19 @@ impl McapRecorder {
         if self.trail_m.len() == TRAIL_MAX_POINTS {
             self.trail_m.pop_front();
         }
-        self.trail_m.push_back(foxglove::world_position_m(s));
+        self.trail_m.push_back(foxglove::map_position_m(s));
         self.trail_unsent += 1;
         if self.trail_unsent < TRAIL_POINTS_PER_MESSAGE && self.trail_m.len() > 1 {
             return Ok(());
         }
         self.trail_unsent = 0;
-        let scene = foxglove::trail_scene(s.sim_time_ns, self.trail_m.iter());
+        let t = self.at(s.sim_time_ns);
+        let scene = foxglove::trail_scene(t, self.trail_m.iter());
         self.write_json(
             TOPIC_TRAIL,
             "foxglove.SceneUpdate",
             foxglove::scene_update_schema,
-            s.sim_time_ns,
+            t,
             &scene,
         )
     }
@@ -343,12 +398,13 @@ impl McapRecorder {
         name: &str,
         message: &str,
     ) -> Result<(), RecordError> {
+        let t = self.at(sim_time_ns);
         self.write_json(
             TOPIC_LOG,
             "foxglove.Log",
             foxglove::log_schema,
-            sim_time_ns,
-            &foxglove::log(sim_time_ns, level, name, message),
+            t,
+            &foxglove::log(t, level, name, message),
         )
     }
 

@@ -170,10 +170,13 @@ fn every_written_message_uses_only_declared_fields() {
     };
     let schemas: std::collections::HashMap<_, _> = foxglove::json_schemas().into_iter().collect();
     let msgs = [
-        ("foxglove.FrameTransforms", foxglove::frame_transforms(&s)),
+        (
+            "foxglove.FrameTransforms",
+            foxglove::frame_transforms(&s, s.sim_time_ns),
+        ),
         (
             "foxglove.LocationFix",
-            foxglove::location_fix(&s, (34.0, -118.0)),
+            foxglove::location_fix(&s, (34.0, -118.0), s.sim_time_ns),
         ),
         (
             "foxglove.Log",

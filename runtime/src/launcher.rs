@@ -49,6 +49,9 @@ pub struct LaunchOptions {
     /// `--live ADDR`: the recorder also serves the flight over the Foxglove WebSocket
     /// protocol.
     pub live: Option<String>,
+    /// `--log-epoch`: the log time of simulated time 0, ns (default: the recorder's
+    /// wall-clock start).
+    pub log_epoch_ns: Option<u64>,
 }
 
 /// The node executable: `$GHV_NODE_EXE`, else `ghv-node` beside the running executable
@@ -511,6 +514,13 @@ fn node_command(
                 cmd.arg("--out").arg(opts.out.join("run.mcap"));
                 if let Some(addr) = &opts.live {
                     cmd.args(["--live", addr]);
+                }
+                if let Some(ns) = opts.log_epoch_ns {
+                    cmd.arg("--log-epoch").arg(format!(
+                        "{}.{:09}",
+                        ns / 1_000_000_000,
+                        ns % 1_000_000_000
+                    ));
                 }
             } else {
                 cmd.arg("--out").arg(&opts.out);
@@ -1106,6 +1116,7 @@ mod tests {
             node_exe: exe,
             ready_timeout: Duration::from_secs_f64(ready_s),
             live: None,
+            log_epoch_ns: None,
         }
     }
 

@@ -261,6 +261,7 @@ fn rerun(a: &RerunArgs) -> Result<()> {
         no_report: a.no_report,
         require_pass: false,
         live: None,
+        log_epoch: None,
     };
     crate::cmd::run::run(&args)?;
     let hist = out.join("history.csv");

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 /// `ghv log` subcommands.
 #[derive(clap::Subcommand)]
 pub enum LogCommand {
-    /// Channels, message counts, duration and gaps of a log.
+    /// Channels, message counts, duration and gaps of a log, and how its times are stamped.
     Info {
         /// MCAP log.
         log: PathBuf,
@@ -52,25 +52,32 @@ pub fn run(c: &LogCommand) -> Result<()> {
                     "no summary (not finalized)"
                 }
             );
+            let conv = recorder::tools::convention(log).map_err(|e| anyhow!(e))?;
+            println!("  log time: {}", conv.describe());
+            println!("  starts {} (times below: simulated time, s)", i.start);
             for (name, entries) in &i.metadata {
                 println!("  metadata {name}:");
                 for (k, v) in entries {
-                    // The grid is long and for tools; the rest is for a person.
-                    if k != "schedule_grid" {
+                    // The grid is long and for tools, the convention's prose is the line
+                    // above; the rest is for a person.
+                    let prose = name == recorder::logtime::LOG_TIME_METADATA
+                        && (k == "log_time" || k == "publish_time");
+                    if k != "schedule_grid" && !prose {
                         println!("    {k}: {v}");
                     }
                 }
             }
             for ch in &i.channels {
                 println!(
-                    "  {:<20} {:<26} {:>9} msgs  {:>10.3} .. {:>10.3} s  gaps {} (longest {:.3} s)",
+                    "  {:<20} {:<26} {:>9} msgs  {:>10.3} .. {:>10.3} s  gaps {} (longest {:.3} s){}",
                     ch.topic,
                     ch.schema,
                     ch.count,
                     ch.first_ns as f64 * 1e-9,
                     ch.last_ns as f64 * 1e-9,
                     ch.gaps,
-                    ch.longest_interval_ns as f64 * 1e-9
+                    ch.longest_interval_ns as f64 * 1e-9,
+                    pacing_note(&ch.topic, &i)
                 );
             }
             Ok(())
@@ -114,5 +121,21 @@ pub fn run(c: &LogCommand) -> Result<()> {
             }
             Ok(())
         }
+    }
+}
+
+/// Why a channel's gaps are no loss: heartbeats are paced by the wall clock (each process
+/// beats 10 times a wall-clock second), so in a lockstep flight, which runs faster than
+/// real time, they are far apart in simulated time and irregular.
+fn pacing_note(topic: &str, i: &recorder::tools::LogInfo) -> &'static str {
+    let lockstep = i
+        .metadata
+        .get(recorder::tools::FLIGHT_METADATA)
+        .and_then(|m| m.get("mode"))
+        .is_some_and(|m| m == "lockstep");
+    if topic == "/heartbeat" && lockstep {
+        "  [wall-clock paced: 10 Hz per process of wall time, sparse in lockstep's simulated time]"
+    } else {
+        ""
     }
 }

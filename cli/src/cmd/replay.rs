@@ -79,12 +79,19 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
         Some(addr) => Some(serve_log(a, addr)?),
         None => None,
     };
+    // The live view sends the log's own times (a real date since issue 28, simulated time
+    // in older logs), paced on the same clock as the samples republished below.
+    let t0_log_ns = recorder::tools::convention(&a.log)
+        .map_err(|e| anyhow!(e))?
+        .epoch_ns()
+        .saturating_add(t0_ns);
     let start = Instant::now();
     let live_thread = live.map(|(server, msgs)| {
         let speed = a.speed;
         std::thread::spawn(move || {
             for (t, ch, data) in &msgs {
-                let due = Duration::from_secs_f64(t.saturating_sub(t0_ns) as f64 * 1e-9 / speed);
+                let due =
+                    Duration::from_secs_f64(t.saturating_sub(t0_log_ns) as f64 * 1e-9 / speed);
                 if let Some(wait) = due.checked_sub(start.elapsed()) {
                     std::thread::sleep(wait);
                 }

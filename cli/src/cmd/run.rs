@@ -45,6 +45,10 @@ pub struct RunArgs {
     /// (default 127.0.0.1:8765, this machine only; 0.0.0.0:PORT for other machines).
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = recorder::live::DEFAULT_ADDR)]
     pub live: Option<String>,
+    /// Pin the log's epoch (log time = epoch + simulated time): seconds since 1970 (`0`) or
+    /// an RFC 3339 date; default the wall-clock start of the flight.
+    #[arg(long, value_name = "SECONDS|DATE", value_parser = recorder::logtime::parse_epoch)]
+    pub log_epoch: Option<u64>,
 }
 
 /// The same flight without noise or disturbance, flown in-process: the spectra's baseline.
@@ -149,6 +153,9 @@ pub fn run(a: &RunArgs) -> Result<()> {
     }
     if a.live.is_some() {
         bail!("--live serves the bus through the recorder process: it needs the process set, not --in-process");
+    }
+    if a.log_epoch.is_some() {
+        bail!("--log-epoch stamps the recorder's log: --in-process writes no log");
     }
     let mut s = setup(&scn).map_err(|e| anyhow!(e))?;
     let t0 = std::time::Instant::now();
@@ -270,6 +277,7 @@ fn run_processes(a: &RunArgs, scn: Scenario) -> Result<()> {
         controller_override: a.controller.clone(),
         ready_timeout: Duration::from_secs_f64(a.ready_timeout_s),
         live: a.live.clone(),
+        log_epoch_ns: a.log_epoch,
     };
     let r = launch(&opts)?;
     print_launch(&scn, &r, &a.out);

@@ -209,7 +209,7 @@ impl Taps {
         n += self.arb.drain(|s| rec.record(s))?;
         n += self.req.drain(|s| rec.record(s))?;
         n += self.hb.drain(|s| {
-            rec.record(s)?;
+            rec.record_heartbeat(s)?;
             // Lifecycle changes go to the Log panel too.
             if st.hb_state.insert((s.role, s.pid), s.state) != Some(s.state) {
                 rec.log(
@@ -332,16 +332,19 @@ pub fn record(
     let progress = bus.publisher::<RecorderProgress>()?;
     // Every subscription exists now: announce it, so a launcher may start the clock.
     let hb_pub = bus.publisher::<Heartbeat>()?;
-    let beat = |state: u64| {
+    // Stamped with the newest simulated time recorded: the recorder has no tick of its own,
+    // and its beats then sit in the log where the flight was when they were sent.
+    let beat = |state: u64, sim_time_ns: u64| {
         hb_pub.publish(&Heartbeat {
             role: bus_schema::role::RECORDER,
             pid: u64::from(std::process::id()),
             state,
             schema_version: u64::from(bus_schema::SCHEMA_VERSION),
+            sim_time_ns,
             ..Default::default()
         })
     };
-    beat(bus_schema::hb_state::RUNNING)?;
+    beat(bus_schema::hb_state::RUNNING, 0)?;
     let beat_every = Duration::from_secs(1) / bus_schema::services::HEARTBEAT_RATE_HZ;
     let mut last_beat = std::time::Instant::now();
     let mut acked: Option<u64> = None;
@@ -350,7 +353,7 @@ pub fn record(
         // Beat on like every process: a supervisor that missed the first beat (its queue
         // overflowed while it was descheduled) still learns the recorder is up.
         if last_beat.elapsed() >= beat_every {
-            beat(bus_schema::hb_state::RUNNING)?;
+            beat(bus_schema::hb_state::RUNNING, st.last_sim_ns)?;
             last_beat = std::time::Instant::now();
         }
         ws.wait_and_process_once_with_timeout(
@@ -389,7 +392,7 @@ pub fn record(
             &format!("{total_missed} samples lost to full queues: {missed:?}"),
         )?;
     }
-    let _ = beat(bus_schema::hb_state::STOPPING);
+    let _ = beat(bus_schema::hb_state::STOPPING, st.last_sim_ns);
     let live_dropped = rec.stop_live();
     let counts = rec.finish()?;
     Ok(RecordSummary {

@@ -36,6 +36,11 @@ pub struct RecorderArgs {
     /// (default 127.0.0.1:8765; give 0.0.0.0:PORT to let other machines watch).
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = recorder::live::DEFAULT_ADDR)]
     pub live: Option<String>,
+    /// Log time of simulated time 0: seconds since 1970 (`0`) or an RFC 3339 date; default
+    /// the wall-clock start of the flight. Pinned, lockstep logs repeat byte for byte on
+    /// their tick-driven channels.
+    #[arg(long, value_name = "SECONDS|DATE", value_parser = recorder::logtime::parse_epoch)]
+    pub log_epoch: Option<u64>,
 }
 
 /// The recorder's `main`.
@@ -56,7 +61,10 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
         Err(e) => return fail(e),
     };
     crate::node::apply_affinity(bus_schema::role::RECORDER, &scn, &a.prefix);
-    let metadata = flight_metadata(&scn, a);
+    // The wall-clock start, to the millisecond the metadata prints, is the log's epoch
+    // unless one was pinned.
+    let wall_ns = ghv_sys::realtime_ns() / 1_000_000 * 1_000_000;
+    let metadata = flight_metadata(&scn, a, wall_ns);
     if !(a.origin_lat_deg.abs() < 89.0 && a.origin_lon_deg.abs() <= 180.0) {
         return fail(format!(
             "--origin-lat-deg/--origin-lon-deg: ({}, {}) is not a usable origin",
@@ -80,6 +88,7 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
     };
     let cfg = RecorderConfig {
         origin_deg: (a.origin_lat_deg, a.origin_lon_deg),
+        log_epoch_ns: a.log_epoch.unwrap_or(wall_ns),
         ..Default::default()
     };
     let live = match &a.live {
@@ -141,12 +150,16 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
 
 /// The log's `ghv.flight` metadata: what a viewer or `ghv report` needs to know about the
 /// flight that the messages do not say.
-fn flight_metadata(scn: &crate::scenario::Scenario, a: &RecorderArgs) -> BTreeMap<String, String> {
+fn flight_metadata(
+    scn: &crate::scenario::Scenario,
+    a: &RecorderArgs,
+    wall_ns: u64,
+) -> BTreeMap<String, String> {
     let mut m = BTreeMap::new();
     let mut put = |k: &str, v: String| {
         m.insert(k.to_string(), v);
     };
-    let wall = std::time::UNIX_EPOCH + std::time::Duration::from_nanos(ghv_sys::realtime_ns());
+    let wall = std::time::UNIX_EPOCH + std::time::Duration::from_nanos(wall_ns);
     put(
         "wall_clock_start",
         humantime::format_rfc3339_millis(wall).to_string(),
