@@ -5,7 +5,7 @@
 // list, console errors, the Plot panels' curves, the Map panel's track, the 3D panel's vehicle.
 //
 //   node tests/foxglove/check.mjs --mcap RUN.mcap --layout configs/foxglove/ghv_flight.json \
-//        --out DIR [--timeout-s 180] [--preload-s 45]
+//        --out DIR [--timeout-s 180] [--preload-s 45] [--surface-times-s A,B] [--expect-start-s S]
 //   node tests/foxglove/check.mjs --ws ws://127.0.0.1:8765 --layout ... --out DIR [--live-s 20]
 //
 // Exit codes: 0 every check passed; 1 at least one finding failed; 2 usage error;
@@ -25,7 +25,7 @@ const HERE = path.dirname(fileURLToPath(import.meta.url));
 const USAGE =
   "usage: node tests/foxglove/check.mjs (--mcap RUN.mcap | --ws ws://HOST:PORT [--live-s 20]) --layout LAYOUT.json --out DIR " +
   "[--timeout-s 180] [--preload-s TIMEOUT/4] [--chromium /usr/bin/chromium] [--width 1600 --height 1000] " +
-  "[--allow-console-error REGEX]...";
+  "[--allow-console-error REGEX]... [--surface-times-s A,B] [--expect-start-s SECONDS_SINCE_1970]";
 
 // A light-grey 1x1 PNG served for every map tile: the network is closed, and a tile that
 // fails would log a console error that has nothing to do with the log under test.
@@ -40,11 +40,22 @@ const MIN_MAP_PIXELS = 40; // saturated pixels of the track on the (grey) map
 // A live source has no block cache, and Foxglove 1.48's Map panel draws the track only from
 // preloaded blocks: live, it shows the newest fix, a marker of about 36 pixels.
 const MIN_MAP_MARKER_PIXELS = 20;
-const MIN_VEHICLE_PIXELS = 150; // vehicle-coloured pixels in the 3D panel
+const MIN_VEHICLE_PIXELS = 150; // vehicle-coloured pixels (airframe or surfaces) in a 3D panel
 const MIN_VEHICLE_DIFF_PIXELS = 150; // pixels that change when the vehicle topic is hidden
+// The winged cone at the first frame, before any seek or play: its blue-grey airframe and its
+// orange surfaces, in the main 3D panel.
+const MIN_FIRST_FRAME_AIRFRAME_PIXELS = 1000;
+const MIN_FIRST_FRAME_SURFACE_PIXELS = 40;
+// Two moments of a flight whose elevons differ: pixels whose surface colouring changes in the
+// close-up 3D panel, while the airframe (fixed in a camera that follows base_link) stays put.
+const MIN_SURFACE_CHANGE_PIXELS = 60;
+const MAX_AIRFRAME_CHANGE_FRACTION = 0.2;
+// Plot x labels: Foxglove draws them in its monospace font at 10 px (6 px a character); two
+// labels that touch or overlap make one run of ink wider than the widest label can be.
+const LABEL_CHAR_PX = 6;
 
 function parseArgs(argv) {
-  const o = { timeoutS: 180, preloadS: undefined, liveS: 20, chromium: "/usr/bin/chromium", width: 1600, height: 1000, allow: [] };
+  const o = { timeoutS: 180, preloadS: undefined, liveS: 20, chromium: "/usr/bin/chromium", width: 1600, height: 1000, allow: [], surfaceTimes: undefined, expectStartS: undefined };
   for (let i = 0; i < argv.length; i++) {
     const k = argv[i];
     const v = argv[i + 1];
@@ -65,6 +76,8 @@ function parseArgs(argv) {
       case "--width": o.width = Number(need()); break;
       case "--height": o.height = Number(need()); break;
       case "--allow-console-error": o.allow.push(new RegExp(need())); break;
+      case "--surface-times-s": o.surfaceTimes = need().split(",").map(Number); break;
+      case "--expect-start-s": o.expectStartS = Number(need()); break;
       case "-h": case "--help": console.log(USAGE); process.exit(0); break;
       default: throw new Error(`unknown argument ${k}`);
     }
@@ -74,6 +87,9 @@ function parseArgs(argv) {
   if (!(o.liveS > 0)) throw new Error("--live-s must be a positive number");
   if (!o.layout || !o.out) throw new Error("--layout and --out are required");
   if (!(o.timeoutS > 0)) throw new Error("--timeout-s must be a positive number");
+  if (o.surfaceTimes && !(o.surfaceTimes.length === 2 && o.surfaceTimes.every((t) => t >= 0))) throw new Error("--surface-times-s wants two times A,B (s from the start)");
+  if (o.surfaceTimes && o.ws) throw new Error("--surface-times-s seeks: it needs --mcap");
+  if (o.expectStartS != undefined && !(o.expectStartS >= 0)) throw new Error("--expect-start-s wants seconds since 1970");
   o.preloadS ??= Math.round(0.25 * o.timeoutS);
   for (const f of [o.mcap, o.layout, o.chromium].filter((x) => x != undefined)) {
     if (!fs.existsSync(f)) throw new Error(`no such file: ${f}`);
@@ -183,6 +199,26 @@ async function waitFor(what, fn, ms = remainingMs(), everyMs = 500) {
 // the React 17 fiber tree from the root and read them the way the app's own hooks do.
 const PROBES = `
 window.__ghvProbe = (() => {
+  // The recorder's colours under the 3D panel's lighting: the airframe rgb(0.50, 0.58, 0.72), a
+  // blue-grey (hue about 220 deg, b > g >= r); the elevons and rudder rgb(0.95, 0.45, 0.10), an
+  // orange (hue 8-45 deg, r > g > b). "vehicle" is either.
+  function classify(R, G, B, mode) {
+    const mx = Math.max(R, G, B);
+    if (mode === "surface" || mode === "vehicle") {
+      if (mx === R && R > 90 && G > B + 8 && R - B > 70) {
+        const hue = (60 * (G - B)) / (R - B);
+        if (hue >= 8 && hue <= 45) return true;
+      }
+    }
+    if (mode === "airframe" || mode === "vehicle") {
+      // (at most half saturated: Foxglove's own blue, rgb(36, 142, 255), is not the airframe)
+      if (mx === B && B > 90 && G >= R && B - R >= 28 && B - R <= 0.5 * B) {
+        const hue = 240 - (60 * (G - R)) / (B - R);
+        if (hue >= 200 && hue <= 240) return true;
+      }
+    }
+    return false;
+  }
   function findContext(pred) {
     const rootEl = document.getElementById("root");
     const root = rootEl && rootEl._reactRootContainer && rootEl._reactRootContainer._internalRoot &&
@@ -241,6 +277,7 @@ window.__ghvProbe = (() => {
     },
     play() { pipeline().getState().public.startPlayback(); },
     pause() { pipeline().getState().public.pausePlayback(); },
+    _pipelineForTrace() { return pipeline(); },
     settingsErrors() {
       const ps = panelState();
       if (!ps) return undefined;
@@ -273,6 +310,16 @@ window.__ghvProbe = (() => {
       };
       walk(tree && tree.nodes, []);
       return out;
+    },
+    sidebarState() {
+      const w = workspace();
+      if (!w) return undefined;
+      const st = w.getState();
+      return { sidebarItem: st.sidebarItem, leftSidebarOpen: st.leftSidebarOpen, rightSidebarOpen: st.rightSidebarOpen };
+    },
+    setSidebar(state) {
+      const w = workspace();
+      if (w && state) w.setState(state);
     },
     closeSidebar() {
       const w = workspace();
@@ -327,16 +374,83 @@ window.__ghvProbe = (() => {
           const mx = Math.max(R, G, B), mn = Math.min(R, G, B);
           if (mode === "saturated") {
             if (mx - mn > 60) n++;
-          } else if (mode === "vehicle") {
-            // The vehicle box is rgb(0.8, 0.35, 0.1) under lighting: an orange hue, r > g > b.
-            if (mx === R && R > 90 && G > B + 8 && R - B > 70) {
-              const hue = (60 * (G - B)) / (R - B);
-              if (hue >= 8 && hue <= 45) n++;
-            }
+          } else if (classify(R, G, B, mode)) {
+            n++;
           }
         }
       }
       return { pixels: n, of: total };
+    },
+    // Pixels classified as mode in one image and not in the other, and the union of both.
+    maskDiff(nameA, nameB, r, mode) {
+      const a = cache.images[nameA].data, b = cache.images[nameB].data;
+      let changed = 0, union = 0;
+      for (let y = r.y; y < Math.min(r.y + r.height, a.height); y++) {
+        for (let x = r.x; x < Math.min(r.x + r.width, a.width); x++) {
+          const i = 4 * (y * a.width + x);
+          const inA = classify(a.data[i], a.data[i + 1], a.data[i + 2], mode);
+          const inB = classify(b.data[i], b.data[i + 1], b.data[i + 2], mode);
+          if (inA !== inB) changed++;
+          if (inA || inB) union++;
+        }
+      }
+      return { changed, union };
+    },
+    // Runs of x-label ink along the bottom text band of a chart canvas: grey, unsaturated
+    // pixels (Foxglove's secondary text colour, anti-aliased) in the lowest band of rows that
+    // holds any, leaving out vertical lines that cross the band (the time cursor, grid lines);
+    // ink closer than 4 px is one label (the gaps between a label's characters are at most 3 px,
+    // chart.js keeps labels at least 3 px plus their side bearings apart).
+    xLabelRuns(name, r) {
+      const { data } = cache.images[name];
+      const W = data.width, d = data.data;
+      const ink = (x, y) => {
+        const i = 4 * (y * W + x);
+        const R = d[i], G = d[i + 1], B = d[i + 2];
+        return Math.max(R, G, B) < 235 && Math.max(R, G, B) - Math.min(R, G, B) < 30;
+      };
+      const y0 = Math.max(r.y, r.y + r.height - 30), y1 = r.y + r.height - 1;
+      const line = [];
+      for (let x = r.x; x < r.x + r.width; x++) {
+        let n = 0;
+        for (let y = y0; y <= y1; y++) if (ink(x, y)) n++;
+        line.push(n >= 0.8 * (y1 - y0 + 1));
+      }
+      const rowInk = (y) => {
+        let n = 0;
+        for (let x = r.x; x < r.x + r.width; x++) if (!line[x - r.x] && ink(x, y)) n++;
+        return n;
+      };
+      let bottom = y1;
+      while (bottom > y0 && rowInk(bottom) < 3) bottom--;
+      if (rowInk(bottom) < 3) return { runs: [], band: undefined };
+      let top = bottom;
+      while (top > y0 && rowInk(top - 1) >= 3) top--;
+      const cols = [];
+      for (let x = r.x; x < r.x + r.width; x++) {
+        let any = false;
+        for (let y = top; y <= bottom && !any; y++) any = !line[x - r.x] && ink(x, y);
+        cols.push(any);
+      }
+      const runs = [];
+      let start = -1, lastInk = -10;
+      for (let k = 0; k < cols.length; k++) {
+        if (!cols[k]) continue;
+        if (start < 0 || k - lastInk > 4) {
+          if (start >= 0) runs.push({ x: r.x + start, width: lastInk - start + 1 });
+          start = k;
+        }
+        lastInk = k;
+      }
+      if (start >= 0) runs.push({ x: r.x + start, width: lastInk - start + 1 });
+      return { runs, band: { top, bottom } };
+    },
+    // The "Start time" of the Data source sidebar, as a person reads it.
+    startTimeText() {
+      const label = [...document.querySelectorAll("span, p, div")].find((e) => e.childElementCount === 0 && /^Start time$/i.test((e.textContent || "").trim()));
+      if (!label) return undefined;
+      let box = label.parentElement;
+      return box ? (box.innerText || "").replace(/^Start time/i, "").trim() : undefined;
     },
     diff(nameA, nameB, r) {
       const a = cache.images[nameA].data, b = cache.images[nameB].data;
@@ -389,7 +503,14 @@ async function panelGeometry(page, panelId) {
       }
     }
     const labels = boxes;
+    // Legend rows that do not fit in the panel (cut by its bottom or right edge).
+    const box = rect(el);
+    const cut = boxes.filter((c) => {
+      const r = rect(c.closest("div") ?? c);
+      return r.y + r.height > box.y + box.height + 0.5 || r.x + r.width > box.x + box.width + 0.5;
+    }).length;
     return {
+      legend_cut: cut,
       panel: rect(el),
       header: header ? rect(header) : undefined,
       canvas: canvases[0],
@@ -463,6 +584,12 @@ async function main() {
   const consoleErrors = [];
   const external = { tiles: 0, other: [] };
   page.on("console", async (msg) => {
+    // Foxglove's message-order tracker warns when messages are stamped far from the player's
+    // clock (a live viewer of a log on another clock): counted as an error here.
+    if (msg.type() === "warn" && /receiveTime very different/.test(msg.text())) {
+      consoleErrors.push({ text: `warning: ${msg.text()}`, url: msg.location()?.url, stage: report.stage });
+      return;
+    }
     if (msg.type() !== "error") return;
     let text = msg.text();
     if (text.includes("[object Object]")) {
@@ -503,6 +630,28 @@ async function main() {
   const hostErrors = await page.evaluate(() => window.__ghv?.errors ?? ["host.js did not run"]);
   if (hostErrors.length) throw new Error(`host page: ${hostErrors.join("; ")}`);
 
+  if (process.env.GHV_DEBUG_TRACE) {
+    // Diagnosis (README, "The first frame"): the player's state and subscribed topics, every
+    // 10 ms from page load, printed after the first-frame stage.
+    void page.evaluate(() => {
+      window.__trace = [];
+      const t0 = performance.now();
+      const tick = () => {
+        try {
+          const p = window.__ghvProbe;
+          const v = p && p._pipelineForTrace && p._pipelineForTrace();
+          const inner = v && v.getState().player && (v.getState().player._player || v.getState().player);
+          if (inner) {
+            const rec = [Math.round(performance.now() - t0), inner._state, inner._allTopics ? [...inner._allTopics].join(",") : ""];
+            const last = window.__trace[window.__trace.length - 1];
+            if (!last || last[1] !== rec[1] || last[2] !== rec[2]) window.__trace.push(rec);
+          }
+        } catch (e) {}
+        if (performance.now() - t0 < 30000) setTimeout(tick, 10);
+      };
+      tick();
+    });
+  }
   stage("open data source");
   const snap = await waitFor("the data source to open (player present with data)", async () => {
     const s = await page.evaluate(() => window.__ghvProbe.snapshot());
@@ -512,6 +661,52 @@ async function main() {
   });
   report.source = { presence: snap.presence, name: snap.name, start_s: snap.start_s, end_s: snap.end_s, topics: snap.topics };
   finding({ check: "data source", ok: snap.presence !== "ERROR", message: `presence ${snap.presence}, ${snap.topics.length} topics, ${(snap.end_s - snap.start_s).toFixed(1)} s of log` });
+  if (opts.expectStartS != undefined) {
+    // The timeline starts at the flight's real start (log time = epoch + simulated time).
+    const off = snap.start_s - opts.expectStartS;
+    report.start = { start_s: snap.start_s, expected_s: opts.expectStartS, iso: new Date(snap.start_s * 1000).toISOString() };
+    finding({ check: "start date", ok: Math.abs(off) < 1, message: `the log starts at ${report.start.iso} (${off >= 0 ? "+" : ""}${off.toFixed(3)} s from the expected ${new Date(opts.expectStartS * 1000).toISOString()})` });
+  }
+
+  stage("first frame");
+  // What a person sees on opening, before any seek or play: the main 3D panel must already
+  // draw the winged cone (its airframe and its surfaces).
+  const firstId = Object.keys(layoutJson.configById ?? {}).find((id) => id.startsWith("3D!"));
+  let first;
+  const firstUntil = Date.now() + 30000;
+  for (;;) {
+    const geo = firstId && (await panelGeometry(page, firstId));
+    if (geo?.canvas) {
+      const b64 = await page.screenshot({ encoding: "base64" });
+      await page.evaluate((b) => window.__ghvProbe.load("first", b), b64);
+      const c = clipOf(geo.canvas);
+      const air = await page.evaluate((rr) => window.__ghvProbe.count("first", rr, [], "airframe"), c);
+      const sur = await page.evaluate((rr) => window.__ghvProbe.count("first", rr, [], "surface"), c);
+      const cur = await page.evaluate(() => window.__ghvProbe.snapshot());
+      first = { airframe: air.pixels, surfaces: sur.pixels, current_s: cur.current_s - cur.start_s, isPlaying: cur.isPlaying, b64, geo };
+      if ((air.pixels >= MIN_FIRST_FRAME_AIRFRAME_PIXELS && sur.pixels >= MIN_FIRST_FRAME_SURFACE_PIXELS) || Date.now() > firstUntil) break;
+    } else if (Date.now() > firstUntil) {
+      break;
+    }
+    await sleep(1000);
+  }
+  if (first) {
+    fs.writeFileSync(path.join(outDir, "foxglove_first_frame.png"), Buffer.from(first.b64, "base64"));
+    report.screenshots.foxglove_first_frame = path.join(outDir, "foxglove_first_frame.png");
+    const b64 = await page.evaluate((rr) => window.__ghvProbe.crop("first", rr), clipOf(first.geo.panel));
+    const file = path.join(outDir, `foxglove_first_frame_${safeName(firstId)}.png`);
+    fs.writeFileSync(file, Buffer.from(b64, "base64"));
+    report.screenshots[`foxglove_first_frame_${safeName(firstId)}`] = file;
+  }
+  if (process.env.GHV_DEBUG_TRACE) console.error("trace", JSON.stringify(await page.evaluate(() => window.__trace)));
+  report.first_frame = first && { panel: firstId, airframe_pixels: first.airframe, surface_pixels: first.surfaces, at_s: first.current_s, playing: first.isPlaying };
+  finding({
+    check: "first frame",
+    ok: !!first && first.airframe >= MIN_FIRST_FRAME_AIRFRAME_PIXELS && first.surfaces >= MIN_FIRST_FRAME_SURFACE_PIXELS,
+    message: first
+      ? `${firstId} at ${first.current_s.toFixed(2)} s after opening, no seek: ${first.airframe} airframe and ${first.surfaces} surface pixels (need ${MIN_FIRST_FRAME_AIRFRAME_PIXELS} and ${MIN_FIRST_FRAME_SURFACE_PIXELS})`
+      : `no 3D panel canvas within 30 s`,
+  });
 
   let after;
   if (opts.ws) {
@@ -565,6 +760,56 @@ async function main() {
     after = await page.evaluate(() => window.__ghvProbe.snapshot());
     const moved = after.current_s != undefined && after.current_s > seekTo - 0.5;
     finding({ check: "playback", ok: moved, message: `seeked to ${(seekTo - snap.start_s).toFixed(1)} s, played and paused at ${(after.current_s - snap.start_s).toFixed(2)} s` });
+
+    if (opts.surfaceTimes) {
+      stage("surfaces");
+      // Two moments of the flight whose applied elevon deflections differ (the caller picks
+      // them from the log): in the close-up 3D panel, whose camera follows base_link, the
+      // airframe stays where it is and the surfaces' pixels change.
+      const sidebar = await page.evaluate(() => window.__ghvProbe.sidebarState());
+      await page.evaluate(() => window.__ghvProbe.closeSidebar());
+      await sleep(1500);
+      const ids = Object.keys(layoutJson.configById ?? {}).filter((id) => id.startsWith("3D!"));
+      const shots = [];
+      for (const t of opts.surfaceTimes) {
+        await page.evaluate((tt) => window.__ghvProbe.seek(tt), snap.start_s + t);
+        await sleep(3000);
+        const b64 = await page.screenshot({ encoding: "base64" });
+        const name = `surfaces_${t}`;
+        await page.evaluate((n, b) => window.__ghvProbe.load(n, b), name, b64);
+        const cur = await page.evaluate(() => window.__ghvProbe.snapshot());
+        shots.push({ t, name, at_s: cur.current_s - cur.start_s });
+      }
+      report.surfaces = { times_s: opts.surfaceTimes, at_s: shots.map((x) => x.at_s), panels: {} };
+      for (const id of ids) {
+        const geo = await panelGeometry(page, id);
+        if (!geo?.canvas) continue;
+        const c = clipOf(geo.canvas);
+        for (const sh of shots) {
+          const b64 = await page.evaluate((n, rr) => window.__ghvProbe.crop(n, rr), sh.name, clipOf(geo.panel));
+          const file = path.join(outDir, `foxglove_panel_${safeName(id)}_t${sh.t}.png`);
+          fs.writeFileSync(file, Buffer.from(b64, "base64"));
+          report.screenshots[`foxglove_panel_${safeName(id)}_t${sh.t}`] = file;
+        }
+        const sur = await page.evaluate((a, b, rr) => window.__ghvProbe.maskDiff(a, b, rr, "surface"), shots[0].name, shots[1].name, c);
+        const air = await page.evaluate((a, b, rr) => window.__ghvProbe.maskDiff(a, b, rr, "airframe"), shots[0].name, shots[1].name, c);
+        report.surfaces.panels[id] = { surface_changed: sur.changed, surface_union: sur.union, airframe_changed: air.changed, airframe_union: air.union };
+        const still = air.union > 0 && air.changed / air.union <= MAX_AIRFRAME_CHANGE_FRACTION;
+        const close = !!layoutJson.configById[id]?.cameraState && layoutJson.configById[id].cameraState.distance < 50;
+        // The close-up panel must show the change; the overview is reported.
+        finding({
+          check: `surfaces ${id}`,
+          ok: !close || (sur.changed >= MIN_SURFACE_CHANGE_PIXELS && still),
+          message: `t = ${opts.surfaceTimes.join(" s vs ")} s: ${sur.changed} pixels change surface colouring (of ${sur.union}; need ${MIN_SURFACE_CHANGE_PIXELS} in a close-up), the airframe ${air.changed} of ${air.union} (at most ${100 * MAX_AIRFRAME_CHANGE_FRACTION} %)${close ? "" : " [overview, not required]"}`,
+          ...report.surfaces.panels[id],
+        });
+      }
+      await page.evaluate((st) => window.__ghvProbe.setSidebar(st), sidebar);
+      await sleep(1500);
+      if (!ids.some((id) => (layoutJson.configById[id]?.cameraState?.distance ?? 1e9) < 50)) {
+        finding({ check: "surfaces", ok: false, message: "the layout has no close-up 3D panel (camera distance under 50 m)" });
+      }
+    }
   }
 
   stage("problems");
@@ -580,6 +825,13 @@ async function main() {
     return { found: true, badge: (tab.textContent || "").replace(/^Problems/, "").trim(), items };
   });
   await shot(page, "foxglove_problems.png");
+  if (opts.expectStartS != undefined) {
+    // The sidebar open on the Problems tab also shows the data source's start, date and time.
+    const text = await page.evaluate(() => window.__ghvProbe.startTimeText());
+    const day = new Date(opts.expectStartS * 1000).toISOString().slice(0, 10);
+    report.start = { ...(report.start ?? {}), sidebar_text: text };
+    finding({ check: "start date", ok: !!text && text.includes(day), message: `the Data source sidebar shows start time "${text}" (want the date ${day})` });
+  }
   const storeProblems = after.problems;
   report.problems = { list: domProblems.items, from_state: storeProblems };
   if (!domProblems.found) {
@@ -636,13 +888,36 @@ async function main() {
         continue;
       }
       const chart = geo.canvas;
+      entry.canvas = chart;
       const overlap = geo.legend.map((r) => intersect(r, chart)).filter(Boolean).reduce((a, r) => a + r.width * r.height, 0);
       const res = await count(chart, geo.legend.map(clipOf), "saturated");
       entry.curve_pixels = res.pixels;
       entry.legend_rows = geo.legend_rows;
       entry.legend_overlap_px = Math.round(overlap);
       finding({ check: `plot ${id}`, ok: res.pixels >= MIN_PLOT_PIXELS, message: `${res.pixels} curve pixels outside the legend (need ${MIN_PLOT_PIXELS})`, pixels: res.pixels });
+      // The x labels: at most as wide as the widest label of this time range (the end, with
+      // two decimals, e.g. "60.00"), or two have run into each other.
+      const span = (after.end_s ?? snap.end_s) - (after.start_s ?? snap.start_s);
+      const widest = LABEL_CHAR_PX * Math.max(4, span.toFixed(2).length) + 2;
+      const lab = await page.evaluate((rr) => window.__ghvProbe.xLabelRuns("full", rr), clipOf(chart));
+      const wide = lab.runs.filter((r) => r.width > widest);
+      entry.x_label_runs = lab.runs.map((r) => r.width);
+      finding({
+        check: `plot labels ${id}`,
+        ok: lab.runs.length >= 2 && wide.length === 0,
+        message: lab.runs.length < 2
+          ? `only ${lab.runs.length} x label(s) found`
+          : wide.length === 0
+            ? `${lab.runs.length} x labels, none overlapping (widest ${Math.max(...lab.runs.map((r) => r.width))} px, a label is at most ${widest} px)`
+            : `x labels overlap: runs of ${wide.map((r) => r.width).join(", ")} px at x = ${wide.map((r) => r.x).join(", ")} (a label is at most ${widest} px)`,
+      });
       const frac = overlap / (chart.width * chart.height);
+      entry.legend_cut = geo.legend_cut;
+      finding({
+        check: `plot legend cut ${id}`,
+        ok: geo.legend_cut === 0,
+        message: geo.legend_cut === 0 ? `every legend row (${geo.legend_rows}) fits in the panel` : `${geo.legend_cut} of ${geo.legend_rows} legend rows are cut off by the panel's edge`,
+      });
       finding({
         check: `plot legend ${id}`,
         ok: overlap < 1,
