@@ -16,8 +16,9 @@
 //!
 //! Served: `serverInfo` (capability `time`), `advertise` (protobuf schemas base64-encoded,
 //! JSON schemas as text), binary message data (opcode 1: subscription id, log time in ns,
-//! the same bytes as the MCAP message) and binary time (opcode 2: the newest log time, the
-//! flight's simulation time).
+//! the same bytes as the MCAP message) and binary time (opcode 2: the newest log time, on the
+//! log's clock: the flight's wall-clock start plus simulated time), sent before any message a
+//! viewer gets, so it never files a message at 1970-01-01.
 
 use base64::Engine as _;
 use std::collections::BTreeMap;
@@ -209,8 +210,16 @@ impl Serve {
                 Err(RecvTimeoutError::Timeout) => {}
                 Err(RecvTimeoutError::Disconnected) => self.done = true,
             }
+            let newest = self.newest_ns;
             for c in &mut self.clients {
-                for (ch, sub) in read_requests(c) {
+                let added = read_requests(c);
+                if !added.is_empty() && newest > 0 {
+                    // The clock first: a viewer stamps what it receives with the server's
+                    // newest time, and a message before any time frame would be filed at
+                    // 1970-01-01 (and start the viewer's timeline there).
+                    send_binary(c, time_frame(newest));
+                }
+                for (ch, sub) in added {
                     if let Some(f) = self.latest.get(&ch) {
                         send_binary(c, message_frame(sub, f));
                     }
@@ -281,12 +290,10 @@ impl Serve {
     fn forward(&mut self, f: Frame) {
         let tick = f.log_time_ns > self.newest_ns;
         self.newest_ns = self.newest_ns.max(f.log_time_ns);
-        let mut time = [0u8; 9];
-        time[0] = 2;
-        time[1..].copy_from_slice(&self.newest_ns.to_le_bytes());
+        let time = time_frame(self.newest_ns);
         for c in &mut self.clients {
             if tick && !c.subs.is_empty() {
-                send_binary(c, time.to_vec());
+                send_binary(c, time.clone());
             }
             if let Some(&(_, sub)) = c.subs.iter().find(|s| s.0 == f.channel) {
                 send_binary(c, message_frame(sub, &f));
@@ -294,6 +301,14 @@ impl Serve {
         }
         self.latest.insert(f.channel, f);
     }
+}
+
+/// A time frame (opcode 2): the server's clock, `ns`.
+fn time_frame(ns: u64) -> Vec<u8> {
+    let mut b = Vec::with_capacity(9);
+    b.push(2);
+    b.extend_from_slice(&ns.to_le_bytes());
+    b
 }
 
 /// A message data frame (opcode 1) of subscription `sub`.

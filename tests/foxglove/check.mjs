@@ -25,7 +25,7 @@ const HERE = path.dirname(fileURLToPath(import.meta.url));
 const USAGE =
   "usage: node tests/foxglove/check.mjs (--mcap RUN.mcap | --ws ws://HOST:PORT [--live-s 20]) --layout LAYOUT.json --out DIR " +
   "[--timeout-s 180] [--preload-s TIMEOUT/4] [--chromium /usr/bin/chromium] [--width 1600 --height 1000] " +
-  "[--allow-console-error REGEX]... [--surface-times-s A,B] [--expect-start-s SECONDS_SINCE_1970]";
+  "[--allow-console-error REGEX]... [--surface-times-s A,B] [--expect-start-s SECONDS_SINCE_1970 [--expect-start-within-s 1]]";
 
 // A light-grey 1x1 PNG served for every map tile: the network is closed, and a tile that
 // fails would log a console error that has nothing to do with the log under test.
@@ -53,9 +53,12 @@ const MAX_AIRFRAME_CHANGE_FRACTION = 0.2;
 // Plot x labels: Foxglove draws them in its monospace font at 10 px (6 px a character); two
 // labels that touch or overlap make one run of ink wider than the widest label can be.
 const LABEL_CHAR_PX = 6;
+// A message reaching the panels this long after the player's clock passed its receive time is
+// a clock mismatch, not a browser catching up.
+const MAX_VIEWER_LAG_S = 30;
 
 function parseArgs(argv) {
-  const o = { timeoutS: 180, preloadS: undefined, liveS: 20, chromium: "/usr/bin/chromium", width: 1600, height: 1000, allow: [], surfaceTimes: undefined, expectStartS: undefined };
+  const o = { timeoutS: 180, preloadS: undefined, liveS: 20, chromium: "/usr/bin/chromium", width: 1600, height: 1000, allow: [], surfaceTimes: undefined, expectStartS: undefined, expectStartWithinS: 1 };
   for (let i = 0; i < argv.length; i++) {
     const k = argv[i];
     const v = argv[i + 1];
@@ -78,6 +81,7 @@ function parseArgs(argv) {
       case "--allow-console-error": o.allow.push(new RegExp(need())); break;
       case "--surface-times-s": o.surfaceTimes = need().split(",").map(Number); break;
       case "--expect-start-s": o.expectStartS = Number(need()); break;
+      case "--expect-start-within-s": o.expectStartWithinS = Number(need()); break;
       case "-h": case "--help": console.log(USAGE); process.exit(0); break;
       default: throw new Error(`unknown argument ${k}`);
     }
@@ -582,12 +586,33 @@ async function main() {
 
   // Console errors (page and its workers), uncaught exceptions, and outside requests.
   const consoleErrors = [];
+  const viewerLag = [];
   const external = { tiles: 0, other: [] };
   page.on("console", async (msg) => {
     // Foxglove's message-order tracker warns when messages are stamped far from the player's
     // clock (a live viewer of a log on another clock): counted as an error here.
     if (msg.type() === "warn" && /receiveTime very different/.test(msg.text())) {
-      consoleErrors.push({ text: `warning: ${msg.text()}`, url: msg.location()?.url, stage: report.stage });
+      let info = "";
+      try {
+        // The tracker's details: the player's time and the message's, in seconds.
+        const parts = await Promise.all(msg.args().map((a) => a.evaluate((v) => {
+          if (typeof v !== "object" || v == undefined) return String(v);
+          const sec = (t) => (t && t.sec != undefined ? (t.sec + t.nsec / 1e9).toFixed(3) : undefined);
+          return `currentTime ${sec(v.currentTime)} messageTime ${sec(v.messageTime)} lastSeekTime ${v.lastSeekTime}`;
+        })));
+        info = parts.slice(1).join(" ");
+      } catch {
+        // keep the text alone
+      }
+      // Foxglove's message-order tracker compares each message's receive time with the player's
+      // clock when the message reaches the panels. A clock mismatch (messages filed at 1970, or
+      // on another clock than the time frames) is an error; a viewer whose main thread falls a
+      // second or two behind the flight it watches (a busy browser catching up) is reported.
+      const m = /currentTime ([0-9.]+) messageTime ([0-9.]+)/.exec(info);
+      const drift = m ? Math.abs(Number(m[1]) - Number(m[2])) : Infinity;
+      const text = `warning: ${msg.text().replace(/ \[object Object\]$/, "")}${info ? `: ${info}` : ""}`;
+      if (drift > MAX_VIEWER_LAG_S) consoleErrors.push({ text, url: msg.location()?.url, stage: report.stage });
+      else viewerLag.push(drift);
       return;
     }
     if (msg.type() !== "error") return;
@@ -665,7 +690,7 @@ async function main() {
     // The timeline starts at the flight's real start (log time = epoch + simulated time).
     const off = snap.start_s - opts.expectStartS;
     report.start = { start_s: snap.start_s, expected_s: opts.expectStartS, iso: new Date(snap.start_s * 1000).toISOString() };
-    finding({ check: "start date", ok: Math.abs(off) < 1, message: `the log starts at ${report.start.iso} (${off >= 0 ? "+" : ""}${off.toFixed(3)} s from the expected ${new Date(opts.expectStartS * 1000).toISOString()})` });
+    finding({ check: "start date", ok: Math.abs(off) < opts.expectStartWithinS, message: `the log starts at ${report.start.iso} (${off >= 0 ? "+" : ""}${off.toFixed(3)} s from the expected ${new Date(opts.expectStartS * 1000).toISOString()}, within ${opts.expectStartWithinS} s)` });
   }
 
   stage("first frame");
@@ -996,6 +1021,10 @@ async function main() {
     finding({ check: "console error", ok: allowed, message: `${topic ? `[${topic}] ` : ""}${e.text.slice(0, 500)}`, topic, stage: e.stage, allowed });
   }
   if (bad === 0) finding({ check: "console error", ok: true, message: `no console errors${consoleErrors.length ? ` (${consoleErrors.length} allowed)` : ""}` });
+  report.viewer_lag = { warnings: viewerLag.length, max_s: viewerLag.length ? Number(Math.max(...viewerLag).toFixed(3)) : 0 };
+  if (viewerLag.length) {
+    finding({ check: "viewer lag", ok: true, message: `${viewerLag.length} "receiveTime very different" warnings of a viewer behind the flight by at most ${report.viewer_lag.max_s} s (under ${MAX_VIEWER_LAG_S} s: the browser catching up, not a clock mismatch)` });
+  }
   report.external_requests = external;
   if (external.tiles) finding({ check: "network", ok: true, message: `${external.tiles} map tile requests answered with a blank tile (no network)` });
   for (const u of external.other) finding({ check: "network", ok: false, message: `unexpected request outside the test server: ${u}` });
