@@ -3,7 +3,9 @@
 Usage: check_mcap.py LOG.mcap EXPECTED_COUNTS.json
 Every message must decode with its channel's schema (protobuf via mcap-protobuf-support,
 JSON via json), the well-known channels must carry the exact foxglove.* schema names and
-valid fields, and the per-topic counts must equal the expected ones. Prints a JSON report.
+valid fields in the REP-103/105 frames (map -> base_link -> mrc -> surfaces), every log time
+must be the epoch of the ghv.log_time metadata plus the message's simulated time, and the
+per-topic counts must equal the expected ones. Prints a JSON report.
 """
 import json
 import sys
@@ -41,6 +43,11 @@ def main():
         summary = reader.get_summary()
         if summary is None or summary.statistics is None:
             fail("file has no summary/statistics section")
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        conv = meta.get("ghv.log_time", {})
+        if conv.get("convention") != "epoch+sim":
+            fail(f"no ghv.log_time record with the epoch+sim convention: {conv}")
+        epoch = int(conv["epoch_ns"])
         for schema, channel, message in reader.iter_messages():
             topic = channel.topic
             counts[topic] = counts.get(topic, 0) + 1
@@ -56,20 +63,24 @@ def main():
                     for field in ("mach", "alt_ft", "weight_lb", "seq", "sim_time_ns"):
                         if not hasattr(obj, field):
                             fail(f"{topic}: decoded message lacks {field}")
-                    if obj.sim_time_ns != message.log_time:
-                        fail(f"{topic}: log time {message.log_time} is not the simulation time {obj.sim_time_ns}")
+                    if epoch + obj.sim_time_ns != message.log_time or message.publish_time != message.log_time:
+                        fail(f"{topic}: log time {message.log_time} is not the epoch {epoch} + the simulation time {obj.sim_time_ns}")
             elif channel.message_encoding == "json":
                 obj = json.loads(message.data)
                 name = schema.name
                 if topic in WELL_KNOWN and name != WELL_KNOWN[topic]:
                     fail(f"{topic}: schema {name}, expected {WELL_KNOWN[topic]}")
                 if name == "foxglove.FrameTransforms":
-                    tf = obj["transforms"][0]
-                    check_stamp(tf["timestamp"], topic)
-                    q = tf["rotation"]
-                    norm = sum(q[k] ** 2 for k in "xyzw")
-                    if abs(norm - 1.0) > 1e-9 or tf["parent_frame_id"] != "world" or tf["child_frame_id"] != "vehicle":
-                        fail(f"{topic}: bad transform {tf}")
+                    pairs = [(t["parent_frame_id"], t["child_frame_id"]) for t in obj["transforms"]]
+                    want = [("map", "base_link"), ("base_link", "mrc"), ("mrc", "left_elevon"),
+                            ("mrc", "right_elevon"), ("mrc", "rudder")]
+                    if pairs != want:
+                        fail(f"{topic}: frames {pairs}, expected {want}")
+                    for tf in obj["transforms"]:
+                        check_stamp(tf["timestamp"], topic)
+                        q = tf["rotation"]
+                        if abs(sum(q[k] ** 2 for k in "xyzw") - 1.0) > 1e-9:
+                            fail(f"{topic}: rotation not a unit quaternion {tf}")
                 elif name == "foxglove.LocationFix":
                     check_stamp(obj["timestamp"], topic)
                     if not (-90 <= obj["latitude"] <= 90 and -180 <= obj["longitude"] <= 180):
@@ -82,11 +93,16 @@ def main():
                         fail(f"{topic}: bad log line {obj}")
                 elif name == "foxglove.SceneUpdate" and topic == "/vehicle_trail":
                     e = obj["entities"][0]
-                    if e["frame_id"] != "world" or e["lines"][0]["type"] != 0 or not e["lines"][0]["points"]:
-                        fail(f"{topic}: the trail is not a line strip in world")
+                    if e["frame_id"] != "map" or e["lines"][0]["type"] != 0 or not e["lines"][0]["points"]:
+                        fail(f"{topic}: the trail is not a line strip in map")
                 elif name == "foxglove.SceneUpdate":
-                    if obj["entities"][0]["frame_id"] != "vehicle":
-                        fail(f"{topic}: scene entity not attached to the vehicle")
+                    frames = [e["frame_id"] for e in obj["entities"]]
+                    if frames != ["mrc", "left_elevon", "right_elevon", "rudder"]:
+                        fail(f"{topic}: vehicle entities in {frames}")
+                    for e in obj["entities"]:
+                        t = e["triangles"][0]
+                        if not t["points"] or len(t["indices"]) % 3 or max(t["indices"]) >= len(t["points"]):
+                            fail(f"{topic}: {e['id']} is not an indexed triangle list")
             else:
                 fail(f"{topic}: unexpected encoding {channel.message_encoding}")
     for topic, n in expected.items():

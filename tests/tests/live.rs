@@ -131,18 +131,29 @@ fn a_real_time_flight_is_served_live_and_a_viewer_receives_what_the_log_holds() 
         n_state * 10 >= total * 7 && n_tf * 10 >= total * 7,
         "received {n_state} plant states and {n_tf} transforms of {total}"
     );
-    // Decoded with the advertised schema alone: the fields are the log's.
+    // Decoded with the advertised schema alone: the fields are the log's (a message's log
+    // time is the epoch plus its simulated time).
+    let epoch = recorder::tools::convention(&out.join("run.mcap"))
+        .unwrap()
+        .epoch_ns();
     let states: Vec<bus_schema::PlantState> =
         recorder::tools::read_payloads(&out.join("run.mcap")).unwrap();
     let by_t: BTreeMap<u64, &bus_schema::PlantState> =
-        states.iter().map(|s| (s.sim_time_ns, s)).collect();
+        states.iter().map(|s| (epoch + s.sim_time_ns, s)).collect();
     for m in got["messages"]["/plant_state"].as_array().unwrap() {
         let t = m[0].as_u64().unwrap();
         let alt = m[2]["alt_ft"].as_f64().expect("alt_ft decoded");
         assert_eq!(alt, by_t[&t].alt_ft, "alt_ft at {t}");
     }
+    // The time frames are on the log's clock: its wall-clock start plus the simulated time
+    // flown (12 s), never 1970 nor the bare simulated time.
     let newest = got["newest_time_ns"].as_u64().unwrap();
-    assert!(got["time_frames"].as_u64().unwrap() > 0 && newest > 10_000_000_000);
+    assert!(epoch > 1_700_000_000_000_000_000, "epoch {epoch}");
+    assert!(
+        got["time_frames"].as_u64().unwrap() > 0
+            && (10_000_000_000..=12_000_000_000).contains(&(newest - epoch)),
+        "newest time frame {newest}, epoch {epoch}"
+    );
     println!(
         "live: {n_state} plant states and {n_tf} transforms of {total} received, equal to the log"
     );

@@ -1,6 +1,9 @@
 //! The recorder process against real bus traffic: every sample of a 700 s flight lands in
 //! a file an independent reader (PyPI `mcap`) decodes; a SIGKILLed recorder's file is
-//! recovered with at most one second lost; the log tools refuse bad files cleanly.
+//! recovered with at most one second lost; the log tools refuse bad files cleanly; log time
+//! is the wall-clock start plus simulated time, pinned with `--log-epoch` the tick-driven
+//! channels repeat byte for byte, and a log written before that convention (the fixture
+//! `tests/fixtures/pre_issue28_hold_1s.mcap`) still opens in every log tool.
 
 use bus_schema::{
     ControllerStatus, Fault, Heartbeat, InnerLoopRef, Measurement, PlantState, SurfaceCommand,
@@ -450,6 +453,33 @@ fn a_flight_log_names_its_flight_and_holds_no_transport_noise() {
             "`{key}` missing from `ghv log info`:\n{info}"
         );
     }
+    // Log time is the wall-clock start plus simulated time: the epoch is the metadata's
+    // wall-clock start, and `ghv log info` says so.
+    let md = recorder::tools::metadata(&log).unwrap();
+    let start = &md[recorder::tools::FLIGHT_METADATA]["wall_clock_start"];
+    let epoch_ns = recorder::tools::convention(&log).unwrap().epoch_ns();
+    assert_eq!(&recorder::logtime::format_rfc3339(epoch_ns), start);
+    assert!(
+        info.contains(&format!("log time: epoch + simulated time, epoch {start}")),
+        "{info}"
+    );
+    let now_ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    assert!(
+        epoch_ns < now_ns && now_ns - epoch_ns < 600_000_000_000,
+        "{start}"
+    );
+    // Heartbeats without a tick (the launcher's) sit where the flight was when they came,
+    // not all at the start: they span the flight.
+    let hb = recorder::tools::info(&log)
+        .unwrap()
+        .channels
+        .into_iter()
+        .find(|c| c.topic == "/heartbeat")
+        .unwrap();
+    assert!(hb.last_ns >= 4_000_000_000, "{hb:?}");
     let csv = d.join("csv");
     let o = ghv_e2e::run_ghv(&[
         "log",
@@ -465,4 +495,197 @@ fn a_flight_log_names_its_flight_and_holds_no_transport_noise() {
         !lines.to_lowercase().contains("config file"),
         "iceoryx2's config warning reached the log:\n{lines}"
     );
+}
+
+/// Per tick-driven topic, its messages in file order: (log time, data). Heartbeats are paced
+/// by the wall clock and the Log lines name process ids, so neither repeats run to run; the
+/// order of topics in the file follows the recorder's drains and does not either.
+fn tick_channels(log: &Path) -> std::collections::BTreeMap<String, Vec<(u64, Vec<u8>)>> {
+    let (channels, msgs) = recorder::tools::messages(log).unwrap();
+    let topic: std::collections::BTreeMap<u16, String> =
+        channels.into_iter().map(|c| (c.id, c.topic)).collect();
+    let mut out: std::collections::BTreeMap<String, Vec<(u64, Vec<u8>)>> = Default::default();
+    for (t, ch, d) in msgs {
+        let name = &topic[&ch];
+        if name != "/heartbeat" && name != "/log" {
+            out.entry(name.clone()).or_default().push((t, d));
+        }
+    }
+    out
+}
+
+/// The bus payloads of a log with the publishers' wall-clock stamps (`mono_ns`) cleared: the
+/// only field of these lockstep payloads that changes run to run (the controller's status is
+/// left out: its `loop_time_ns` is a wall-clock measurement).
+fn payloads_without_wall_stamps(log: &Path) -> Vec<String> {
+    fn clear<T: bus_schema::BusPayload + std::fmt::Debug>(log: &Path) -> Vec<String> {
+        recorder::tools::read_payloads::<T>(log)
+            .unwrap()
+            .into_iter()
+            .map(|mut p| {
+                p.set_mono_ns(0);
+                format!("{p:?}")
+            })
+            .collect()
+    }
+    let mut v = clear::<PlantState>(log);
+    v.extend(clear::<Measurement>(log));
+    v.extend(clear::<InnerLoopRef>(log));
+    v.extend(clear::<SurfaceCommand>(log));
+    v.extend(clear::<bus_schema::GuidanceCommand>(log));
+    v
+}
+
+#[test]
+fn a_pinned_log_epoch_repeats_the_log_times_and_the_foxglove_channels_byte_for_byte() {
+    let d = ghv_e2e::tmp("recorder-epoch");
+    let scn = ghv_e2e::hold_scenario(&d, 5.0, "lockstep");
+    let fly = |tag: &str, epoch: &str| {
+        let out = d.join(tag);
+        let o = ghv_e2e::run_ghv(&[
+            "run",
+            scn.to_str().unwrap(),
+            "--no-report",
+            "--out",
+            out.to_str().unwrap(),
+            "--prefix",
+            &ghv_e2e::prefix(tag),
+            "--log-epoch",
+            epoch,
+        ]);
+        assert!(o.status.success(), "{}", ghv_e2e::text(&o));
+        out.join("run.mcap")
+    };
+    let (a, b) = (fly("epocha", "0"), fly("epochb", "0"));
+    let (ma, mb) = (tick_channels(&a), tick_channels(&b));
+    assert_eq!(ma.keys().collect::<Vec<_>>(), mb.keys().collect::<Vec<_>>());
+    let json = ["/tf", "/location", "/vehicle_model", "/vehicle_trail"];
+    for (topic, xs) in &ma {
+        let ys = &mb[topic];
+        let times = |v: &Vec<(u64, Vec<u8>)>| v.iter().map(|m| m.0).collect::<Vec<_>>();
+        assert_eq!(times(xs), times(ys), "{topic}: log times");
+        if json.contains(&topic.as_str()) {
+            assert!(xs == ys, "{topic}: the foxglove.* messages differ");
+        }
+    }
+    assert_eq!(ma["/plant_state"].len(), 501);
+    let same = |x: &Path, y: &Path| {
+        let (px, py) = (
+            payloads_without_wall_stamps(x),
+            payloads_without_wall_stamps(y),
+        );
+        assert_eq!(px.len(), py.len());
+        if let Some((p, q)) = px.iter().zip(&py).find(|(p, q)| p != q) {
+            panic!("payloads differ:\n{p}\n{q}");
+        }
+    };
+    same(&a, &b);
+    // Log time is the simulated time on top of the pinned epoch: the first state at 0.
+    assert_eq!(ma["/plant_state"][0].0, 0);
+    assert_eq!(ma["/plant_state"][500].0, 5_000_000_000);
+    let c = recorder::tools::convention(&a).unwrap();
+    assert_eq!(
+        c,
+        recorder::logtime::Convention::EpochPlusSim { epoch_ns: 0 }
+    );
+    let o = ghv_e2e::run_ghv(&["log", "info", a.to_str().unwrap()]);
+    let info = ghv_e2e::text(&o);
+    assert!(
+        info.contains("log time: epoch + simulated time, epoch 1970-01-01T00:00:00.000Z"),
+        "{info}"
+    );
+    // A date: the same payloads, every log time shifted by it.
+    let c2026 = fly("epochc", "2026-01-01T00:00:00Z");
+    let mc = tick_channels(&c2026);
+    let shift = 1_767_225_600_000_000_000u64;
+    for (topic, xs) in &ma {
+        let shifted: Vec<u64> = xs.iter().map(|m| m.0 + shift).collect();
+        let got: Vec<u64> = mc[topic].iter().map(|m| m.0).collect();
+        assert_eq!(shifted, got, "{topic}");
+    }
+    same(&a, &c2026);
+    // Bad epochs and a log-less run are refused with one line, before anything flies.
+    for bad in [
+        vec!["run", "--log-epoch", "yesterday"],
+        vec!["run", "--log-epoch", "-5"],
+        vec!["run", "--in-process", "--log-epoch", "0"],
+    ] {
+        let o = ghv_e2e::run_ghv(&bad);
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert!(!o.status.success(), "{bad:?}");
+        assert!(
+            err.lines().next().unwrap_or("").contains("--log-epoch"),
+            "{bad:?}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn a_log_written_before_issue_28_still_opens_in_every_log_tool() {
+    let fixture = ghv_e2e::workspace().join("tests/fixtures/pre_issue28_hold_1s.mcap");
+    let f = fixture.to_str().unwrap();
+    let d = ghv_e2e::tmp("recorder-old-log");
+    assert_eq!(
+        recorder::tools::convention(&fixture).unwrap(),
+        recorder::logtime::Convention::SimulatedTime
+    );
+    let o = ghv_e2e::run_ghv(&["log", "info", f]);
+    let info = ghv_e2e::text(&o);
+    assert!(o.status.success(), "{info}");
+    assert!(info.contains("log time: simulated time from 0"), "{info}");
+    assert!(info.contains("starts 1970-01-01T00:00:00.000Z"), "{info}");
+    let ps = info
+        .lines()
+        .find(|l| l.trim_start().starts_with("/plant_state"))
+        .unwrap_or_else(|| panic!("{info}"));
+    assert!(ps.contains("0.000 ..      1.000 s"), "{ps}");
+    let csv = d.join("csv");
+    let o = ghv_e2e::run_ghv(&["log", "export", f, "--csv", csv.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", ghv_e2e::text(&o));
+    let states = std::fs::read_to_string(csv.join("plant_state.csv")).unwrap();
+    assert_eq!(states.lines().count(), 1 + 101);
+    assert!(states.lines().nth(1).unwrap().starts_with("0,"), "{states}");
+    let fixed = d.join("recovered.mcap");
+    let o = ghv_e2e::run_ghv(&["log", "recover", f, fixed.to_str().unwrap()]);
+    let text = ghv_e2e::text(&o);
+    assert!(
+        o.status.success() && text.contains("from 0.000 s to 1.000 s"),
+        "{text}"
+    );
+    assert_eq!(
+        recorder::tools::convention(&fixed).unwrap(),
+        recorder::logtime::Convention::SimulatedTime
+    );
+    let report = d.join("report");
+    let o = ghv_e2e::run_ghv(&[
+        "report",
+        f,
+        "--scenario",
+        ghv_e2e::workspace()
+            .join("configs/scenarios/hold_m6.toml")
+            .to_str()
+            .unwrap(),
+        "--out",
+        report.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", ghv_e2e::text(&o));
+    assert!(report.join("summary.json").is_file());
+    // Replayed, live too, on its recorded clock: 1 s at 4x.
+    let t0 = Instant::now();
+    let o = ghv_e2e::run_ghv(&[
+        "replay",
+        f,
+        "--speed",
+        "4",
+        "--prefix",
+        &ghv_e2e::prefix("oldreplay"),
+        "--live",
+        "127.0.0.1:0",
+    ]);
+    let wall = t0.elapsed().as_secs_f64();
+    let text = ghv_e2e::text(&o);
+    assert!(o.status.success(), "{text}");
+    assert!(text.contains("replayed 100 measurements"), "{text}");
+    assert!((0.2..20.0).contains(&wall), "replayed in {wall:.2} s");
 }

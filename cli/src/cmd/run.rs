@@ -47,7 +47,7 @@ pub struct RunArgs {
     pub live: Option<String>,
     /// Pin the log's epoch (log time = epoch + simulated time): seconds since 1970 (`0`) or
     /// an RFC 3339 date; default the wall-clock start of the flight.
-    #[arg(long, value_name = "SECONDS|DATE", value_parser = recorder::logtime::parse_epoch)]
+    #[arg(long, value_name = "SECONDS|DATE", value_parser = recorder::logtime::parse_epoch, allow_hyphen_values = true)]
     pub log_epoch: Option<u64>,
 }
 

@@ -39,7 +39,7 @@ pub struct RecorderArgs {
     /// Log time of simulated time 0: seconds since 1970 (`0`) or an RFC 3339 date; default
     /// the wall-clock start of the flight. Pinned, lockstep logs repeat byte for byte on
     /// their tick-driven channels.
-    #[arg(long, value_name = "SECONDS|DATE", value_parser = recorder::logtime::parse_epoch)]
+    #[arg(long, value_name = "SECONDS|DATE", value_parser = recorder::logtime::parse_epoch, allow_hyphen_values = true)]
     pub log_epoch: Option<u64>,
 }
 
