@@ -84,48 +84,110 @@ pub fn map_position_m(s: &PlantState) -> [f64; 3] {
     ]
 }
 
-fn transform(time_ns: u64, parent: &str, child: &str, t: [f64; 3], q: [f64; 4]) -> Value {
-    json!({
-        "timestamp": stamp(time_ns),
-        "parent_frame_id": parent,
-        "child_frame_id": child,
-        "translation": {"x": t[0], "y": t[1], "z": t[2]},
-        "rotation": {"x": q[0], "y": q[1], "z": q[2], "w": q[3]},
-    })
+/// A JSON number (what serde_json writes for a non-finite one: null).
+fn num(out: &mut String, v: f64) {
+    use std::fmt::Write as _;
+    if v.is_finite() {
+        let _ = write!(out, "{v:?}");
+    } else {
+        out.push_str("null");
+    }
 }
 
-/// `foxglove.FrameTransforms` for one plant state at log time `time_ns`: `map ->
-/// base_link` (position and attitude), `base_link -> mrc` (the c.g. is `x_cg_ft` aft of the
-/// moment reference center) and `mrc -> left_elevon / right_elevon / rudder`, each turned
-/// by the deflection applied in this tick (elevons mixed from aileron and elevator, eq.
-/// 2-20).
-pub fn frame_transforms(s: &PlantState, time_ns: u64) -> Value {
+/// `{"sec": .., "nsec": ..}` of `ns`, as JSON text.
+fn stamp_text(out: &mut String, ns: u64) {
+    use std::fmt::Write as _;
+    let _ = write!(
+        out,
+        r#"{{"sec":{},"nsec":{}}}"#,
+        ns / 1_000_000_000,
+        ns % 1_000_000_000
+    );
+}
+
+/// One `foxglove.FrameTransform` as JSON text (frame ids are plain identifiers here: no
+/// escaping needed).
+fn transform_text(
+    out: &mut String,
+    time_ns: u64,
+    parent: &str,
+    child: &str,
+    t: [f64; 3],
+    q: [f64; 4],
+) {
+    out.push_str(r#"{"timestamp":"#);
+    stamp_text(out, time_ns);
+    out.push_str(r#","parent_frame_id":""#);
+    out.push_str(parent);
+    out.push_str(r#"","child_frame_id":""#);
+    out.push_str(child);
+    out.push_str(r#"","translation":{"x":"#);
+    num(out, t[0]);
+    out.push_str(r#","y":"#);
+    num(out, t[1]);
+    out.push_str(r#","z":"#);
+    num(out, t[2]);
+    out.push_str(r#"},"rotation":{"x":"#);
+    num(out, q[0]);
+    out.push_str(r#","y":"#);
+    num(out, q[1]);
+    out.push_str(r#","z":"#);
+    num(out, q[2]);
+    out.push_str(r#","w":"#);
+    num(out, q[3]);
+    out.push_str("}}");
+}
+
+/// `foxglove.FrameTransforms` for one plant state at log time `time_ns`, as JSON text
+/// appended to `out` (written every tick: text directly, a value tree costs the recorder
+/// several times the CPU): `map -> base_link` (position and attitude), `base_link -> mrc`
+/// (the c.g. is `x_cg_ft` aft of the moment reference center) and `mrc -> left_elevon /
+/// right_elevon / rudder`, each turned by the deflection applied in this tick (elevons
+/// mixed from aileron and elevator, eq. 2-20).
+pub fn frame_transforms_text(out: &mut String, s: &PlantState, time_ns: u64) {
     let q = quat_map_base_link(s.phi_rad, s.theta_rad, s.psi_rad);
     let deflections = airframe::surface_deflections_deg(
         s.applied_aileron_deg,
         s.applied_elevator_deg,
         s.applied_rudder_deg,
     );
-    let mut list = vec![
-        transform(time_ns, FRAME_MAP, FRAME_BASE_LINK, map_position_m(s), q),
-        transform(
-            time_ns,
-            FRAME_BASE_LINK,
-            airframe::FRAME_MRC,
-            [s.x_cg_ft * M_PER_FT, 0.0, 0.0],
-            [0.0, 0.0, 0.0, 1.0],
-        ),
-    ];
+    out.push_str(r#"{"transforms":["#);
+    transform_text(
+        out,
+        time_ns,
+        FRAME_MAP,
+        FRAME_BASE_LINK,
+        map_position_m(s),
+        q,
+    );
+    out.push(',');
+    transform_text(
+        out,
+        time_ns,
+        FRAME_BASE_LINK,
+        airframe::FRAME_MRC,
+        [s.x_cg_ft * M_PER_FT, 0.0, 0.0],
+        [0.0, 0.0, 0.0, 1.0],
+    );
     for (surface, deg) in airframe::airframe().surfaces.iter().zip(deflections) {
-        list.push(transform(
+        out.push(',');
+        transform_text(
+            out,
             time_ns,
             airframe::FRAME_MRC,
             surface.frame_id,
             surface.origin_m,
             surface.rotation(deg),
-        ));
+        );
     }
-    json!({ "transforms": list })
+    out.push_str("]}");
+}
+
+/// [`frame_transforms_text`] as a JSON value.
+pub fn frame_transforms(s: &PlantState, time_ns: u64) -> Value {
+    let mut t = String::new();
+    frame_transforms_text(&mut t, s, time_ns);
+    serde_json::from_str(&t).unwrap_or(Value::Null)
 }
 
 /// Latitude and longitude (deg) of a north/east offset (ft) from `origin` (deg).
@@ -137,18 +199,27 @@ pub fn lat_lon(north_ft: f64, east_ft: f64, origin: (f64, f64)) -> (f64, f64) {
 }
 
 /// `foxglove.LocationFix` for one plant state around `origin` (lat, lon deg) at log time
-/// `time_ns`.
-pub fn location_fix(s: &PlantState, origin: (f64, f64), time_ns: u64) -> Value {
+/// `time_ns`, as JSON text appended to `out` (every tick, like the transforms).
+pub fn location_fix_text(out: &mut String, s: &PlantState, origin: (f64, f64), time_ns: u64) {
     let (lat, lon) = lat_lon(s.north_ft, s.east_ft, origin);
-    json!({
-        "timestamp": stamp(time_ns),
-        "frame_id": FRAME_BASE_LINK,
-        "latitude": lat,
-        "longitude": lon,
-        "altitude": s.alt_ft * M_PER_FT,
-        "position_covariance": [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        "position_covariance_type": 0,
-    })
+    out.push_str(r#"{"timestamp":"#);
+    stamp_text(out, time_ns);
+    out.push_str(r#","frame_id":""#);
+    out.push_str(FRAME_BASE_LINK);
+    out.push_str(r#"","latitude":"#);
+    num(out, lat);
+    out.push_str(r#","longitude":"#);
+    num(out, lon);
+    out.push_str(r#","altitude":"#);
+    num(out, s.alt_ft * M_PER_FT);
+    out.push_str(r#","position_covariance":[0.0,0.0,0.0,0.0,0.0,0.0,0.0,0.0,0.0],"position_covariance_type":0}"#);
+}
+
+/// [`location_fix_text`] as a JSON value.
+pub fn location_fix(s: &PlantState, origin: (f64, f64), time_ns: u64) -> Value {
+    let mut t = String::new();
+    location_fix_text(&mut t, s, origin, time_ns);
+    serde_json::from_str(&t).unwrap_or(Value::Null)
 }
 
 /// `foxglove.Log` line at log time `time_ns`.

@@ -83,6 +83,8 @@ pub struct McapRecorder {
     counts: BTreeMap<String, u64>,
     seqs: BTreeMap<u16, u32>,
     buf: Vec<u8>,
+    /// Scratch text of the per-tick JSON messages.
+    text: String,
     /// Per channel: newest log time written, and newest log time already flushed. A flush
     /// happens when any channel runs a flush interval past its own flushed time, so no
     /// channel can lose more than one interval, however the drains interleave topics.
@@ -123,6 +125,7 @@ impl McapRecorder {
             counts: BTreeMap::new(),
             seqs: BTreeMap::new(),
             buf: Vec::with_capacity(1024),
+            text: String::with_capacity(2048),
             written_ns: BTreeMap::new(),
             flushed_ns: BTreeMap::new(),
             dirty: false,
@@ -244,11 +247,22 @@ impl McapRecorder {
         &mut self,
         topic: &'static str,
         schema: &str,
+        schema_json: fn() -> serde_json::Value,
+        time_ns: u64,
+        v: &serde_json::Value,
+    ) -> Result<(), RecordError> {
+        self.write_json_text(topic, schema, schema_json, time_ns, &v.to_string())
+    }
+
+    fn write_json_text(
+        &mut self,
+        topic: &'static str,
+        schema: &str,
         // Built only when the channel is first written: a schema is a tree of maps, and
         // building two per tick was a measurable share of the recorder's CPU.
         schema_json: fn() -> serde_json::Value,
         time_ns: u64,
-        v: &serde_json::Value,
+        text: &str,
     ) -> Result<(), RecordError> {
         let cid = match self.channels.get(topic) {
             Some((c, _)) => *c,
@@ -264,7 +278,6 @@ impl McapRecorder {
                 )?
             }
         };
-        let text = v.to_string();
         self.write(topic, cid, time_ns, text.as_bytes())
     }
 
@@ -334,13 +347,18 @@ impl McapRecorder {
     pub fn record_plant_state(&mut self, s: &PlantState) -> Result<(), RecordError> {
         self.record(s)?;
         let t = self.at(s.sim_time_ns);
-        self.write_json(
+        let mut text = std::mem::take(&mut self.text);
+        text.clear();
+        foxglove::frame_transforms_text(&mut text, s, t);
+        let r = self.write_json_text(
             TOPIC_TF,
             "foxglove.FrameTransforms",
             foxglove::frame_transforms_schema,
             t,
-            &foxglove::frame_transforms(s, t),
-        )?;
+            &text,
+        );
+        self.text = text;
+        r?;
         if !self.scene_written {
             self.write_json(
                 TOPIC_SCENE,
@@ -353,13 +371,18 @@ impl McapRecorder {
         }
         self.record_trail(s)?;
         let origin = self.cfg.origin_deg;
-        self.write_json(
+        let mut text = std::mem::take(&mut self.text);
+        text.clear();
+        foxglove::location_fix_text(&mut text, s, origin, t);
+        let r = self.write_json_text(
             TOPIC_LOCATION,
             "foxglove.LocationFix",
             foxglove::location_fix_schema,
             t,
-            &foxglove::location_fix(s, origin, t),
-        )
+            &text,
+        );
+        self.text = text;
+        r
     }
 
     /// Adds a trail point once a second of simulated time and writes the whole (bounded)
