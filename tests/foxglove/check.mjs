@@ -358,6 +358,16 @@ window.__ghvProbe = (() => {
       (cache.images ??= {})[name] = { canvas: c, data: ctx.getImageData(0, 0, c.width, c.height) };
       return { width: c.width, height: c.height };
     },
+    // Crops of the same rectangle from several images, side by side with a 6 px gap.
+    composite(names, r) {
+      const c = document.createElement("canvas");
+      c.width = names.length * r.width + (names.length - 1) * 6; c.height = r.height;
+      const ctx = c.getContext("2d");
+      ctx.fillStyle = "#ffffff";
+      ctx.fillRect(0, 0, c.width, c.height);
+      names.forEach((n, k) => ctx.drawImage(cache.images[n].canvas, r.x, r.y, r.width, r.height, k * (r.width + 6), 0, r.width, r.height));
+      return c.toDataURL("image/png").split(",")[1];
+    },
     crop(name, r) {
       const src = cache.images[name].canvas;
       const c = document.createElement("canvas");
@@ -815,6 +825,12 @@ async function main() {
           const file = path.join(outDir, `foxglove_panel_${safeName(id)}_t${sh.t}.png`);
           fs.writeFileSync(file, Buffer.from(b64, "base64"));
           report.screenshots[`foxglove_panel_${safeName(id)}_t${sh.t}`] = file;
+        }
+        if (layoutJson.configById[id]?.cameraState?.distance < 50) {
+          const b64 = await page.evaluate((ns, rr) => window.__ghvProbe.composite(ns, rr), shots.map((x) => x.name), clipOf(geo.panel));
+          const file = path.join(outDir, "foxglove_surfaces.png");
+          fs.writeFileSync(file, Buffer.from(b64, "base64"));
+          report.screenshots.foxglove_surfaces = file;
         }
         const sur = await page.evaluate((a, b, rr) => window.__ghvProbe.maskDiff(a, b, rr, "surface"), shots[0].name, shots[1].name, c);
         const air = await page.evaluate((a, b, rr) => window.__ghvProbe.maskDiff(a, b, rr, "airframe"), shots[0].name, shots[1].name, c);
