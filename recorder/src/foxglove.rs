@@ -4,8 +4,8 @@
 //! trail.
 //!
 //! Frames follow ROS REP-103/REP-105, what Foxglove, ROS 2 and PX4-ROS users expect on
-//! these channels: `map` is east-north-up (x east, y north, z up, metres, at the north/east
-//! origin on the ground), `base_link` is forward-left-up at the c.g.; `mrc` (FLU at the
+//! these channels: `map` is east-north-up (x east, y north, z up, metres, from the
+//! north/east origin at sea level), `base_link` is forward-left-up at the c.g.; `mrc` (FLU at the
 //! moment reference center) carries the airframe mesh, and `left_elevon`, `right_elevon`
 //! and `rudder` the surfaces at their hinges. The `ghv.*` bus payloads stay in the
 //! aerospace convention of the plant: NED position and Euler angles of the FRD body

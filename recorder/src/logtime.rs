@@ -6,9 +6,10 @@
 //! under it (the recorder's lag is wall-clock only; in lockstep the plant waits for it),
 //! and a sample that carries no simulated time of its own (a launcher heartbeat) is filed
 //! when it arrives, its publish time then being its log time as the MCAP specification
-//! asks when the publish time is not known. Lockstep logs so stay deterministic: the
-//! messages of the tick-driven channels are the same bytes at the same times run to run
-//! (with the epoch pinned), whatever the wall clock did.
+//! asks when the publish time is not known. Lockstep logs so stay deterministic where the
+//! data is: with the epoch pinned, the tick-driven channels have the same log times run to
+//! run and the `foxglove.*` messages the same bytes, whatever the wall clock did (bus
+//! payloads carry their publishers' wall-clock `mono_ns` stamps, as they always did).
 //!
 //! Logs written before carry log time = simulated time from 0 (1 January 1970 in a
 //! viewer) and no [`LOG_TIME_METADATA`] record; every reader here takes both (see

@@ -50,8 +50,9 @@ const MIN_FIRST_FRAME_SURFACE_PIXELS = 40;
 // close-up 3D panel, while the airframe (fixed in a camera that follows base_link) stays put.
 const MIN_SURFACE_CHANGE_PIXELS = 60;
 const MAX_AIRFRAME_CHANGE_FRACTION = 0.2;
-// Plot x labels: Foxglove draws them in its monospace font at 10 px (6 px a character); two
-// labels that touch or overlap make one run of ink wider than the widest label can be.
+// Plot x labels: Foxglove draws them in its monospace font at 10 px (6 px a character, the
+// default when the first label cannot calibrate it); two labels that touch or overlap make one
+// run of ink wider than the widest label can be.
 const LABEL_CHAR_PX = 6;
 // A message reaching the panels this long after the player's clock passed its receive time is
 // a clock mismatch, not a browser catching up.
@@ -937,20 +938,26 @@ async function main() {
       entry.legend_overlap_px = Math.round(overlap);
       finding({ check: `plot ${id}`, ok: res.pixels >= MIN_PLOT_PIXELS, message: `${res.pixels} curve pixels outside the legend (need ${MIN_PLOT_PIXELS})`, pixels: res.pixels });
       // The x labels: at most as wide as the widest label of this time range (the end, with
-      // two decimals, e.g. "60.00"), or two have run into each other.
+      // two decimals, e.g. "60.00"), or two have run into each other. The character width is
+      // taken from the first label, the start "0.00" (Foxglove's monospace font at 10 px is 6 px
+      // a character; a chart drawn before the web font loaded uses a wider fallback).
       const span = (after.end_s ?? snap.end_s) - (after.start_s ?? snap.start_s);
-      const widest = LABEL_CHAR_PX * Math.max(4, span.toFixed(2).length) + 2;
       const lab = await page.evaluate((rr) => window.__ghvProbe.xLabelRuns("full", rr), clipOf(chart));
+      const first = lab.runs[0];
+      const measured = first && first.x < chart.x + 0.25 * chart.width ? (first.width + 1) / 4 : undefined;
+      const charPx = measured != undefined && measured >= 5 && measured <= 11 ? measured : LABEL_CHAR_PX;
+      const widest = Math.ceil(charPx * Math.max(4, span.toFixed(2).length)) + 1;
       const wide = lab.runs.filter((r) => r.width > widest);
       entry.x_label_runs = lab.runs.map((r) => r.width);
+      entry.x_label_char_px = Number(charPx.toFixed(2));
       finding({
         check: `plot labels ${id}`,
         ok: lab.runs.length >= 2 && wide.length === 0,
         message: lab.runs.length < 2
           ? `only ${lab.runs.length} x label(s) found`
           : wide.length === 0
-            ? `${lab.runs.length} x labels, none overlapping (widest ${Math.max(...lab.runs.map((r) => r.width))} px, a label is at most ${widest} px)`
-            : `x labels overlap: runs of ${wide.map((r) => r.width).join(", ")} px at x = ${wide.map((r) => r.x).join(", ")} (a label is at most ${widest} px)`,
+            ? `${lab.runs.length} x labels, none overlapping (widest ${Math.max(...lab.runs.map((r) => r.width))} px, a label is at most ${widest} px at ${charPx.toFixed(1)} px a character)`
+            : `x labels overlap: runs of ${wide.map((r) => r.width).join(", ")} px at x = ${wide.map((r) => r.x).join(", ")} (a label is at most ${widest} px at ${charPx.toFixed(1)} px a character)`,
       });
       const frac = overlap / (chart.width * chart.height);
       entry.legend_cut = geo.legend_cut;

@@ -37,8 +37,8 @@ pub struct RecorderArgs {
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = recorder::live::DEFAULT_ADDR)]
     pub live: Option<String>,
     /// Log time of simulated time 0: seconds since 1970 (`0`) or an RFC 3339 date; default
-    /// the wall-clock start of the flight. Pinned, lockstep logs repeat byte for byte on
-    /// their tick-driven channels.
+    /// the wall-clock start of the flight. Pinned, two lockstep flights' logs have the same
+    /// log times and the same `foxglove.*` messages.
     #[arg(long, value_name = "SECONDS|DATE", value_parser = recorder::logtime::parse_epoch, allow_hyphen_values = true)]
     pub log_epoch: Option<u64>,
 }
