@@ -69,6 +69,8 @@ pub struct FlyOptions {
     pub ready_timeout: Duration,
     /// Serve the flight live over the Foxglove WebSocket protocol on this address.
     pub live: Option<String>,
+    /// The log time of simulated time 0, ns (default: the recorder's wall-clock start).
+    pub log_epoch_ns: Option<u64>,
     /// Where the scenario came from (a file, or the embedded default), for the resolved
     /// copy's header.
     pub source: String,
@@ -83,6 +85,7 @@ impl FlyOptions {
             prefix: None,
             ready_timeout: Duration::from_secs(30),
             live: None,
+            log_epoch_ns: None,
             source: source.into(),
         }
     }
@@ -268,6 +271,11 @@ pub fn fly(scn: &Scenario, opts: &FlyOptions) -> Result<Flown, FlyError> {
         if opts.live.is_some() {
             return Err(FlyError::Usage("--live serves the bus through the recorder process: it needs the process set, not --in-process".into()));
         }
+        if opts.log_epoch_ns.is_some() {
+            return Err(FlyError::Usage(
+                "--log-epoch stamps the recorder's log: --in-process writes no log".into(),
+            ));
+        }
     }
     check(scn)?;
     std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
@@ -330,6 +338,7 @@ fn fly_processes(scn: &Scenario, opts: &FlyOptions) -> Result<Flown, FlyError> {
         node_exe: node_exe()?,
         ready_timeout: opts.ready_timeout,
         live: opts.live.clone(),
+        log_epoch_ns: opts.log_epoch_ns,
     })?;
     Ok(Flown {
         scenario: scn.clone(),

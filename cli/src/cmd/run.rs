@@ -45,6 +45,10 @@ pub struct RunArgs {
     /// (default 127.0.0.1:8765, this machine only; 0.0.0.0:PORT for other machines).
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = recorder::live::DEFAULT_ADDR)]
     pub live: Option<String>,
+    /// Pin the log's epoch (log time = epoch + simulated time): seconds since 1970 (`0`) or
+    /// an RFC 3339 date; default the wall-clock start of the flight.
+    #[arg(long, value_name = "SECONDS|DATE", value_parser = recorder::logtime::parse_epoch, allow_hyphen_values = true)]
+    pub log_epoch: Option<u64>,
 }
 
 /// Prints a report's verdict and where it is.
@@ -107,6 +111,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
         prefix: a.prefix.clone(),
         ready_timeout: Duration::from_secs_f64(a.ready_timeout_s),
         live: a.live.clone(),
+        log_epoch_ns: a.log_epoch,
         source: source(a.scenario.as_deref()),
     };
     let f = fly(&scn, &opts)?;
