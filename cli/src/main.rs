@@ -1,5 +1,7 @@
 //! `ghv`: the command-line front end of the GHV flight-control runtime.
 
+#[macro_use]
+mod out;
 mod cmd;
 
 use clap::{Parser, Subcommand};
@@ -57,7 +59,25 @@ enum Command {
 fn main() -> ExitCode {
     // `ghv ... | head` ends quietly, like any command-line tool.
     ghv_sys::default_sigpipe();
-    let cli = Cli::parse();
+    // clap prints help and version itself and panics when stdout fails: print them here.
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = e.exit_code();
+            if e.use_stderr() {
+                let _ = e.print();
+                return ExitCode::from(code as u8);
+            }
+            out!("{}", e.render());
+            return match out::finish() {
+                Ok(()) => ExitCode::from(code as u8),
+                Err(m) => {
+                    ghv_sys::eprint_line(&format!("error: {m}"));
+                    ExitCode::FAILURE
+                }
+            };
+        }
+    };
     let result = match &cli.command {
         Command::Trim(a) => cmd::plant::trim(a),
         Command::Linearize(a) => cmd::plant::linearize(a),
@@ -75,6 +95,8 @@ fn main() -> ExitCode {
         Command::Ctl(a) => cmd::ctl::run(a),
         Command::Hinfsyn(args) => cmd::hinfsyn::run(args),
     };
+    // A command that could not write its output failed, whatever it did otherwise.
+    let result = result.and_then(|()| out::finish().map_err(anyhow::Error::msg));
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
@@ -89,7 +111,7 @@ fn main() -> ExitCode {
                     }
                 })
                 .collect();
-            eprintln!("error: {msg}");
+            ghv_sys::eprint_line(&format!("error: {msg}"));
             ExitCode::FAILURE
         }
     }

@@ -92,7 +92,12 @@ fn artifact_round_trips_and_rejects_bad_files() {
     )
     .unwrap_err()
     .to_string();
-    assert!(one_line(e.clone()).contains("bad magic"), "{e}");
+    // A foreign file gets no `--out` hint: rebuilding over it would destroy someone's file.
+    assert!(!e.contains('\n') && e.contains("bad magic"), "{e}");
+    assert!(
+        !e.contains("--out") && e.contains("ghv design schedule"),
+        "{e}"
+    );
     let mut v = bytes.clone();
     v[8] = 99;
     let e = decode(&v, "v.bin").unwrap_err().to_string();

@@ -41,6 +41,15 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 pub const QUEUE_MESSAGES: usize = 16_384;
 /// Bytes a viewer may have pending before its frames are dropped.
 pub const CLIENT_BUFFER_BYTES: usize = 1 << 20;
+/// Largest message a viewer may send, bytes. The protocol's client messages (`subscribe`,
+/// `unsubscribe`) are small; a larger one is refused and the viewer disconnected (close
+/// code 1009), so no client can make the recorder hold megabytes.
+pub const MAX_CLIENT_MESSAGE_BYTES: usize = 64 << 10;
+/// Viewers served at once; one more is disconnected at once (close code 1013, "try again
+/// later"), so no number of connections can grow the recorder's memory.
+pub const MAX_VIEWERS: usize = 8;
+/// Bytes of a viewer's messages read and buffered at a time.
+pub const CLIENT_READ_BUFFER_BYTES: usize = 16 << 10;
 /// The kernel's send buffer of a viewer's socket (without a cap Linux grows it to 4 MiB,
 /// half a minute of flight a slow viewer would see late instead of losing).
 pub const SOCKET_SEND_BYTES: usize = 64 << 10;
@@ -255,6 +264,14 @@ impl Serve {
                 Err(_) => return,
             };
             if let Some(mut c) = handshake(stream) {
+                if self.clients.len() >= MAX_VIEWERS {
+                    refuse(
+                        &mut c,
+                        tungstenite::protocol::frame::coding::CloseCode::Again,
+                        &format!("too many viewers: this recorder serves at most {MAX_VIEWERS}"),
+                    );
+                    continue;
+                }
                 let info = serde_json::json!({
                     "op": "serverInfo",
                     "name": format!("ghv {}", env!("CARGO_PKG_VERSION")),
@@ -328,7 +345,11 @@ fn handshake(stream: TcpStream) -> Option<Client> {
     stream.set_read_timeout(Some(Duration::from_secs(2))).ok()?;
     stream.set_nodelay(true).ok()?;
     ghv_sys::set_send_buffer(std::os::fd::AsFd::as_fd(&stream), SOCKET_SEND_BYTES).ok()?;
-    let cfg = WebSocketConfig::default().max_write_buffer_size(CLIENT_BUFFER_BYTES);
+    let cfg = WebSocketConfig::default()
+        .max_write_buffer_size(CLIENT_BUFFER_BYTES)
+        .read_buffer_size(CLIENT_READ_BUFFER_BYTES)
+        .max_message_size(Some(MAX_CLIENT_MESSAGE_BYTES))
+        .max_frame_size(Some(MAX_CLIENT_MESSAGE_BYTES));
     let pick = |req: &Request, mut resp: Response| -> Result<Response, ErrorResponse> {
         let offered = req
             .headers()
@@ -396,6 +417,24 @@ fn write(c: &mut Client, m: Message) {
     }
 }
 
+/// Closes a viewer's connection with `code` and `reason`, then forgets it.
+fn refuse(c: &mut Client, code: tungstenite::protocol::frame::coding::CloseCode, reason: &str) {
+    let _ = c.ws.close(Some(tungstenite::protocol::CloseFrame {
+        code,
+        reason: reason.to_string().into(),
+    }));
+    // Best effort: the close frame is small and the socket's send buffer empty or nearly.
+    for _ in 0..20 {
+        match c.ws.flush() {
+            Err(tungstenite::Error::Io(e)) if e.kind() == io::ErrorKind::WouldBlock => {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+            _ => break,
+        }
+    }
+    c.dead = true;
+}
+
 fn flush(c: &mut Client) {
     if c.dead {
         return;
@@ -446,6 +485,13 @@ fn read_requests(c: &mut Client) -> Vec<(u16, u32)> {
             Ok(Message::Close(_)) => c.dead = true,
             Ok(_) => {}
             Err(tungstenite::Error::Io(e)) if e.kind() == io::ErrorKind::WouldBlock => break,
+            Err(tungstenite::Error::Capacity(_)) => refuse(
+                c,
+                tungstenite::protocol::frame::coding::CloseCode::Size,
+                &format!(
+                    "a client message is at most {MAX_CLIENT_MESSAGE_BYTES} bytes (subscribe, unsubscribe)"
+                ),
+            ),
             Err(_) => c.dead = true,
         }
     }

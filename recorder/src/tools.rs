@@ -365,6 +365,15 @@ const RECOVER_CHUNK_BYTES: u64 = 768 * 1024;
 /// second).
 pub const MAX_UNVERIFIED_JUMP_NS: u64 = 600_000_000_000;
 
+/// Whether `a` and `b` are the same file (the same inode of the same device).
+fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt as _;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
 /// `ghv log recover IN OUT`: rewrites every message of a (possibly truncated or corrupt)
 /// log that verifies into a complete, indexed file, with its metadata records. A chunk
 /// whose sizes, decompression or CRC fail is dropped whole; a message whose channel is
@@ -373,10 +382,23 @@ pub const MAX_UNVERIFIED_JUMP_NS: u64 = 600_000_000_000;
 /// the newest kept. Every drop is reported; nothing usable left is an error (and no output
 /// file). The output is written beside `output` and renamed into place when complete.
 pub fn recover(input: &Path, output: &Path) -> Result<Recovered, LogError> {
-    let buf = read(input)?;
     let mut tmp_name = output.as_os_str().to_owned();
     tmp_name.push(".partial");
     let tmp = PathBuf::from(tmp_name);
+    // The input is often the only copy of a flight: never write over it (the output, or
+    // the scratch file renamed onto it, being the input or a hard link of it).
+    for p in [output, tmp.as_path()] {
+        if same_file(input, p) {
+            return Err(err(
+                output,
+                format!(
+                    "is the input {} itself (or a hard link of it): recovering into it would destroy the only copy; give another output file",
+                    input.display()
+                ),
+            ));
+        }
+    }
+    let buf = read(input)?;
     let cleanup = |e: LogError| {
         let _ = std::fs::remove_file(&tmp);
         e

@@ -951,3 +951,181 @@ fn a_thousand_malformed_inputs_get_one_line_errors_or_correct_results() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Issue 26's families: a recover onto its own input (or a hard link of it), extreme
+/// replay speeds, every command writing into a full stdout, an empty or bad prefix, and a
+/// process behind a wrapper that never connects: each a one-line error with a non-zero
+/// exit, no panic, no hang, nothing destroyed, nothing left running.
+#[test]
+fn issue_26_families_end_in_one_line_errors() {
+    let dir = scratch("corpus26", "cases");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    // A small finalized log.
+    let log = dir.join("small.mcap");
+    {
+        let mut r =
+            recorder::McapRecorder::create(&log, recorder::RecorderConfig::default()).unwrap();
+        for k in 0..200u64 {
+            let st = bus_schema::PlantState {
+                seq: k,
+                sim_time_ns: k * 10_000_000,
+                mach: 6.0,
+                alt_ft: 80_000.0,
+                ..Default::default()
+            };
+            r.record_plant_state(&st).unwrap();
+            r.record(&bus_schema::Measurement::from_truth(&st)).unwrap();
+        }
+        r.finish().unwrap();
+    }
+    let original = std::fs::read(&log).unwrap();
+    let link = dir.join("link.mcap");
+    std::fs::hard_link(&log, &link).unwrap();
+    let scn = dir.join("hold.toml");
+    std::fs::write(&scn, ghv_flight::scenario::HOLD_SCENARIO).unwrap();
+    let wrapper = dir.join("wrapper.toml");
+    std::fs::write(
+        &wrapper,
+        ghv_flight::scenario::HOLD_SCENARIO.replace(
+            "kind = \"lqr-point\"",
+            "kind = \"process\"\ncommand = [\"/bin/sh\", \"-c\", \"sleep 777.25; true\"]",
+        ),
+    )
+    .unwrap();
+    let (l, k, sc, w) = (
+        log.display().to_string(),
+        link.display().to_string(),
+        scn.display().to_string(),
+        wrapper.display().to_string(),
+    );
+    let out = dir.join("out").display().to_string();
+    // (arguments, stdout to /dev/full, what the one line must say)
+    let cases: Vec<(Vec<String>, bool, &str)> = vec![
+        (
+            s(&["log", "recover", &l, &l]),
+            false,
+            "would destroy the only copy",
+        ),
+        (s(&["log", "recover", &l, &k]), false, "hard link"),
+        (s(&["replay", &l, "--speed", "1e-300"]), false, "--speed"),
+        (s(&["replay", &l, "--speed", "1e300"]), false, "--speed"),
+        (s(&["replay", &l, "--speed", "nan"]), false, "--speed"),
+        (s(&["replay", &l, "--prefix", ""]), false, "--prefix"),
+        (
+            s(&["run", &sc, "--prefix", "", "--out", &out]),
+            false,
+            "--prefix",
+        ),
+        (
+            s(&["run", &sc, "--prefix", "a/b", "--out", &out]),
+            false,
+            "--prefix",
+        ),
+        (
+            s(&["ctl", "switch", "backup", "--prefix", ""]),
+            false,
+            "--prefix",
+        ),
+        (s(&["log", "info", &l]), true, "writing to stdout"),
+        (s(&["log", "info", &l, "--json"]), true, "writing to stdout"),
+        (s(&["scenario", "check", &sc]), true, "writing to stdout"),
+        (
+            s(&[
+                "trim",
+                "--mach",
+                "6",
+                "--alt-ft",
+                "80000",
+                "--weight-lb",
+                "200000",
+                "--json",
+            ]),
+            true,
+            "writing to stdout",
+        ),
+        (s(&["design", "lqr", "--json"]), true, "writing to stdout"),
+        (s(&["--version"]), true, ""),
+        (
+            s(&[
+                "run",
+                &w,
+                "--ready-timeout-s",
+                "1",
+                "--no-report",
+                "--out",
+                &out,
+            ]),
+            false,
+            "not every node connected within 1 s",
+        ),
+    ];
+    let mut failures = Vec::new();
+    for (args, full, needle) in &cases {
+        let mut cmd = Command::new(ghv());
+        cmd.args(args).stdin(Stdio::null()).stderr(Stdio::piped());
+        if *full {
+            cmd.stdout(
+                std::fs::OpenOptions::new()
+                    .write(true)
+                    .open("/dev/full")
+                    .unwrap(),
+            );
+        } else {
+            cmd.stdout(Stdio::piped());
+        }
+        let t0 = Instant::now();
+        let mut child = cmd.spawn().unwrap();
+        let status = loop {
+            if let Some(st) = child.try_wait().unwrap() {
+                break Some(st);
+            }
+            if t0.elapsed() > CASE_TIMEOUT {
+                let _ = child.kill();
+                let _ = child.wait();
+                break None;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        let name = format!(
+            "ghv {}{}",
+            args.join(" "),
+            if *full { " > /dev/full" } else { "" }
+        );
+        let Some(st) = status else {
+            failures.push(format!("{name}: hung"));
+            continue;
+        };
+        if st.signal().is_some() || st.code() == Some(101) || err.contains("panicked") {
+            failures.push(format!("{name}: crashed ({st:?}): {err}"));
+            continue;
+        }
+        // `--version` writes one line and is the one case clap prints itself.
+        if needle.is_empty() {
+            continue;
+        }
+        let errs: Vec<&str> = err.lines().filter(|l| l.starts_with("error: ")).collect();
+        if st.success() || errs.len() != 1 || !errs[0].contains(needle) {
+            failures.push(format!("{name}: expected one `error: ...{needle}...` line and a failure, got {st:?}: {err}"));
+        }
+    }
+    // `--version` into a full stdout: clap's own printing must not panic either (checked
+    // above); the damaged-input cases destroyed nothing.
+    assert_eq!(
+        std::fs::read(&log).unwrap(),
+        original,
+        "the input log was changed"
+    );
+    let leftover: Vec<String> = std::fs::read_dir("/proc")
+        .unwrap()
+        .flatten()
+        .filter_map(|e| std::fs::read(e.path().join("cmdline")).ok())
+        .map(|c| String::from_utf8_lossy(&c).replace('\0', " "))
+        .filter(|c| c.contains("sleep 777.25"))
+        .collect();
+    assert!(leftover.is_empty(), "left running: {leftover:?}");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -256,3 +256,94 @@ fn a_replay_serves_every_channel_of_the_log_on_the_recorded_clock() {
         "every channel of the log is advertised"
     );
 }
+
+/// VmRSS of `pid`, kB.
+fn rss_kb(pid: u32) -> u64 {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .unwrap()
+        .lines()
+        .find_map(|l| l.strip_prefix("VmRSS:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
+        .expect("VmRSS")
+}
+
+fn abuse(url: &str, args: &[&str]) -> serde_json::Value {
+    let o = Command::new("python3")
+        .arg(ghv_e2e::workspace().join("tests/live/abuse.py"))
+        .arg(url)
+        .args(args)
+        .output()
+        .expect("python3 starts");
+    assert!(
+        o.status.success(),
+        "abuse.py {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_str(String::from_utf8_lossy(&o.stdout).lines().last().unwrap()).unwrap()
+}
+
+#[test]
+fn abusive_viewers_are_refused_with_a_reason_and_the_recorder_stays_small() {
+    let _serial = ghv_e2e::serial();
+    let d = tmp("live-abuse");
+    let scn = hold_scenario(&d, 20.0, "realtime");
+    let text = std::fs::read_to_string(&scn)
+        .unwrap()
+        .replace("deadline_periods = 3", "deadline_periods = 20");
+    std::fs::write(&scn, text).unwrap();
+    let out = d.join("out");
+    let mut f = Flight::start(&scn, &prefix("liveabuse"), &out, &["--live", "127.0.0.1:0"]);
+    f.wait_line("live view: ws://", Duration::from_secs(60));
+    f.wait_line("clock started", Duration::from_secs(60));
+    let url = url_in(&f.seen);
+    let rec = f.pid_of("recorder");
+    std::thread::sleep(Duration::from_secs(2));
+    let before = rss_kb(rec);
+    // A 16 MB client frame: refused with 1009 and the limit.
+    let big = abuse(&url, &["big", "16777216"]);
+    assert_eq!(big["code"], 1009, "{big}");
+    assert!(
+        big["reason"]
+            .as_str()
+            .unwrap()
+            .contains("at most 65536 bytes"),
+        "{big}"
+    );
+    // 64 connections at once: at most 8 served, the rest closed with 1013 and why, while
+    // they are held open.
+    let mut many = Command::new("python3")
+        .arg(ghv_e2e::workspace().join("tests/live/abuse.py"))
+        .args([url.as_str(), "many", "64", "4"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(3));
+    let during = rss_kb(rec);
+    let mut text = String::new();
+    use std::io::Read as _;
+    many.stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut text)
+        .unwrap();
+    assert!(many.wait().unwrap().success());
+    let m: serde_json::Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    let refused = m["refused"].as_array().unwrap();
+    assert_eq!(m["served"].as_u64().unwrap(), 8, "{m}");
+    assert_eq!(refused.len(), 56, "{m}");
+    assert!(
+        refused
+            .iter()
+            .all(|r| r[0] == 1013 && r[1].as_str().unwrap().contains("at most 8")),
+        "{m}"
+    );
+    let (status, all) = f.finish();
+    assert!(status.success(), "{all}");
+    assert!(all.contains(", 0 samples missed"), "{all}");
+    let grew_mb = (during as f64 - before as f64) / 1024.0;
+    println!("recorder RSS {before} kB before the abuse, {during} kB during (+{grew_mb:.1} MB)");
+    assert!(
+        grew_mb < 20.0,
+        "the recorder grew {grew_mb:.1} MB under abuse"
+    );
+}

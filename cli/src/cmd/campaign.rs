@@ -137,7 +137,7 @@ pub fn run(a: &CampaignArgs) -> Result<()> {
 
 fn print_summary(s: &ghv_campaign::report::CampaignSummary, dir: &Path) {
     let [lo, hi] = s.pass_rate_wilson95;
-    println!(
+    outln!(
         "  pass rate {}/{} = {:.1} % (95 % Wilson {:.1}-{:.1} %), {} errors",
         s.passed,
         s.runs,
@@ -147,18 +147,23 @@ fn print_summary(s: &ghv_campaign::report::CampaignSummary, dir: &Path) {
         s.errors
     );
     for c in s.criteria.iter().filter(|c| c.failed > 0) {
-        println!(
+        outln!(
             "    {}: {} of {} failed (limit {}, max {:.4})",
-            c.name, c.failed, c.evaluated, c.limit, c.max
+            c.name,
+            c.failed,
+            c.evaluated,
+            c.limit,
+            c.max
         );
     }
     if let Some(d) = s.failure_drivers.first() {
-        println!(
+        outln!(
             "  strongest failure driver: {} (Spearman {:+.2})",
-            d.parameter, d.spearman
+            d.parameter,
+            d.spearman
         );
     }
-    println!(
+    outln!(
         "  rows: {}, summary: {}, report: {}",
         dir.join("rows.csv").display(),
         dir.join("summary.json").display(),
@@ -191,7 +196,7 @@ fn fly(a: &FlyArgs) -> Result<()> {
     };
     let r = output::run(&mut c, &out, &o).map_err(|e| anyhow!(e))?;
     let t = &r.summary.timing;
-    println!(
+    outln!(
         "{}: {} runs{} in {:.1} s on {} threads ({:.0} flights per hour)",
         c.name,
         r.rows.len(),
@@ -210,7 +215,7 @@ fn fly(a: &FlyArgs) -> Result<()> {
 fn merge(a: &MergeArgs) -> Result<()> {
     let r = output::merge(&a.dirs, &a.out, a.expect).map_err(|e| anyhow!(e))?;
     let t = &r.summary.timing;
-    println!(
+    outln!(
         "{}: merged {} shards, {} runs ({:.1} s of flights summed over the shards, slowest {:.1} s)",
         r.campaign.name,
         t.shards.len(),
@@ -238,7 +243,7 @@ fn rerun(a: &RerunArgs) -> Result<()> {
         .unwrap_or_else(|| a.dir.join("rerun").join(format!("run-{:06}", a.run)));
     std::fs::create_dir_all(&out).with_context(|| format!("{}", out.display()))?;
     let (scn, _, _) = c.scenario(a.run).map_err(|e| anyhow!(e))?;
-    println!(
+    outln!(
         "run {} of {}: scenario {}",
         a.run,
         c.name,
@@ -271,7 +276,7 @@ fn rerun(a: &RerunArgs) -> Result<()> {
         .as_ref()
         .and_then(|rows| rows.iter().find(|r| r.run == a.run));
     match row {
-        Some(r) if r.digest == digest => println!(
+        Some(r) if r.digest == digest => outln!(
             "  history identical to the campaign's row {} (digest {digest})",
             a.run
         ),
@@ -280,7 +285,7 @@ fn rerun(a: &RerunArgs) -> Result<()> {
             a.run,
             r.digest
         ),
-        None => println!(
+        None => outln!(
             "  history digest {digest} (no row {} in {} to compare with)",
             a.run,
             a.dir.join("rows.csv").display()
@@ -322,7 +327,7 @@ fn slurm_cmd(a: &SlurmArgs) -> Result<()> {
         sbatch_options: a.sbatch_options.clone(),
     };
     let (shards, merge) = job.write().map_err(|e| anyhow!(e))?;
-    println!(
+    outln!(
         "{}: {} runs in {} array tasks; jobs {} and {}",
         c.name,
         c.runs,
@@ -331,7 +336,7 @@ fn slurm_cmd(a: &SlurmArgs) -> Result<()> {
         merge.display()
     );
     if !a.submit {
-        println!(
+        outln!(
             "  submit: A=$(sbatch --parsable {}) && sbatch --dependency=afterany:$A {}",
             shards.display(),
             merge.display()
@@ -340,10 +345,10 @@ fn slurm_cmd(a: &SlurmArgs) -> Result<()> {
     }
     let array_id = slurm::sbatch(&[], &shards).map_err(|e| anyhow!(e))?;
     let dep = format!("--dependency=afterany:{array_id}");
-    println!("  submitted array job {array_id}");
+    outln!("  submitted array job {array_id}");
     if !a.wait {
         let merge_id = slurm::sbatch(&[&dep], &merge).map_err(|e| anyhow!(e))?;
-        println!(
+        outln!(
             "  submitted merge job {merge_id} (after every task); the merged rows will be in {}",
             dir.join("rows.csv").display()
         );
@@ -353,7 +358,7 @@ fn slurm_cmd(a: &SlurmArgs) -> Result<()> {
     let (merge_id, code) = slurm::sbatch_wait(&[&dep], &merge).map_err(|e| anyhow!(e))?;
     let log = dir.join("slurm/merge.out");
     let tail = std::fs::read_to_string(&log).unwrap_or_default();
-    println!(
+    outln!(
         "  merge job {merge_id} ended with exit code {code} after {:.1} s",
         t0.elapsed().as_secs_f64()
     );
@@ -369,6 +374,6 @@ fn slurm_cmd(a: &SlurmArgs) -> Result<()> {
             dir.display()
         );
     }
-    print!("{tail}");
+    out!("{tail}");
     Ok(())
 }

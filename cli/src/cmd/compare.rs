@@ -26,7 +26,7 @@ pub fn run(a: &CompareArgs) -> Result<()> {
         .collect::<Result<Vec<_>>>()?;
     let c = compare(&runs, &a.out).map_err(|e| anyhow!(e))?;
     for (i, label) in c.runs.iter().enumerate() {
-        println!(
+        outln!(
             "run {}: {label}: {}{}",
             i + 1,
             if c.pass[i] { "PASS" } else { "FAIL" },
@@ -37,7 +37,7 @@ pub fn run(a: &CompareArgs) -> Result<()> {
             }
         );
     }
-    println!(
+    outln!(
         "comparison: {} (summary.md, summary.json, {} plots)",
         a.out.display(),
         c.plots.len()

@@ -76,7 +76,7 @@ fn switch(target: Slot, prefix: &str, timeout_s: f64) -> Result<()> {
     let t = a.sim_time_ns as f64 * 1e-9;
     match a.request_result {
         arbitration::RESULT_DONE => {
-            println!(
+            outln!(
                 "switched to {} at tick {} (t = {t:.2} s)",
                 target.name(),
                 a.seq
@@ -84,7 +84,7 @@ fn switch(target: Slot, prefix: &str, timeout_s: f64) -> Result<()> {
             Ok(())
         }
         arbitration::RESULT_ALREADY_ACTIVE => {
-            println!("{} already flies (t = {t:.2} s)", target.name());
+            outln!("{} already flies (t = {t:.2} s)", target.name());
             Ok(())
         }
         _ => {

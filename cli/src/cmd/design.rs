@@ -218,7 +218,7 @@ fn schedule(
     let dt = t0.elapsed();
     artifact::save(&s, out)?;
     let size = std::fs::metadata(out).map(|m| m.len()).unwrap_or(0);
-    println!(
+    outln!(
         "{}: {} nodes ({}x{}x{}), weights `{}` ({:?}), gamma {:.4} = {} x max gamma_opt {:.4} (node {}), built in {:.1} s, {} bytes, inputs {}",
         out.display(),
         g.len(),
@@ -281,14 +281,14 @@ fn verify_schedule(
         std::fs::write(path, t).with_context(|| path.display().to_string())?;
     }
     let sum = Summary::of(&r).context("no points to verify")?;
-    println!(
+    outln!(
         "{} (weights `{}`, gamma {:.4}), verified in {:.1} s",
         schedule.display(),
         s.weights.name,
         s.gamma,
         t0.elapsed().as_secs_f64()
     );
-    println!("{sum}");
+    outln!("{sum}");
     if !sum.pass() {
         bail!(
             "{}: {} of {} points fail the acceptance criteria",
@@ -297,7 +297,7 @@ fn verify_schedule(
             r.len()
         );
     }
-    println!("PASS");
+    outln!("PASS");
     Ok(())
 }
 
@@ -305,7 +305,7 @@ fn verify_schedule(
 fn check(schedule: &Option<PathBuf>) -> anyhow::Result<()> {
     let path = artifact_path(schedule)?;
     let s = artifact::load(&path, None)?;
-    println!(
+    outln!(
         "{}: ok: {} nodes ({}x{}x{}), weights `{}`, gamma {:.4}, inputs {}{}",
         path.display(),
         s.nodes.len(),
@@ -342,13 +342,13 @@ fn frozen(schedule: &Option<PathBuf>, mach: f64, weight: f64, alt: f64) -> anyho
         pts.push([m0, w0, h0 + dh]);
     }
     let r = verify::frozen(&p, &s, node, &pts)?;
-    println!(
+    outln!(
         "controller of node {node} (M {m0}, {w0} lb, {h0} ft), frozen; weights `{}`",
         s.weights.name
     );
-    println!("   mach   alt_ft   abscissa    in_margin  out_margin  gain20%  stable");
+    outln!("   mach   alt_ft   abscissa    in_margin  out_margin  gain20%  stable");
     for x in &r {
-        println!(
+        outln!(
             "{:7.3} {:8.0} {:11.3e} {:10.4} {:10.4} {:10.3e}  {}",
             x.at[0],
             x.at[2],
@@ -398,7 +398,7 @@ fn export_case(
     });
     std::fs::write(out, serde_json::to_string_pretty(&v)?)
         .with_context(|| out.display().to_string())?;
-    println!(
+    outln!(
         "{}: {}",
         out.display(),
         v["description"].as_str().unwrap_or("")
@@ -428,7 +428,7 @@ fn search(
             ..Default::default()
         },
     )?;
-    println!("{}", res.report);
+    outln!("{}", res.report);
     let Some(win) = res.winner else {
         bail!("no candidate stabilized every node of the grid; try more --samples");
     };
@@ -438,7 +438,7 @@ fn search(
         }
     }
     std::fs::write(out, win.to_toml()).with_context(|| out.display().to_string())?;
-    println!("winner written to {}", out.display());
+    outln!("winner written to {}", out.display());
     Ok(())
 }
 
@@ -487,6 +487,6 @@ fn lqr_json(mach: f64, alt_ft: f64, weight_lb: f64) -> anyhow::Result<()> {
         },
         "closed_loop_abscissa": c.closed_loop_abscissa(),
     });
-    println!("{}", serde_json::to_string_pretty(&j)?);
+    outln!("{}", serde_json::to_string_pretty(&j)?);
     Ok(())
 }

@@ -38,10 +38,10 @@ pub fn run(c: &LogCommand) -> Result<()> {
         LogCommand::Info { log, json } => {
             let i = recorder::tools::info(log).map_err(|e| anyhow!(e))?;
             if *json {
-                println!("{}", serde_json::to_string_pretty(&i)?);
+                outln!("{}", serde_json::to_string_pretty(&i)?);
                 return Ok(());
             }
-            println!(
+            outln!(
                 "{}: {} messages, {:.3} s, {}",
                 log.display(),
                 i.messages,
@@ -53,22 +53,22 @@ pub fn run(c: &LogCommand) -> Result<()> {
                 }
             );
             let conv = recorder::tools::convention(log).map_err(|e| anyhow!(e))?;
-            println!("  log time: {}", conv.describe());
-            println!("  starts {} (times below: simulated time, s)", i.start);
+            outln!("  log time: {}", conv.describe());
+            outln!("  starts {} (times below: simulated time, s)", i.start);
             for (name, entries) in &i.metadata {
-                println!("  metadata {name}:");
+                outln!("  metadata {name}:");
                 for (k, v) in entries {
                     // The grid is long and for tools, the convention's prose is the line
                     // above; the rest is for a person.
                     let prose = name == recorder::logtime::LOG_TIME_METADATA
                         && (k == "log_time" || k == "publish_time");
                     if k != "schedule_grid" && !prose {
-                        println!("    {k}: {v}");
+                        outln!("    {k}: {v}");
                     }
                 }
             }
             for ch in &i.channels {
-                println!(
+                outln!(
                     "  {:<20} {:<26} {:>9} msgs  {:>10.3} .. {:>10.3} s  gaps {} (longest {:.3} s){}",
                     ch.topic,
                     ch.schema,
@@ -85,13 +85,13 @@ pub fn run(c: &LogCommand) -> Result<()> {
         LogCommand::Export { log, csv } => {
             let files = recorder::tools::export_csv(log, csv).map_err(|e| anyhow!(e))?;
             for (f, n) in files {
-                println!("{f}: {n} rows");
+                outln!("{f}: {n} rows");
             }
             Ok(())
         }
         LogCommand::Recover { input, output } => {
             let r = recorder::tools::recover(input, output).map_err(|e| anyhow!(e))?;
-            println!(
+            outln!(
                 "{}: {} messages from {:.3} s to {:.3} s rewritten to {}{}",
                 input.display(),
                 r.messages,
@@ -105,7 +105,7 @@ pub fn run(c: &LogCommand) -> Result<()> {
                 }
             );
             if !r.problems.is_empty() {
-                println!(
+                outln!(
                     "  dropped {} chunk(s) or unreadable span(s) and {} message(s) that did not verify; {} problem(s):",
                     r.dropped_chunks,
                     r.dropped_messages,
@@ -113,10 +113,10 @@ pub fn run(c: &LogCommand) -> Result<()> {
                 );
                 const SHOWN: usize = 20;
                 for p in r.problems.iter().take(SHOWN) {
-                    println!("  {p}");
+                    outln!("  {p}");
                 }
                 if r.problems.len() > SHOWN {
-                    println!("  ... and {} more", r.problems.len() - SHOWN);
+                    outln!("  ... and {} more", r.problems.len() - SHOWN);
                 }
             }
             Ok(())

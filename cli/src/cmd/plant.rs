@@ -136,9 +136,9 @@ pub fn trim(a: &TrimArgs) -> Result<()> {
     op.residual_norm = Some(t.residual_norm);
     op.iterations = Some(t.iterations as u64);
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&op)?);
+        outln!("{}", serde_json::to_string_pretty(&op)?);
     } else {
-        println!(
+        outln!(
             "trimmed in {} iterations, residual {:.2e}\n  alpha {:.4} deg, elevator {:.4} deg, equivalence ratio {:.5}\n  u {:.2} fps, w {:.2} fps, theta {:.6} rad",
             t.iterations,
             t.residual_norm,
@@ -193,11 +193,11 @@ pub fn linearize(a: &LinearizeArgs) -> Result<()> {
             "A": rows(&lin.a), "B": rows(&lin.b), "C": rows(&lin.c), "D": rows(&lin.d),
             "eigenvalues": ev.iter().map(|e| json!({"re": e.0, "im": e.1})).collect::<Vec<_>>(),
         });
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("eigenvalues of A (13 states):");
+        outln!("eigenvalues of A (13 states):");
         for (re, im) in ev {
-            println!("  {re:+.6e} {im:+.6e}i");
+            outln!("  {re:+.6e} {im:+.6e}i");
         }
     }
     Ok(())
@@ -218,12 +218,12 @@ pub fn derivative(a: &DerivativeArgs) -> Result<()> {
     }
     if a.json {
         let v = json!({"state_names": STATE_NAMES, "xdot": xdot, "derived": derived});
-        println!("{}", serde_json::to_string_pretty(&v)?);
+        outln!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         for (n, v) in STATE_NAMES.iter().zip(xdot) {
-            println!("  d/dt {n:<10} {v:+.9e}");
+            outln!("  d/dt {n:<10} {v:+.9e}");
         }
-        println!("{}", serde_json::to_string_pretty(&derived)?);
+        outln!("{}", serde_json::to_string_pretty(&derived)?);
     }
     Ok(())
 }
@@ -244,6 +244,6 @@ pub fn tables(a: &TablesArgs) -> Result<()> {
         let p = a.out.join(name);
         std::fs::write(&p, text).with_context(|| format!("{}", p.display()))?;
     }
-    println!("wrote 28 tables to {}", a.out.display());
+    outln!("wrote 28 tables to {}", a.out.display());
     Ok(())
 }

@@ -48,8 +48,13 @@ impl Sample {
 
 /// Runs `ghv replay`.
 pub fn run(a: &ReplayArgs) -> Result<()> {
-    if !(a.speed.is_finite() && a.speed > 0.0) {
-        bail!("--speed: must be a positive number, got {}", a.speed);
+    if let Err(e) = bus_schema::services::check_prefix(&a.prefix) {
+        bail!("--prefix {:?}: {e}", a.prefix);
+    }
+    // Bounded: a wait of `recorded / speed` must stay a representable duration, and a
+    // replay slower than 1/1000 or faster than 10,000 times the recorded clock is no replay.
+    if !(a.speed.is_finite() && (1e-3..=1e4).contains(&a.speed)) {
+        bail!("--speed {}: must be within [0.001, 10000]", a.speed);
     }
     let meas = recorder::tools::read_payloads::<Measurement>(&a.log).map_err(|e| anyhow!(e))?;
     if meas.is_empty() {
@@ -122,7 +127,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
             }
         }
     }
-    println!(
+    outln!(
         "replayed {} measurements, {} inner-loop references, {} guidance commands from {} at {}x in {:.2} s on prefix {}",
         counts[0],
         counts[1],
@@ -136,7 +141,7 @@ pub fn run(a: &ReplayArgs) -> Result<()> {
         let (n, dropped, viewer_dropped) = t
             .join()
             .map_err(|_| anyhow!("the live view thread failed"))?;
-        println!(
+        outln!(
             "live view: {n} messages served, {dropped} dropped from its queue, {viewer_dropped} frames dropped by viewers that did not keep up"
         );
     }
@@ -160,7 +165,7 @@ fn serve_log(
     for c in channels {
         server.add_channel(c);
     }
-    println!(
+    outln!(
         "live view: ws://{} (Foxglove: Open connection, Foxglove WebSocket)",
         server.local_addr()
     );

@@ -49,7 +49,7 @@ pub fn run(a: &ReportArgs) -> Result<()> {
         }
     }
     let log = f.log.clone().unwrap_or_default();
-    println!(
+    outln!(
         "{}: report of {} (scenario as {})",
         f.scenario.name,
         log.display(),
@@ -60,7 +60,7 @@ pub fn run(a: &ReportArgs) -> Result<()> {
         }
     );
     for n in &f.notes {
-        println!("  {n}");
+        outln!("  {n}");
     }
     let opts = ReportOptions {
         dir: a.out.clone(),
@@ -69,7 +69,7 @@ pub fn run(a: &ReportArgs) -> Result<()> {
     let mut notes = Vec::new();
     let r = report(&f, &opts, &mut notes);
     for n in &notes {
-        println!("  {n}");
+        outln!("  {n}");
     }
     let sum = r?;
     let dir = a.out.clone().unwrap_or_else(|| f.out.join("report"));

@@ -60,20 +60,20 @@ pub fn print_verdict(s: &Summary, dir: &Path) {
         .map(|c| c.name.as_str())
         .collect();
     if failed.is_empty() {
-        println!(
+        outln!(
             "  pass criteria: PASS ({} checks)",
             s.checks.iter().filter(|c| c.evaluated).count()
         );
     } else {
-        println!("  pass criteria: FAIL ({})", failed.join(", "));
+        outln!("  pass criteria: FAIL ({})", failed.join(", "));
     }
     for c in s.checks.iter().filter(|c| !c.pass) {
-        println!("    {}: {}", c.name, c.detail);
+        outln!("    {}: {}", c.name, c.detail);
     }
     if let Some(n) = &s.spectra_note {
-        println!("  spectra: {n}");
+        outln!("  spectra: {n}");
     }
-    println!(
+    outln!(
         "  report: {} (summary.md, summary.json, {} plots)",
         dir.display(),
         s.plots.len()
@@ -138,7 +138,7 @@ pub fn report_and_print(f: &Flown, no_twin: bool) -> Result<Summary> {
     let mut notes = Vec::new();
     let r = report(f, &opts, &mut notes);
     for n in &notes {
-        println!("  {n}");
+        outln!("  {n}");
     }
     let s = r?;
     print_verdict(&s, &f.out.join("report"));
@@ -191,7 +191,7 @@ pub fn print_flight(f: &Flown) {
         How::InProcess { data, wall_s } => {
             let first = &data.truth[0];
             let last = data.truth.last().unwrap_or(first);
-            println!(
+            outln!(
                 "{}: {} ticks in-process, {:.1} s simulated in {:.3} s wall ({:.0}x real time)",
                 scn.name,
                 scn.ticks(),
@@ -199,11 +199,11 @@ pub fn print_flight(f: &Flown) {
                 wall_s,
                 scn.duration_s / wall_s.max(1e-9)
             );
-            println!(
+            outln!(
                 "  altitude {:.1} -> {:.1} ft, Mach {:.4} -> {:.4}, phi {:.2e} rad, beta {:.2e} rad at the end",
                 first.alt_ft, last.alt_ft, first.mach, last.mach, last.phi_rad, last.beta_rad
             );
-            println!("  history: {}", f.out.join("history.csv").display());
+            outln!("  history: {}", f.out.join("history.csv").display());
         }
         How::ProcessSet(r) => print_launch(f, r),
         How::Recorded => {}
@@ -214,13 +214,13 @@ fn print_launch(f: &Flown, r: &ghv_launcher::LaunchReport) {
     let scn = &f.scenario;
     let mode = scn.mode.name();
     if let Some(e) = &r.start_error {
-        println!(
+        outln!(
             "{}: {mode}, {} processes, did not start: {e}",
             scn.name,
             r.children.len()
         );
     } else if r.interrupted {
-        println!(
+        outln!(
             "{}: {mode}, {} processes, interrupted after {:.3} s wall",
             scn.name,
             r.children.len(),
@@ -228,7 +228,7 @@ fn print_launch(f: &Flown, r: &ghv_launcher::LaunchReport) {
         );
     } else {
         match f.flown_s() {
-            Some(flown_s) => println!(
+            Some(flown_s) => outln!(
                 "{}: {} ticks, {mode}, {} processes: {:.1} s of {:.1} s simulated in {:.3} s wall ({:.1}x real time)",
                 scn.name,
                 scn.ticks(),
@@ -238,7 +238,7 @@ fn print_launch(f: &Flown, r: &ghv_launcher::LaunchReport) {
                 r.wall_s,
                 flown_s / r.wall_s.max(1e-9)
             ),
-            None => println!(
+            None => outln!(
                 "{}: {} ticks, {mode}, {} processes: simulated time flown unknown (no plant end and no readable log) of {:.1} s, {:.3} s wall",
                 scn.name,
                 scn.ticks(),
@@ -249,10 +249,10 @@ fn print_launch(f: &Flown, r: &ghv_launcher::LaunchReport) {
         }
     }
     for c in &r.children {
-        println!("  {}", c.describe());
+        outln!("  {}", c.describe());
     }
     for fault in &r.faults {
-        println!(
+        outln!(
             "  fault from {}: {}",
             bus_schema::role::name(fault.role),
             fault.text()
@@ -260,21 +260,21 @@ fn print_launch(f: &Flown, r: &ghv_launcher::LaunchReport) {
     }
     for (role, loops) in &r.realtime {
         for l in loops {
-            println!("  realtime {role}: {l}");
+            outln!("  realtime {role}: {l}");
         }
     }
     let hist = f.out.join("history.csv");
     if hist.exists() {
-        println!("  history: {}", hist.display());
+        outln!("  history: {}", hist.display());
     }
     if let Some(log) = f.log.as_ref().filter(|l| l.exists()) {
-        println!(
+        outln!(
             "  log: {} (open in Foxglove with configs/foxglove/ghv_flight.json; `ghv log info` lists it)",
             log.display()
         );
     }
     if !r.realtime.is_empty() {
-        println!(
+        outln!(
             "  realtime stats: {}",
             f.out.join("realtime.json").display()
         );

@@ -29,7 +29,7 @@ pub fn run(c: &ScenarioCommand) -> Result<()> {
                     .map_err(anyhow::Error::from)
                     .and_then(|s| ghv_fly::check(&s).map(|()| s).map_err(Into::into))
                 {
-                    Ok(s) => println!(
+                    Ok(s) => outln!(
                         "{}: ok: `{}`, {} s {:?} ({} bus ticks at {} Hz), controller {}{}",
                         f.display(),
                         s.name,
@@ -45,7 +45,7 @@ pub fn run(c: &ScenarioCommand) -> Result<()> {
                     // One file: its error is the command's one line.
                     Err(e) if files.len() == 1 => bail!(e),
                     Err(e) => {
-                        eprintln!("error: {e}");
+                        ghv_sys::eprint_line(&format!("error: {e}"));
                         refused += 1;
                     }
                 }
