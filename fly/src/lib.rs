@@ -12,7 +12,7 @@ use ghv_config::ConfigError;
 use ghv_flight::runner::{run_in_process, setup, SetupError};
 use ghv_flight::scenario::{ControllerSlot, Mode, Scenario, SCENARIO_TOML_KEY};
 use ghv_launcher::{launch, node_exe, LaunchError, LaunchOptions, LaunchReport};
-use ghv_report::{summarize, write_report, FlightData, Summary};
+use ghv_report::{summarize_flight, write_report, Flight, FlightData, Summary};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -438,14 +438,14 @@ pub fn report(
     let dir = opts.dir.clone().unwrap_or_else(|| f.out.join("report"));
     let scn = &f.scenario;
     let data = match &f.how {
-        How::InProcess { data, .. } => (**data).clone(),
+        How::InProcess { data, .. } => Flight::from_data(scn, data, builtin_grid(scn), true),
         How::ProcessSet(r) => {
-            let mut d = read_log(f.log.as_deref(), notes)?;
+            let mut d = read_log(scn, f.log.as_deref(), true, notes)?;
             // The launcher's own faults (a dead recorder) may not be in the log.
-            add_supervisor_faults(&mut d, &r.faults);
+            add_supervisor_faults(&mut d.faults, &r.faults);
             d
         }
-        How::Recorded => read_log(f.log.as_deref(), notes)?,
+        How::Recorded => read_log(scn, f.log.as_deref(), true, notes)?,
     };
     let (nominal, baseline_note) = if !scn.sensors.is_active() {
         (None, None)
@@ -460,15 +460,7 @@ pub fn report(
     } else {
         (Some(nominal_twin(f)?), None)
     };
-    let grid = data.schedule_grid().or_else(|| match scn.controller() {
-        ControllerSlot::Builtin(spec) => FlightData {
-            metadata: spec.metadata(),
-            ..Default::default()
-        }
-        .schedule_grid(),
-        ControllerSlot::Process(_) => None,
-    });
-    let mut sum = summarize(scn, &data, grid.as_ref());
+    let mut sum = summarize_flight(scn, &data);
     let wall_s = f.wall_s();
     sum.wall_s = wall_s;
     sum.speedup = wall_s.map(|w| sum.simulated_s / w.max(1e-9));
@@ -476,20 +468,29 @@ pub fn report(
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
     sum.spectra_note = baseline_note;
-    write_report(&dir, &data, nominal.as_ref(), grid.as_ref(), sum).map_err(FlyError::Report)
+    write_report(&dir, &data, nominal.as_ref(), sum).map_err(FlyError::Report)
 }
 
-fn add_supervisor_faults(d: &mut FlightData, faults: &[Fault]) {
+/// The grid of the built-in controller's gain schedule, when it flies one (a log records
+/// the grid it flew; this is for a flight without one).
+fn builtin_grid(scn: &Scenario) -> Option<controller::schedule::Grid> {
+    match scn.controller() {
+        ControllerSlot::Builtin(spec) => FlightData {
+            metadata: spec.metadata(),
+            ..Default::default()
+        }
+        .schedule_grid(),
+        ControllerSlot::Process(_) => None,
+    }
+}
+
+fn add_supervisor_faults(into: &mut Vec<Fault>, faults: &[Fault]) {
     for f in faults
         .iter()
         .filter(|f| f.role == bus_schema::role::SUPERVISOR)
     {
-        if !d
-            .faults
-            .iter()
-            .any(|g| g.code == f.code && g.role == f.role)
-        {
-            d.faults.push(*f);
+        if !into.iter().any(|g| g.code == f.code && g.role == f.role) {
+            into.push(*f);
         }
     }
 }
@@ -497,13 +498,14 @@ fn add_supervisor_faults(d: &mut FlightData, faults: &[Fault]) {
 /// The same flight without noise or disturbance, in lockstep: the spectra's baseline.
 /// Flown in this process when every slot is built in, else as the process set (into the
 /// run folder's `nominal/`).
-fn nominal_twin(f: &Flown) -> Result<FlightData, FlyError> {
+fn nominal_twin(f: &Flown) -> Result<Flight, FlyError> {
     let mut twin = f.scenario.clone();
     twin.sensors = Default::default();
     twin.mode = Mode::Lockstep;
     if !twin.has_process_slot() {
         let mut s = setup(&twin)?;
-        return Ok(FlightData::from_run(run_in_process(&mut s, twin.ticks())));
+        let d = FlightData::from_run(run_in_process(&mut s, twin.ticks()));
+        return Ok(Flight::from_data(&twin, &d, builtin_grid(&twin), false));
     }
     let mut opts = FlyOptions::new(f.out.join("nominal"), "the nominal twin of the flight");
     opts.prefix = Some(format!(
@@ -525,12 +527,17 @@ fn nominal_twin(f: &Flown) -> Result<FlightData, FlyError> {
             c.describe()
         )));
     }
-    read_log(t.log.as_deref(), &mut Vec::new())
+    read_log(&twin, t.log.as_deref(), false, &mut Vec::new())
 }
 
 /// A run's log as flight data: `run.mcap`, or when its recorder died before finalizing it,
 /// what `ghv log recover` makes of it (`run.recovered.mcap`, noted).
-fn read_log(log: Option<&Path>, notes: &mut Vec<String>) -> Result<FlightData, FlyError> {
+fn read_log(
+    scn: &Scenario,
+    log: Option<&Path>,
+    plot: bool,
+    notes: &mut Vec<String>,
+) -> Result<Flight, FlyError> {
     let log = log.ok_or_else(|| FlyError::Report("the flight has no log".into()))?;
     let readable = if recorder::tools::info(log).is_ok() {
         log.to_path_buf()
@@ -551,24 +558,27 @@ fn read_log(log: Option<&Path>, notes: &mut Vec<String>) -> Result<FlightData, F
         ));
         fixed
     };
-    FlightData::from_mcap(&readable).map_err(FlyError::Report)
+    Flight::from_mcap(scn, &readable, builtin_grid(scn), plot).map_err(FlyError::Report)
 }
 
 /// Simulated time of the newest plant state in the log (recovering a log its recorder did
 /// not finalize into a scratch copy), s.
 fn last_recorded_state_s(log: &Path) -> Option<f64> {
-    let read = |p: &Path| recorder::tools::read_payloads::<bus_schema::PlantState>(p).ok();
-    let states = read(log).or_else(|| {
+    let newest = |p: &Path| {
+        let mut ns: Option<u64> = None;
+        recorder::tools::for_each_payload(p, |s: bus_schema::PlantState| {
+            ns = Some(ns.map_or(s.sim_time_ns, |n| n.max(s.sim_time_ns)));
+        })
+        .ok()
+        .and(ns)
+    };
+    let ns = newest(log).or_else(|| {
         let scratch = log.with_file_name("run.flown.partial.mcap");
         let r = recorder::tools::recover(log, &scratch)
             .ok()
-            .and_then(|_| read(&scratch));
+            .and_then(|_| newest(&scratch));
         let _ = std::fs::remove_file(&scratch);
         r
     })?;
-    states
-        .iter()
-        .map(|s| s.sim_time_ns)
-        .max()
-        .map(|ns| ns as f64 * 1e-9)
+    Some(ns as f64 * 1e-9)
 }

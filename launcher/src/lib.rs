@@ -711,7 +711,10 @@ impl Supervisor<'_> {
             let o = self.procs[i].outcome().expect("reaped");
             say(&o.describe());
             let stopping = self.int_deadline.is_some() || self.kill_deadline.is_some();
-            if !stopping && self.procs[i].alive() {
+            // While stopping, a wrapper that exited may have left its program finishing
+            // its own shutdown (the kill deadline ends it); one killed by a signal relays
+            // nothing, whenever it died.
+            if (!stopping || st.signal().is_some()) && self.procs[i].alive() {
                 // A wrapper died under its program: what it started must not fly on
                 // unsupervised.
                 say(&format!(

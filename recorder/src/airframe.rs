@@ -19,7 +19,8 @@
 //! is the aft 25 % of the tail's chord over its outer 22.8 ft, hinged on the 75 % chord
 //! line. Airfoils are 4 % diamonds (double wedges).
 
-use crate::foxglove::M_PER_FT;
+/// Metres per foot.
+pub const M_PER_FT: f64 = 0.3048;
 use std::sync::OnceLock;
 
 /// Wing reference area (theoretical, to the centreline), ft^2 (vehicle.toml `s_ref_ft2`).

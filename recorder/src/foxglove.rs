@@ -25,8 +25,7 @@ pub const FRAME_MAP: &str = "map";
 /// The body frame of the `foxglove.*` channels: forward-left-up at the c.g. (`base_link`).
 pub const FRAME_BASE_LINK: &str = "base_link";
 
-/// Metres per foot.
-pub const M_PER_FT: f64 = 0.3048;
+pub use crate::airframe::M_PER_FT;
 /// Mean earth radius used for the north/east -> latitude/longitude map, m.
 pub const EARTH_RADIUS_M: f64 = 6_371_008.8;
 

@@ -22,8 +22,9 @@ use std::path::Path;
 
 /// MCAP magic, at both ends of a file.
 pub const MAGIC: &[u8; 8] = b"\x89MCAP0\r\n";
-/// Largest log the tools read, bytes (4 GiB; the file is read whole).
-pub const MAX_LOG_BYTES: u64 = 4 << 30;
+/// Largest log the tools read, bytes (16 GiB, a 50-hour flight; the file is mapped, not
+/// read whole).
+pub const MAX_LOG_BYTES: u64 = 16 << 30;
 /// Largest uncompressed chunk, bytes (the recorder writes 256 KiB chunks).
 pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
 /// Largest ratio of a zstd chunk's uncompressed to compressed size (the chunks of the
@@ -546,11 +547,39 @@ pub struct Scan {
     pub problems: Vec<Problem>,
 }
 
-/// Reads a log file whole, refusing anything that is not a regular file or is over
-/// [`MAX_LOG_BYTES`] (the read itself is bounded too, so a file that grows cannot exhaust
-/// memory).
-pub fn read_file(path: &Path) -> Result<Vec<u8>, String> {
-    let f = std::fs::File::open(path).map_err(|e| e.to_string())?;
+/// A log's bytes: the file mapped read-only ([`ghv_sys::MappedFile`]: reading it in one
+/// pass keeps a bounded part resident), or read into memory where it cannot be mapped.
+pub enum LogBytes {
+    /// Mapped; a scan hands the pages it passed back.
+    Mapped(ghv_sys::MappedFile),
+    /// Read whole (an empty file).
+    Owned(Vec<u8>),
+}
+
+impl std::ops::Deref for LogBytes {
+    type Target = [u8];
+    fn deref(&self) -> &[u8] {
+        match self {
+            LogBytes::Mapped(m) => m.bytes(),
+            LogBytes::Owned(v) => v,
+        }
+    }
+}
+
+impl LogBytes {
+    /// Hands back the pages before `upto` (mapped files only; see [`scan_releasing`]).
+    pub fn release(&self, upto: usize) {
+        if let LogBytes::Mapped(m) = self {
+            m.release(upto);
+        }
+    }
+}
+
+/// Opens a log file for reading, refusing anything that is not a regular file or is over
+/// [`MAX_LOG_BYTES`]. The file is mapped at its length now: bytes appended later are not
+/// seen, so a file that grows cannot exhaust memory.
+pub fn read_file(path: &Path) -> Result<LogBytes, String> {
+    let mut f = std::fs::File::open(path).map_err(|e| e.to_string())?;
     let md = f.metadata().map_err(|e| e.to_string())?;
     if !md.is_file() {
         return Err("not a regular file".into());
@@ -561,16 +590,17 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>, String> {
             md.len()
         ));
     }
-    let mut buf = Vec::with_capacity(md.len() as usize);
-    f.take(MAX_LOG_BYTES + 1)
-        .read_to_end(&mut buf)
-        .map_err(|e| e.to_string())?;
-    if buf.len() as u64 > MAX_LOG_BYTES {
-        return Err(format!(
-            "over the log tools' limit of {MAX_LOG_BYTES} bytes"
-        ));
+    if md.len() == 0 {
+        let mut buf = Vec::new();
+        (&mut f)
+            .take(MAX_LOG_BYTES + 1)
+            .read_to_end(&mut buf)
+            .map_err(|e| e.to_string())?;
+        return Ok(LogBytes::Owned(buf));
     }
-    Ok(buf)
+    ghv_sys::MappedFile::map(&f, md.len() as usize)
+        .map(LogBytes::Mapped)
+        .map_err(|e| e.to_string())
 }
 
 /// The visitor's verdict on an event: `Err(why)` refuses it (strict: the error; lenient:
@@ -945,6 +975,18 @@ pub fn scan<F: FnMut(Event<'_>) -> Verdict>(
     mode: Mode,
     visit: &mut F,
 ) -> Result<Scan, Bad> {
+    scan_releasing(buf, mode, visit, &mut |_| {})
+}
+
+/// [`scan`], telling `passed` after each record of the data section how far the scan has
+/// read (it never looks before that offset again, except the summary section's check of
+/// the schemas it kept): a mapped file hands those pages back.
+pub fn scan_releasing<F: FnMut(Event<'_>) -> Verdict>(
+    buf: &[u8],
+    mode: Mode,
+    visit: &mut F,
+    passed: &mut dyn FnMut(usize),
+) -> Result<Scan, Bad> {
     let mut s = Scanner {
         mode,
         schemas: BTreeMap::new(),
@@ -984,6 +1026,8 @@ pub fn scan<F: FnMut(Event<'_>) -> Verdict>(
         }
         _ => s.note(bad(pos, "header", "missing or corrupt (ignored)")),
     }
+    let mut crc = crc32fast::Hasher::new();
+    let mut hashed = 0;
     let data_end = loop {
         if pos == buf.len() {
             if mode == Mode::Strict {
@@ -998,7 +1042,13 @@ pub fn scan<F: FnMut(Event<'_>) -> Verdict>(
         let step = record_at(buf, pos, 0).and_then(|r| s.record(&r).map(|end| (r, end)));
         match step {
             Ok((r, true)) => break Some(r),
-            Ok((r, false)) => pos = r.end(),
+            Ok((r, false)) => {
+                pos = r.end();
+                // The data section CRC, as the scan goes, so passed pages need not return.
+                crc.update(&buf[hashed..pos]);
+                hashed = pos;
+                passed(pos);
+            }
             Err(e) if mode == Mode::Strict => {
                 let truncated = e.what.contains("bytes left in the file")
                     || e.what.contains("truncated record header");
@@ -1030,7 +1080,8 @@ pub fn scan<F: FnMut(Event<'_>) -> Verdict>(
     // The data section CRC covers the file from the magic up to the data-end record.
     let stored = u32::from_le_bytes([de.body[0], de.body[1], de.body[2], de.body[3]]);
     if stored != 0 {
-        let got = crc32fast::hash(&buf[..de.offset]);
+        crc.update(&buf[hashed..de.offset]);
+        let got = crc.finalize();
         if got != stored {
             let e = bad(
                 de.offset,

@@ -29,7 +29,7 @@ fn err(file: &Path, message: impl Into<String>) -> LogError {
     }
 }
 
-fn read(path: &Path) -> Result<Vec<u8>, LogError> {
+fn read(path: &Path) -> Result<scan::LogBytes, LogError> {
     scan::read_file(path).map_err(|e| err(path, e))
 }
 
@@ -85,7 +85,7 @@ type Msg<'a> = scan::Message<'a>;
 /// first problem (or `f`'s refusal) is a one-line error naming the offset and record.
 fn for_each_message(
     path: &Path,
-    buf: &[u8],
+    buf: &scan::LogBytes,
     mut f: impl FnMut(&Msg<'_>) -> Result<(), String>,
     mut meta: impl FnMut(&str, &BTreeMap<String, String>),
 ) -> Result<scan::Scan, LogError> {
@@ -96,7 +96,8 @@ fn for_each_message(
             Ok(())
         }
     };
-    scan::scan(buf, Mode::Strict, &mut visit).map_err(|e| err(path, e.to_string()))
+    scan::scan_releasing(buf, Mode::Strict, &mut visit, &mut |upto| buf.release(upto))
+        .map_err(|e| err(path, e.to_string()))
 }
 
 /// One message of a log: `(log time ns, channel id, data)`.
@@ -526,7 +527,8 @@ pub trait PayloadSink {
     fn push(&mut self, data: &[u8]) -> Result<(), String>;
 }
 
-fn decode<T: bus_schema::BusPayload>(data: &[u8]) -> Result<T, String> {
+/// Decodes one recorded message's data back into the bus payload `T`.
+pub fn decode_payload<T: bus_schema::BusPayload>(data: &[u8]) -> Result<T, String> {
     let vals = proto::decode_fields(T::FIELDS, data).map_err(|e| e.to_string())?;
     Ok(proto::payload_from_values::<T>(&vals))
 }
@@ -538,7 +540,7 @@ impl<T: bus_schema::BusPayload> PayloadSink for Vec<T> {
     }
 
     fn push(&mut self, data: &[u8]) -> Result<(), String> {
-        Vec::push(self, decode::<T>(data)?);
+        Vec::push(self, decode_payload::<T>(data)?);
         Ok(())
     }
 }
@@ -558,7 +560,7 @@ impl<T: bus_schema::BusPayload> PayloadSink for OnTopic<'_, T> {
     }
 
     fn push(&mut self, data: &[u8]) -> Result<(), String> {
-        self.into.push(decode::<T>(data)?);
+        self.into.push(decode_payload::<T>(data)?);
         Ok(())
     }
 }
@@ -596,4 +598,23 @@ pub fn read_payloads<T: bus_schema::BusPayload>(path: &Path) -> Result<Vec<T>, L
     let mut out = Vec::<T>::new();
     read_payload_sets(path, &mut [&mut out])?;
     Ok(out)
+}
+
+/// Hands every recorded sample of payload `T` on its own topic to `f`, in log order,
+/// keeping none (a log of any length in bounded memory).
+pub fn for_each_payload<T: bus_schema::BusPayload>(
+    path: &Path,
+    f: impl FnMut(T),
+) -> Result<(), LogError> {
+    struct Each<T, F>(F, std::marker::PhantomData<T>);
+    impl<T: bus_schema::BusPayload, F: FnMut(T)> PayloadSink for Each<T, F> {
+        fn channel(&self) -> (String, String) {
+            (format!("/{}", T::SERVICE.topic), proto::schema_name::<T>())
+        }
+        fn push(&mut self, data: &[u8]) -> Result<(), String> {
+            (self.0)(decode_payload::<T>(data)?);
+            Ok(())
+        }
+    }
+    read_payload_sets(path, &mut [&mut Each(f, std::marker::PhantomData)])
 }

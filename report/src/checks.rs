@@ -1,7 +1,6 @@
 //! The pass criteria: each a value held to a limit, evaluated only when the run can be
 //! judged on it, so the CLI, the tests and a user reading `summary.json` see one verdict.
 
-use crate::data::Aligned;
 use crate::metrics::{command_window, Metrics};
 use controller::schedule::Grid;
 use ghv_flight::scenario::Scenario;
@@ -53,15 +52,13 @@ impl Checks {
 /// when the controller flew one (its envelope is then a criterion).
 pub(crate) fn evaluate(
     scn: &Scenario,
-    a: &Aligned,
+    finite: bool,
+    t_last: f64,
+    outside_grid: u64,
     m: &Metrics,
     grid: Option<&Grid>,
 ) -> Vec<Check> {
     let mut c = Checks(Vec::new());
-    let finite = a
-        .truth
-        .iter()
-        .all(|x| x.state_vector().iter().all(|v| v.is_finite()) && x.mach.is_finite());
     c.add(
         "finite",
         if finite { 0.0 } else { 1.0 },
@@ -74,8 +71,8 @@ pub(crate) fn evaluate(
             "non-finite states".into()
         },
     );
-    envelope(&mut c, a, m, grid);
-    tracking(&mut c, scn, a, m);
+    envelope(&mut c, outside_grid, m, grid);
+    tracking(&mut c, scn, t_last, m);
     let fuel_ok = m.weight_increase_ticks == 0
         && m.fuel_mismatch_pct.is_finite()
         && m.fuel_mismatch_pct < 1.0;
@@ -117,7 +114,7 @@ pub(crate) fn evaluate(
 }
 
 /// The flight stays inside the schedule's grid (not evaluated without a schedule).
-fn envelope(c: &mut Checks, a: &Aligned, m: &Metrics, grid: Option<&Grid>) {
+fn envelope(c: &mut Checks, outside: u64, m: &Metrics, grid: Option<&Grid>) {
     let Some(grid) = grid else {
         c.add(
             "envelope",
@@ -135,18 +132,6 @@ fn envelope(c: &mut Checks, a: &Aligned, m: &Metrics, grid: Option<&Grid>) {
         bounds(&grid.weight_lb),
         bounds(&grid.alt_ft),
     );
-    let outside = a
-        .truth
-        .iter()
-        .filter(|x| {
-            !(x.mach >= gm[0]
-                && x.mach <= gm[1]
-                && x.weight_lb >= gw[0]
-                && x.weight_lb <= gw[1]
-                && x.alt_ft >= gh[0]
-                && x.alt_ft <= gh[1])
-        })
-        .count();
     c.add(
         "envelope",
         outside as f64,
@@ -161,7 +146,7 @@ fn envelope(c: &mut Checks, a: &Aligned, m: &Metrics, grid: Option<&Grid>) {
 }
 
 /// Overshoot, settling, attitude excursions and saturation against the scenario's limits.
-fn tracking(c: &mut Checks, scn: &Scenario, a: &Aligned, m: &Metrics) {
+fn tracking(c: &mut Checks, scn: &Scenario, t_last: f64, m: &Metrics) {
     let cr = &scn.criteria;
     for (name, v, lim) in [
         (
@@ -191,7 +176,6 @@ fn tracking(c: &mut Checks, scn: &Scenario, a: &Aligned, m: &Metrics) {
     }
     let (_, t_end) = command_window(scn);
     let settle_from = t_end + cr.settle_s;
-    let t_last = a.t_s.last().copied().unwrap_or(0.0);
     let window = t_last >= settle_from;
     let win = if window {
         format!(

@@ -289,7 +289,7 @@ const INNER: &[Overlay] = &[
     ("theta ref - theta (deg)", |a| {
         a.refs
             .iter()
-            .zip(a.truth)
+            .zip(&a.truth)
             .map(|(r, x)| (r.theta_ref_rad - x.theta_rad).to_degrees())
             .collect()
     }),

@@ -1,11 +1,14 @@
 //! What a run recorded, from its MCAP log or the in-process runner, and the series
 //! sampled-and-held onto the truth's ticks.
 
+use crate::digest::{Digest, Digested};
+use crate::stream::{Tick, TickSink};
 use bus_schema::{
     Arbitration, ControllerStatus, Fault, GuidanceCommand, InnerLoopRef, PlantState, SurfaceCommand,
 };
 use controller::schedule::Grid;
 use ghv_flight::runner::RunOutput;
+use ghv_flight::scenario::Scenario;
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -117,10 +120,67 @@ impl FlightData {
 
     /// The grid of the gain schedule the flight flew, as its log recorded it.
     pub fn schedule_grid(&self) -> Option<Grid> {
-        self.metadata
-            .get(controller::registry::SCHEDULE_GRID_KEY)
-            .and_then(|j| serde_json::from_str(j).ok())
+        schedule_grid(&self.metadata)
     }
+}
+
+/// A flight digested for its report: every figure folded from its ticks
+/// ([`Digested`]), its faults and its log's `ghv.flight` metadata. Reading a log into one
+/// holds a bounded part of it, however long the flight.
+pub struct Flight {
+    /// The fold of the ticks.
+    pub digest: Digested,
+    /// The faults, in log order (a supervisor's may be added).
+    pub faults: Vec<Fault>,
+    /// The log's `ghv.flight` metadata (empty for an in-process run).
+    pub metadata: BTreeMap<String, String>,
+    /// The gain schedule's grid the flight flew, if any.
+    pub grid: Option<Grid>,
+}
+
+impl Flight {
+    /// A flight in memory on the gain schedule `grid`, digested as a log of it would be;
+    /// `plot`: keep the rows the plots draw (a nominal twin needs only its spectra).
+    pub fn from_data(scn: &Scenario, d: &FlightData, grid: Option<Grid>, plot: bool) -> Self {
+        let grid = d.schedule_grid().or(grid);
+        let mut g = Digest::new(scn, grid.as_ref(), plot);
+        d.feed(&mut g);
+        Self {
+            digest: g.finish(),
+            faults: d.faults.clone(),
+            metadata: d.metadata.clone(),
+            grid,
+        }
+    }
+
+    /// Streams the run's MCAP log at `path` (two passes, bounded memory); the grid is the
+    /// one the log records, else `grid`; `plot` as for [`Flight::from_data`].
+    pub fn from_mcap(
+        scn: &Scenario,
+        path: &Path,
+        grid: Option<Grid>,
+        plot: bool,
+    ) -> Result<Self, String> {
+        let metadata = recorder::tools::metadata(path)
+            .map_err(|e| e.to_string())?
+            .remove(recorder::tools::FLIGHT_METADATA)
+            .unwrap_or_default();
+        let grid = schedule_grid(&metadata).or(grid);
+        let mut g = Digest::new(scn, grid.as_ref(), plot);
+        let pass = crate::stream::stream_log(path, &mut g)?;
+        Ok(Self {
+            digest: g.finish(),
+            faults: pass.faults,
+            metadata,
+            grid,
+        })
+    }
+}
+
+fn schedule_grid(metadata: &BTreeMap<String, String>) -> Option<Grid> {
+    metadata
+        .get(controller::registry::SCHEDULE_GRID_KEY)
+        .and_then(|j| serde_json::from_str(j).ok())
 }
 
 /// The samples of the controller the arbiter made active on each tick (none on a tick the
@@ -161,12 +221,19 @@ pub struct SwitchEvent {
 }
 
 /// The other series sampled-and-held onto the truth's ticks.
-pub(crate) struct Aligned<'a> {
+#[derive(Debug, Clone, Default)]
+pub struct Aligned {
+    /// Simulated time of each tick, s.
     pub t_s: Vec<f64>,
-    pub truth: &'a [PlantState],
+    /// The truth.
+    pub truth: Vec<PlantState>,
+    /// Guidance commands held at each tick.
     pub guidance: Vec<GuidanceCommand>,
+    /// Inner-loop references held at each tick.
     pub refs: Vec<InnerLoopRef>,
+    /// Surface commands held at each tick.
     pub commands: Vec<SurfaceCommand>,
+    /// Controller statuses held at each tick.
     pub status: Vec<ControllerStatus>,
 }
 
@@ -187,12 +254,13 @@ pub(crate) fn hold<T: Copy + Default>(
     out
 }
 
-impl<'a> Aligned<'a> {
-    pub fn new(d: &'a FlightData) -> Self {
+impl Aligned {
+    /// A flight in memory, aligned.
+    pub fn new(d: &FlightData) -> Self {
         let at: Vec<u64> = d.truth.iter().map(|x| x.sim_time_ns).collect();
         Self {
             t_s: at.iter().map(|t| *t as f64 * 1e-9).collect(),
-            truth: &d.truth,
+            truth: d.truth.clone(),
             guidance: hold(&d.guidance, |x| x.sim_time_ns, &at),
             refs: hold(&d.refs, |x| x.sim_time_ns, &at),
             commands: hold(&d.commands, |x| x.sim_time_ns, &at),
@@ -200,8 +268,44 @@ impl<'a> Aligned<'a> {
         }
     }
 
+    /// Ticks as columns.
+    pub fn from_ticks(ticks: Vec<Tick>) -> Self {
+        Self {
+            t_s: ticks.iter().map(Tick::t_s).collect(),
+            truth: ticks.iter().map(|k| k.truth).collect(),
+            guidance: ticks.iter().map(|k| k.guidance).collect(),
+            refs: ticks.iter().map(|k| k.refs).collect(),
+            commands: ticks.iter().map(|k| k.command).collect(),
+            status: ticks.iter().map(|k| k.status).collect(),
+        }
+    }
+
+    /// One truth column.
     pub fn col(&self, f: impl Fn(&PlantState) -> f64) -> Vec<f64> {
         self.truth.iter().map(f).collect()
+    }
+}
+
+impl FlightData {
+    /// Feeds the flight tick by tick to `sink`, each verdict of the arbiter before the
+    /// truth of its time, as a log is streamed.
+    pub(crate) fn feed(&self, sink: &mut dyn TickSink) {
+        let a = Aligned::new(self);
+        let mut arb = self.arbitration.iter().peekable();
+        for i in 0..a.truth.len() {
+            let t_ns = a.truth[i].sim_time_ns;
+            while let Some(v) = arb.next_if(|v| v.sim_time_ns <= t_ns) {
+                sink.arbitration(v);
+            }
+            sink.tick(&Tick {
+                truth: a.truth[i],
+                guidance: a.guidance[i],
+                refs: a.refs[i],
+                command: a.commands[i],
+                status: a.status[i],
+            });
+        }
+        arb.for_each(|v| sink.arbitration(v));
     }
 }
 

@@ -3,13 +3,15 @@
 //! in-process runner's output). The pass criteria are checked here, so the end-to-end
 //! tests, the CLI and a user reading `summary.json` see the same verdict.
 //!
-//! Data flow: [`FlightData`] (from the log or the runner) -> sampled-and-held onto the truth
-//! ticks -> [`metrics`] (figures) -> [`checks`] (criteria) -> [`Summary`] -> JSON, Markdown
-//! and the [`figures`] table.
+//! Data flow: the log streamed in one pass ([`stream`]) or the runner's [`FlightData`] ->
+//! ticks, each series sampled-and-held onto the truth -> folded into every figure in
+//! bounded memory ([`digest`]: [`metrics`], the switch table, the spectra, the plotted
+//! rows) -> [`checks`] (criteria) -> [`Summary`] -> JSON, Markdown and the [`figures`].
 
 pub mod checks;
 pub mod compare;
 pub mod data;
+pub mod digest;
 pub mod figures;
 mod markdown;
 pub mod metrics;
@@ -17,35 +19,37 @@ pub mod modes;
 pub mod plot;
 pub mod psd;
 pub mod spectra;
+pub mod stream;
 pub mod summary;
 
 pub use checks::Check;
-pub use data::FlightData;
+pub use data::{Flight, FlightData};
 pub use metrics::Metrics;
 pub use spectra::BandPowers;
-pub use summary::{summarize, Summary};
+pub use summary::{summarize, summarize_flight, Summary};
 
-use controller::schedule::Grid;
-use data::Aligned;
 use std::path::Path;
 
 /// Writes `dir/summary.json`, `dir/summary.md` and the plots; `nominal` is the same
-/// flight without noise or disturbance, for the spectra of a disturbed run; `grid` the
-/// gain schedule that was flown, if any.
+/// flight without noise or disturbance, for the spectra of a disturbed run.
 pub fn write_report(
     dir: &Path,
-    d: &FlightData,
-    nominal: Option<&FlightData>,
-    grid: Option<&Grid>,
+    f: &Flight,
+    nominal: Option<&Flight>,
     mut summary: Summary,
 ) -> Result<Summary, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let a = Aligned::new(d);
-    let an = nominal.map(Aligned::new);
-    let (bands, out, sur) = spectra::spectra(&a, an.as_ref());
+    let (bands, out, sur) = spectra::spectra(&f.digest, nominal.map(|n| &n.digest));
     summary.spectra = bands;
     let markers: Vec<f64> = summary.switches.iter().map(|s| s.t_s).collect();
-    summary.plots = figures::draw_all(dir, &summary.scenario, &a, grid, (&out, &sur), &markers)?;
+    summary.plots = figures::draw_all(
+        dir,
+        &summary.scenario,
+        &f.digest.plot,
+        f.grid.as_ref(),
+        (&out, &sur),
+        &markers,
+    )?;
     let json = serde_json::to_string_pretty(&summary).map_err(|e| e.to_string())?;
     let jp = dir.join("summary.json");
     std::fs::write(&jp, json + "\n").map_err(|e| format!("{}: {e}", jp.display()))?;

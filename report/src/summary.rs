@@ -1,8 +1,8 @@
 //! `summary.json`: the verdict, the criteria and the figures of one run.
 
 use crate::checks::{evaluate, Check};
-use crate::data::{Aligned, FlightData};
-use crate::metrics::{command_window, measure, Metrics};
+use crate::data::{Flight, FlightData};
+use crate::metrics::{command_window, Metrics};
 use crate::spectra::BandPowers;
 use controller::schedule::Grid;
 use ghv_flight::scenario::{Mode, Scenario};
@@ -77,50 +77,19 @@ pub struct SwitchRow {
 /// How long after a switch its deviation is measured, s.
 pub const SWITCH_WINDOW_S: f64 = 10.0;
 
-fn slot_name(code: u64) -> String {
-    match code {
-        bus_schema::arbitration::PRIMARY => "primary".into(),
-        bus_schema::arbitration::BACKUP => "backup".into(),
-        _ => "none".into(),
-    }
-}
-
-fn switch_rows(d: &FlightData, a: &Aligned) -> Vec<SwitchRow> {
-    d.switches()
-        .iter()
-        .map(|s| {
-            let window = |f: &dyn Fn(usize) -> f64| {
-                a.t_s
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, t)| **t >= s.t_s && **t <= s.t_s + SWITCH_WINDOW_S)
-                    .map(|(i, _)| f(i).abs())
-                    .fold(0.0f64, f64::max)
-            };
-            SwitchRow {
-                t_s: s.t_s,
-                tick: s.tick,
-                from: slot_name(s.from),
-                to: slot_name(s.to),
-                cause: bus_schema::arbitration::reason_name(s.reason).into(),
-                elevator_jump_deg: s.elevator_jump_deg,
-                alt_error_after_ft: window(&|i| a.guidance[i].alt_cmd_ft - a.truth[i].alt_ft),
-                theta_error_after_deg: window(&|i| {
-                    (a.refs[i].theta_ref_rad - a.truth[i].theta_rad).to_degrees()
-                }),
-            }
-        })
-        .collect()
-}
-
-/// Computes the summary of a run (plots and spectra are added by
+/// Computes the summary of a flight in memory (plots and spectra are added by
 /// [`write_report`](crate::write_report)); `grid` is the gain schedule flown, if any.
 pub fn summarize(scn: &Scenario, d: &FlightData, grid: Option<&Grid>) -> Summary {
-    let a = Aligned::new(d);
-    let t = &a.t_s;
-    let m = measure(scn, &a, d);
-    let checks = evaluate(scn, &a, &m, grid);
-    let t_last = t.last().copied().unwrap_or(0.0);
+    summarize_flight(scn, &Flight::from_data(scn, d, grid.cloned(), false))
+}
+
+/// Computes the summary of a digested flight.
+pub fn summarize_flight(scn: &Scenario, f: &Flight) -> Summary {
+    let grid = f.grid.as_ref();
+    let g = &f.digest;
+    let mut m = g.metrics.clone();
+    (m.error_faults, m.failsafe_s) = g.fault_figures(&f.faults);
+    let checks = evaluate(scn, g.finite, g.t_s[1], g.outside_grid, &m, grid);
     let (t_start, t_end) = command_window(scn);
     Summary {
         scenario: scn.name.clone(),
@@ -132,8 +101,8 @@ pub fn summarize(scn: &Scenario, d: &FlightData, grid: Option<&Grid>) -> Summary
         controller_detail: scn.controller().describe(),
         guidance: scn.guidance().kind().to_string(),
         disturbed: scn.sensors.is_active(),
-        simulated_s: t_last - t.first().copied().unwrap_or(0.0),
-        samples: a.truth.len(),
+        simulated_s: g.t_s[1] - g.t_s[0],
+        samples: g.samples as usize,
         command_window_s: [t_start, t_end],
         pass: checks.iter().filter(|c| c.evaluated).all(|c| c.pass),
         checks,
@@ -144,8 +113,8 @@ pub fn summarize(scn: &Scenario, d: &FlightData, grid: Option<&Grid>) -> Summary
         speedup: None,
         realtime: None,
         plots: Vec::new(),
-        switches: switch_rows(d, &a),
-        faults: d
+        switches: g.switches.clone(),
+        faults: f
             .faults
             .iter()
             .map(|f| {

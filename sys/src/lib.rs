@@ -1,6 +1,6 @@
 //! The one place the GHV runtime talks to the operating system: the monotonic clock,
 //! absolute-deadline sleeps, `poll(2)`, CPU placement, real-time scheduling, signals and
-//! process resources. Everything else in the workspace is safe Rust on top of these calls.
+//! process resources, and read-only file mappings. Everything else in the workspace is safe Rust on top of these calls.
 //!
 //! Built on `rustix` and `signal-hook`; `libc` remains only for `sched_setscheduler(2)`,
 //! `getrusage(2)` and the `SIGPIPE` disposition, which rustix does not wrap.
@@ -283,6 +283,90 @@ pub fn stop_requested() -> bool {
 /// Sets the stop flag from inside the process (e.g. the parent is gone).
 pub fn request_stop() {
     stop_flag().store(true, Ordering::SeqCst);
+}
+
+/// A regular file mapped read-only into memory, for reading a log of any length in one
+/// pass: the reader hands back the pages it has passed ([`MappedFile::release`]), so only
+/// a bounded part of the file is ever resident. Reading released pages again is still
+/// correct (the kernel refetches them from the file).
+pub struct MappedFile {
+    ptr: *mut std::ffi::c_void,
+    len: usize,
+    released: std::sync::atomic::AtomicUsize,
+}
+
+// SAFETY: the mapping is read-only and private; nothing writes through it.
+unsafe impl Send for MappedFile {}
+// SAFETY: as above; `release` only drops pages, which later reads fault back in.
+unsafe impl Sync for MappedFile {}
+
+/// How much a reader passes before it hands pages back, bytes.
+const RELEASE_STEP_BYTES: usize = 16 << 20;
+
+impl MappedFile {
+    /// Maps the first `len` bytes of `file` (`len` > 0, at most the file's length).
+    pub fn map(file: &std::fs::File, len: usize) -> std::io::Result<Self> {
+        use rustix::mm::{mmap, MapFlags, ProtFlags};
+        if len == 0 {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "an empty file cannot be mapped",
+            ));
+        }
+        // SAFETY: a fresh private read-only mapping chosen by the kernel; the file stays
+        // open for the call and the mapping keeps its own reference.
+        let ptr = unsafe {
+            mmap(
+                std::ptr::null_mut(),
+                len,
+                ProtFlags::READ,
+                MapFlags::PRIVATE,
+                file,
+                0,
+            )
+        }?;
+        Ok(Self {
+            ptr,
+            len,
+            released: std::sync::atomic::AtomicUsize::new(0),
+        })
+    }
+
+    /// The mapped bytes.
+    pub fn bytes(&self) -> &[u8] {
+        // SAFETY: `ptr` maps `len` readable bytes for the lifetime of `self`.
+        unsafe { std::slice::from_raw_parts(self.ptr as *const u8, self.len) }
+    }
+
+    /// Hands back the resident pages before byte `upto` once the reader has passed
+    /// another 16 MiB (a hint: reading them again is correct, only slower).
+    pub fn release(&self, upto: usize) {
+        let page = rustix::param::page_size();
+        let upto = upto.min(self.len) / page * page;
+        let done = self.released.load(Ordering::Relaxed);
+        if upto < done + RELEASE_STEP_BYTES {
+            return;
+        }
+        // SAFETY: the range lies inside the mapping, page-aligned; DONTNEED on a private,
+        // never-written file mapping only drops pages, which later reads refetch.
+        let r = unsafe {
+            rustix::mm::madvise(
+                (self.ptr as *mut u8).add(done) as *mut std::ffi::c_void,
+                upto - done,
+                rustix::mm::Advice::LinuxDontNeed,
+            )
+        };
+        if r.is_ok() {
+            self.released.store(upto, Ordering::Relaxed);
+        }
+    }
+}
+
+impl Drop for MappedFile {
+    fn drop(&mut self) {
+        // SAFETY: unmaps exactly the mapping `map` made; no slice of it outlives `self`.
+        let _ = unsafe { rustix::mm::munmap(self.ptr, self.len) };
+    }
 }
 
 #[cfg(test)]
