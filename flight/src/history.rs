@@ -49,6 +49,72 @@ pub fn csv(history: &[PlantState]) -> String {
     s
 }
 
+/// Reads `history.csv` (or a `.partial` one a dead plant left) row by row, handing each
+/// back as a [`PlantState`] with the columns the file holds (the rest zero); keeps none.
+/// A torn last line (the plant killed mid-write) ends the read; any other bad line is an
+/// error naming the file and line.
+pub fn for_each_row(path: &Path, mut f: impl FnMut(PlantState)) -> Result<(), String> {
+    use std::io::BufRead as _;
+    let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut lines = std::io::BufReader::new(file).lines().enumerate().peekable();
+    let want = header();
+    match lines.next() {
+        Some((_, Ok(h))) if h == want.trim_end() => {}
+        _ => {
+            return Err(format!(
+                "{}: line 1: not a GHV history (expected the header `{}`)",
+                path.display(),
+                want.trim_end()
+            ))
+        }
+    }
+    while let Some((i, line)) = lines.next() {
+        let line = line.map_err(|e| format!("{}: line {}: {e}", path.display(), i + 1))?;
+        let v: Vec<&str> = line.split(',').collect();
+        let parsed = (v.len() == 22)
+            .then(|| {
+                let seq = v[0].parse::<u64>().ok()?;
+                let t = v[1].parse::<u64>().ok()?;
+                let mut x = [0.0; 20];
+                for (k, c) in v[2..].iter().enumerate() {
+                    x[k] = c.parse::<f64>().ok()?;
+                }
+                Some((seq, t, x))
+            })
+            .flatten();
+        let Some((seq, sim_time_ns, x)) = parsed else {
+            if lines.peek().is_none() {
+                break;
+            }
+            return Err(format!(
+                "{}: line {}: not a history row ({} columns)",
+                path.display(),
+                i + 1,
+                v.len()
+            ));
+        };
+        let mut h = PlantState {
+            seq,
+            sim_time_ns,
+            ..Default::default()
+        };
+        let mut sv = [0.0; 13];
+        sv.copy_from_slice(&x[..13]);
+        h.set_state_vector(&sv);
+        [
+            h.mach,
+            h.alpha_rad,
+            h.beta_rad,
+            h.applied_aileron_deg,
+            h.applied_elevator_deg,
+            h.applied_rudder_deg,
+            h.applied_equivalence_ratio,
+        ] = [x[13], x[14], x[15], x[16], x[17], x[18], x[19]];
+        f(h);
+    }
+    Ok(())
+}
+
 /// States per block handed to the writer thread (10 s of flight at 100 Hz).
 pub const BLOCK_STATES: usize = 1000;
 /// Blocks in flight between the loop and the writer: the loop waits only when the writer

@@ -539,7 +539,7 @@ fn read_log(
     notes: &mut Vec<String>,
 ) -> Result<Flight, FlyError> {
     let log = log.ok_or_else(|| FlyError::Report("the flight has no log".into()))?;
-    let readable = if recorder::tools::info(log).is_ok() {
+    let readable = if recorder::tools::verify(log).is_ok() {
         log.to_path_buf()
     } else {
         let fixed = log.with_file_name("run.recovered.mcap");
@@ -558,7 +558,13 @@ fn read_log(
         ));
         fixed
     };
-    Flight::from_mcap(scn, &readable, builtin_grid(scn), plot).map_err(FlyError::Report)
+    // The plant writes every tick to history.csv: what a dead recorder did not log.
+    let history = ["history.csv", "history.csv.partial"]
+        .map(|n| log.with_file_name(n))
+        .into_iter()
+        .find(|p| p.is_file());
+    Flight::from_mcap(scn, &readable, builtin_grid(scn), plot, history.as_deref())
+        .map_err(FlyError::Report)
 }
 
 /// Simulated time of the newest plant state in the log (recovering a log its recorder did

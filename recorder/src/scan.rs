@@ -617,6 +617,9 @@ struct Scanner<'f, F: FnMut(Event<'_>) -> Verdict> {
     last_kept_ns: Option<u64>,
     /// Problems whose `between_ns.1` waits for the next kept message.
     open: Vec<usize>,
+    /// `(offset, length)` of every chunk record of the data section, for the summary's
+    /// chunk indexes (checked against these, not by reading the chunks again).
+    chunks: Vec<(usize, usize)>,
 }
 
 impl<F: FnMut(Event<'_>) -> Verdict> Scanner<'_, F> {
@@ -913,7 +916,10 @@ impl<F: FnMut(Event<'_>) -> Verdict> Scanner<'_, F> {
                 };
                 self.message(&m, loc)?;
             }
-            op::CHUNK => self.chunk(r)?,
+            op::CHUNK => {
+                self.chunks.push((r.offset, r.end() - r.offset));
+                self.chunk(r)?
+            }
             op::METADATA => {
                 let (name, entries) = parse_metadata(r.body).map_err(here)?;
                 let ev = Event::Metadata {
@@ -995,6 +1001,7 @@ pub fn scan_releasing<F: FnMut(Event<'_>) -> Verdict>(
         out: Scan::default(),
         last_kept_ns: None,
         open: Vec::new(),
+        chunks: Vec::new(),
     };
     if buf.len() < MAGIC.len() || &buf[..MAGIC.len()] != MAGIC {
         let header_follows = buf.len() > 9 && buf[MAGIC.len()] == op::HEADER;
@@ -1094,7 +1101,14 @@ pub fn scan_releasing<F: FnMut(Event<'_>) -> Verdict>(
             s.note(e);
         }
     }
-    match summary(buf, de.end(), &s.schemas, &s.channels, s.out.messages) {
+    match summary(
+        buf,
+        de.end(),
+        &s.schemas,
+        &s.channels,
+        &s.chunks,
+        s.out.messages,
+    ) {
         Ok(has) => {
             s.out.complete = true;
             s.out.has_summary = has;
@@ -1159,6 +1173,7 @@ fn summary(
     from: usize,
     schemas: &BTreeMap<u16, Schema>,
     channels: &BTreeMap<u16, Channel>,
+    chunks: &[(usize, usize)],
     messages: u64,
 ) -> Result<bool, Bad> {
     let (fo, start, offsets, crc) = footer(buf, from)?;
@@ -1243,8 +1258,9 @@ fn summary(
                 let len = c.u64("chunk_length").map_err(here)?;
                 let ok = usize::try_from(off).ok().is_some_and(|o| {
                     o < from
-                        && buf[o] == op::CHUNK
-                        && record_at(buf, o, 0).is_ok_and(|ch| (ch.end() - o) as u64 == len)
+                        && chunks
+                            .binary_search_by_key(&o, |c| c.0)
+                            .is_ok_and(|i| chunks[i].1 as u64 == len)
                 });
                 if !ok {
                     return Err(here(format!(
@@ -1312,6 +1328,14 @@ fn preload_summary_definitions(
 /// The metadata records before the first record that does not parse (a truncated file's
 /// too): the top level only, no chunk is decompressed.
 pub fn metadata_records(buf: &[u8]) -> BTreeMap<String, BTreeMap<String, String>> {
+    metadata_records_releasing(buf, &mut |_| {})
+}
+
+/// [`metadata_records`], telling `passed` how far it has read (as [`scan_releasing`]).
+pub fn metadata_records_releasing(
+    buf: &[u8],
+    passed: &mut dyn FnMut(usize),
+) -> BTreeMap<String, BTreeMap<String, String>> {
     let mut out = BTreeMap::new();
     if !buf.starts_with(MAGIC) {
         return out;
@@ -1330,6 +1354,7 @@ pub fn metadata_records(buf: &[u8]) -> BTreeMap<String, BTreeMap<String, String>
             break;
         }
         pos = r.end();
+        passed(pos);
     }
     out
 }

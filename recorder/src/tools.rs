@@ -155,7 +155,16 @@ pub fn metadata(path: &Path) -> Result<BTreeMap<String, BTreeMap<String, String>
             "offset 0: not an MCAP file (no MCAP magic at the start)",
         ));
     }
-    Ok(scan::metadata_records(&buf))
+    Ok(scan::metadata_records_releasing(&buf, &mut |upto| {
+        buf.release(upto)
+    }))
+}
+
+/// Reads the whole log at `path` strictly (every record, CRC and index), keeping nothing:
+/// `Ok` when the tools can read it as it is, `Err` when it is damaged or was not finalized.
+pub fn verify(path: &Path) -> Result<(), LogError> {
+    let buf = read(path)?;
+    for_each_message(path, &buf, |_| Ok(()), |_, _| {}).map(|_| ())
 }
 
 /// `ghv log info`: channels, counts, duration, gaps.

@@ -154,12 +154,16 @@ impl Flight {
     }
 
     /// Streams the run's MCAP log at `path` (two passes, bounded memory); the grid is the
-    /// one the log records, else `grid`; `plot` as for [`Flight::from_data`].
+    /// one the log records, else `grid`; `plot` as for [`Flight::from_data`]. The ticks
+    /// of `history` (the plant's `history.csv`) after the log's last one are the span the
+    /// log misses (its recorder died): they are judged from the history
+    /// ([`Digest::gap_tick`]).
     pub fn from_mcap(
         scn: &Scenario,
         path: &Path,
         grid: Option<Grid>,
         plot: bool,
+        history: Option<&Path>,
     ) -> Result<Self, String> {
         let metadata = recorder::tools::metadata(path)
             .map_err(|e| e.to_string())?
@@ -168,6 +172,13 @@ impl Flight {
         let grid = schedule_grid(&metadata).or(grid);
         let mut g = Digest::new(scn, grid.as_ref(), plot);
         let pass = crate::stream::stream_log(path, &mut g)?;
+        if let (Some(h), Some(last_ns)) = (history, g.last_ns()) {
+            ghv_flight::history::for_each_row(h, |x| {
+                if x.sim_time_ns > last_ns {
+                    g.gap_tick(&x);
+                }
+            })?;
+        }
         Ok(Self {
             digest: g.finish(),
             faults: pass.faults,
@@ -268,16 +279,31 @@ impl Aligned {
         }
     }
 
-    /// Ticks as columns.
-    pub fn from_ticks(ticks: Vec<Tick>) -> Self {
-        Self {
-            t_s: ticks.iter().map(Tick::t_s).collect(),
-            truth: ticks.iter().map(|k| k.truth).collect(),
-            guidance: ticks.iter().map(|k| k.guidance).collect(),
-            refs: ticks.iter().map(|k| k.refs).collect(),
-            commands: ticks.iter().map(|k| k.command).collect(),
-            status: ticks.iter().map(|k| k.status).collect(),
+    /// Appends one tick.
+    pub(crate) fn push(&mut self, k: &Tick) {
+        self.t_s.push(k.t_s());
+        self.truth.push(k.truth);
+        self.guidance.push(k.guidance);
+        self.refs.push(k.refs);
+        self.commands.push(k.command);
+        self.status.push(k.status);
+    }
+
+    /// Keeps the rows of even index (a decimation in place).
+    pub(crate) fn keep_every_other(&mut self) {
+        fn halve<T>(v: &mut Vec<T>) {
+            let mut i = 0;
+            v.retain(|_| {
+                i += 1;
+                i % 2 == 1
+            });
         }
+        halve(&mut self.t_s);
+        halve(&mut self.truth);
+        halve(&mut self.guidance);
+        halve(&mut self.refs);
+        halve(&mut self.commands);
+        halve(&mut self.status);
     }
 
     /// One truth column.

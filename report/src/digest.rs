@@ -51,10 +51,10 @@ impl Range {
     }
 }
 
-/// Keeps every `stride`-th tick, halving itself when full.
+/// Keeps every `stride`-th tick as plot columns, halving itself when full.
 #[derive(Debug, Default)]
 struct Decimator {
-    rows: Vec<Tick>,
+    rows: Aligned,
     stride: u64,
     seen: u64,
     last: Option<Tick>,
@@ -66,13 +66,12 @@ impl Decimator {
             self.stride = 1;
         }
         if self.seen.is_multiple_of(self.stride) {
-            if self.rows.len() == PLOT_ROWS {
-                let kept: Vec<Tick> = self.rows.iter().step_by(2).copied().collect();
-                self.rows = kept;
+            if self.rows.t_s.len() == PLOT_ROWS {
+                self.rows.keep_every_other();
                 self.stride *= 2;
             }
             if self.seen.is_multiple_of(self.stride) {
-                self.rows.push(*t);
+                self.rows.push(t);
             }
         }
         self.seen += 1;
@@ -80,10 +79,10 @@ impl Decimator {
     }
 
     /// The kept rows, ending with the last tick.
-    fn finish(mut self) -> Vec<Tick> {
+    fn finish(mut self) -> Aligned {
         if let Some(l) = self.last {
             if !(self.seen - 1).is_multiple_of(self.stride) {
-                self.rows.push(l);
+                self.rows.push(&l);
             }
         }
         self.rows
@@ -124,6 +123,11 @@ pub(crate) struct Digest {
     // Spectra and plots.
     welch: Vec<WelchStream>,
     plot: Option<Decimator>,
+    // The span the log misses, from history.csv.
+    logged: Option<PlantState>,
+    gap: Option<[f64; 2]>,
+    gap_ticks: u64,
+    plot_held: Tick,
 }
 
 /// What the fold of a flight found.
@@ -147,6 +151,12 @@ pub struct Digested {
     arbitration: bool,
     failsafe_ticks: u64,
     bus_hz: f64,
+    /// Simulated time of the last tick the log holds, s.
+    pub logged_to_s: f64,
+    /// The span the log misses and `history.csv` filled, first and last tick, s.
+    pub gap: Option<[f64; 2]>,
+    /// Ticks of that span.
+    pub gap_ticks: u64,
 }
 
 impl Digest {
@@ -188,6 +198,10 @@ impl Digest {
                 .map(|_| WelchStream::new(PSD_SEGMENT))
                 .collect(),
             plot: plot.then(Decimator::default),
+            logged: None,
+            gap: None,
+            gap_ticks: 0,
+            plot_held: Tick::default(),
         }
     }
 
@@ -215,7 +229,9 @@ impl Digest {
         m.equivalence_ratio_range = r[7];
         let first = self.first.unwrap_or_default();
         let last = self.prev.unwrap_or_default();
-        m.fuel_burnt_lb = first.weight_lb - last.weight_lb;
+        // The fuel flow is in the log only: the weight it is held to is the logged one.
+        let logged = self.logged.or(self.prev).unwrap_or_default();
+        m.fuel_burnt_lb = first.weight_lb - logged.weight_lb;
         m.integrated_fuel_flow_lb = self.fuel_flow_lb;
         m.fuel_mismatch_pct = if m.integrated_fuel_flow_lb > 0.0 {
             100.0 * (m.fuel_burnt_lb - m.integrated_fuel_flow_lb).abs() / m.integrated_fuel_flow_lb
@@ -244,11 +260,49 @@ impl Digest {
             samples: self.samples,
             switches: self.switches,
             spectra: self.welch.into_iter().map(|w| w.finish(fs)).collect(),
-            plot: Aligned::from_ticks(self.plot.map(Decimator::finish).unwrap_or_default()),
+            plot: self.plot.map(Decimator::finish).unwrap_or_default(),
             arbitration: self.arbitration,
             failsafe_ticks: self.failsafe_ticks,
             bus_hz: self.bus_hz,
+            logged_to_s: logged.sim_time_ns as f64 * 1e-9,
+            gap: self.gap,
+            gap_ticks: self.gap_ticks,
         }
+    }
+
+    /// The simulated time of the last tick folded, ns (none yet: `None`).
+    pub fn last_ns(&self) -> Option<u64> {
+        self.prev.map(|x| x.sim_time_ns)
+    }
+
+    /// A tick the log misses, from `history.csv` (the truth and the applied surfaces):
+    /// every figure of the truth and the surfaces takes it; the inner-loop references,
+    /// the controller's status and the fuel flow are not in the history, so their figures
+    /// stay on the logged span, and the settled errors take it only after the command
+    /// window (the guidance's commands are then constant: the last logged ones, held).
+    pub fn gap_tick(&mut self, x: &PlantState) {
+        let t = x.sim_time_ns as f64 * 1e-9;
+        if self.gap.is_none() {
+            self.logged = self.prev;
+        }
+        let g = self.gap.get_or_insert([t, t]);
+        g[1] = t;
+        self.gap_ticks += 1;
+        let held = self.plot_held;
+        let k = Tick {
+            truth: *x,
+            guidance: held.guidance,
+            refs: held.refs,
+            command: bus_schema::SurfaceCommand {
+                aileron_deg: x.applied_aileron_deg,
+                elevator_deg: x.applied_elevator_deg,
+                rudder_deg: x.applied_rudder_deg,
+                equivalence_ratio: x.applied_equivalence_ratio,
+                ..Default::default()
+            },
+            status: Default::default(),
+        };
+        self.tick(&k);
     }
 }
 
@@ -313,13 +367,16 @@ impl TickSink for Digest {
                 .worst_mach
                 .max((x.mach - self.mach.1) * sign(self.mach));
         }
+        let in_gap = self.gap.is_some();
+        // In the gap the guidance's commands are known only once they are constant.
+        let commands_known = self.gap.is_none_or(|g| g[0] >= self.t_end);
         let mach_err = k.guidance.mach_cmd - x.mach;
         let alt_err = k.guidance.alt_cmd_ft - x.alt_ft;
-        if t >= self.settle_from {
+        if t >= self.settle_from && commands_known {
             m.settled_max_mach_error = m.settled_max_mach_error.max(mach_err.abs());
             m.settled_max_alt_error_ft = m.settled_max_alt_error_ft.max(alt_err.abs());
         }
-        if t >= self.t_end {
+        if t >= self.t_end && commands_known {
             if mach_err.abs() >= self.mach_band {
                 m.mach_settling_s = m.mach_settling_s.max(t - self.t_end);
             }
@@ -329,9 +386,11 @@ impl TickSink for Digest {
         }
         m.max_abs_beta_deg = m.max_abs_beta_deg.max(x.beta_rad.abs().to_degrees());
         m.max_abs_phi_deg = m.max_abs_phi_deg.max(x.phi_rad.abs().to_degrees());
-        m.max_abs_theta_tracking_deg = m
-            .max_abs_theta_tracking_deg
-            .max((k.refs.theta_ref_rad - x.theta_rad).abs().to_degrees());
+        if !in_gap {
+            m.max_abs_theta_tracking_deg = m
+                .max_abs_theta_tracking_deg
+                .max((k.refs.theta_ref_rad - x.theta_rad).abs().to_degrees());
+        }
         let c = &k.command;
         for (r, v) in self.ranges.iter_mut().zip([
             x.mach,
@@ -350,10 +409,12 @@ impl TickSink for Digest {
         m.schedule_clamped_ticks += u64::from(k.status.sched_clamped != 0);
         // Fuel: the weight against the integrated flow, tick pair by tick pair.
         if let Some(p) = self.prev {
-            self.fuel_flow_lb += 0.5
-                * (p.fuel_flow_lbps + x.fuel_flow_lbps)
-                * (x.sim_time_ns - p.sim_time_ns) as f64
-                * 1e-9;
+            if !in_gap {
+                self.fuel_flow_lb += 0.5
+                    * (p.fuel_flow_lbps + x.fuel_flow_lbps)
+                    * (x.sim_time_ns - p.sim_time_ns) as f64
+                    * 1e-9;
+            }
             m.weight_increase_ticks += u64::from(x.weight_lb > p.weight_lb);
         }
         // Ground track.
@@ -368,7 +429,7 @@ impl TickSink for Digest {
             self.open_switch += 1;
         }
         for s in &mut self.switches[self.open_switch..] {
-            if t >= s.t_s && t <= s.t_s + SWITCH_WINDOW_S {
+            if t >= s.t_s && t <= s.t_s + SWITCH_WINDOW_S && !in_gap {
                 s.alt_error_after_ft = s.alt_error_after_ft.max(alt_err.abs());
                 s.theta_error_after_deg = s
                     .theta_error_after_deg
@@ -378,9 +439,10 @@ impl TickSink for Digest {
         for (w, (_, f)) in self.welch.iter_mut().zip(SIGNALS.iter()) {
             w.push(f(k));
         }
-        if let Some(p) = &mut self.plot {
+        if let Some(p) = self.plot.as_mut().filter(|_| !in_gap) {
             p.push(k);
         }
+        self.plot_held = *k;
         self.prev = Some(*x);
     }
 }
@@ -440,23 +502,20 @@ mod tests {
         for i in 0..1000 {
             d.push(&tick(i));
         }
-        assert_eq!(d.finish().len(), 1000);
+        assert_eq!(d.finish().t_s.len(), 1000);
         let mut d = Decimator::default();
         let n = 3 * PLOT_ROWS as u64 + 7;
         for i in 0..n {
             d.push(&tick(i));
         }
-        let rows = d.finish();
+        let rows = d.finish().truth;
         assert!(rows.len() <= PLOT_ROWS + 1, "{}", rows.len());
         assert!(rows.len() > PLOT_ROWS / 2, "{}", rows.len());
-        let steps: Vec<f64> = rows
-            .windows(2)
-            .map(|w| w[1].truth.mach - w[0].truth.mach)
-            .collect();
+        let steps: Vec<f64> = rows.windows(2).map(|w| w[1].mach - w[0].mach).collect();
         assert!(
             steps[..steps.len() - 1].iter().all(|s| *s == steps[0]),
             "regular"
         );
-        assert_eq!(rows.last().unwrap().truth.mach, (n - 1) as f64);
+        assert_eq!(rows.last().unwrap().mach, (n - 1) as f64);
     }
 }

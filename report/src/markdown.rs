@@ -36,6 +36,9 @@ pub(crate) fn markdown(s: &Summary) -> String {
     if let (Some(w), Some(x)) = (s.wall_s, s.speedup) {
         let _ = writeln!(o, "\nWall time {w:.2} s ({x:.1}x real time).");
     }
+    if let Some(g) = &s.log_gap {
+        let _ = writeln!(o, "\n**Missing from the log:** {}.", g.note);
+    }
     let _ = writeln!(o, "\n## Pass criteria\n\n| check | value | limit | result | detail |\n|---|---:|---:|---|---|");
     for c in &s.checks {
         let r = if !c.evaluated {

@@ -51,6 +51,20 @@ pub struct Summary {
     pub faults: Vec<String>,
     /// Controller switches of a flight with a standby.
     pub switches: Vec<SwitchRow>,
+    /// The span of the flight its log misses (its recorder died), judged from
+    /// `history.csv`: what it is and what could not be judged over it.
+    pub log_gap: Option<LogGap>,
+}
+
+/// The span of a flight its log misses.
+#[derive(Debug, Clone, Serialize)]
+pub struct LogGap {
+    /// Simulated time of the first and last tick missing from the log, s.
+    pub missing_s: [f64; 2],
+    /// Ticks missing from the log (taken from `history.csv`).
+    pub ticks: u64,
+    /// One line for a human.
+    pub note: String,
 }
 
 /// One row of the switch table.
@@ -89,8 +103,37 @@ pub fn summarize_flight(scn: &Scenario, f: &Flight) -> Summary {
     let g = &f.digest;
     let mut m = g.metrics.clone();
     (m.error_faults, m.failsafe_s) = g.fault_figures(&f.faults);
-    let checks = evaluate(scn, g.finite, g.t_s[1], g.outside_grid, &m, grid);
+    let mut checks = evaluate(scn, g.finite, g.t_s[1], g.outside_grid, &m, grid);
     let (t_start, t_end) = command_window(scn);
+    let log_gap = g.gap.map(|[a, b]| {
+        let logged = format!("over the logged span (to t = {:.2} s)", g.logged_to_s);
+        for c in &mut checks {
+            match c.name.as_str() {
+                "settled_mach_error" | "settled_alt_error_ft" if c.evaluated && a < t_end => {
+                    c.evaluated = false;
+                    c.pass = false;
+                    c.detail = format!(
+                        "not evaluated: the log misses t = {a:.2}-{b:.2} s, which starts before the command ends ({t_end:.0} s), and history.csv holds no guidance commands"
+                    );
+                }
+                "settled_mach_error" | "settled_alt_error_ft" if c.evaluated => {
+                    c.detail += "; after the log ends the last logged (constant) command is held";
+                }
+                "saturation" | "weight_vs_fuel_flow" => {
+                    c.detail += &format!(" ({logged}: history.csv holds no controller status or fuel flow)");
+                }
+                _ => {}
+            }
+        }
+        LogGap {
+            missing_s: [a, b],
+            ticks: g.gap_ticks,
+            note: format!(
+                "the log misses t = {a:.2}-{b:.2} s ({} ticks); they are judged from history.csv: the states and the applied surfaces over the whole flight, the inner-loop references, the controller's status and the fuel flow {logged}, and the plots end with the log",
+                g.gap_ticks
+            ),
+        }
+    });
     Summary {
         scenario: scn.name.clone(),
         mode: match scn.mode {
@@ -114,6 +157,7 @@ pub fn summarize_flight(scn: &Scenario, f: &Flight) -> Summary {
         realtime: None,
         plots: Vec::new(),
         switches: g.switches.clone(),
+        log_gap,
         faults: f
             .faults
             .iter()
