@@ -770,6 +770,10 @@ impl<T: BusPayload> BusPublisher<T> {
     }
 }
 
+/// How often a wait looks at the publisher count after a publisher's death was announced
+/// and before its port is gone.
+const LEAVE_RECHECK: Duration = Duration::from_millis(5);
+
 /// Why a subscriber's wait returned.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Wake {
@@ -878,6 +882,8 @@ impl<T: BusPayload> BusSubscriber<T> {
         let deadline = Instant::now() + timeout;
         loop {
             while let Some(s) = self.try_recv()? {
+                // A publisher answers again (a restarted one): nothing is gone.
+                self.saw_publisher_leave.set(None);
                 if accept(&s) {
                     return Ok(Some(s));
                 }
@@ -888,18 +894,25 @@ impl<T: BusPayload> BusSubscriber<T> {
             }
             // Queue is empty: if a publisher left and none is connected any more, waiting
             // is pointless. Broadcast services have many publishers, so one leaving says
-            // nothing. A restarted publisher clears the condition.
+            // nothing.
+            let mut slice = deadline - now;
             if let Some(how) = self.saw_publisher_leave.get() {
-                if self.kind != ServiceKind::Broadcast && self.publisher_count() == 0 {
+                if self.kind == ServiceKind::Broadcast {
+                    self.saw_publisher_leave.set(None);
+                } else if self.publisher_count() == 0 {
                     self.saw_publisher_leave.set(None);
                     return Err(BusError::PublisherGone {
                         service: self.service.clone(),
                         how,
                     });
+                } else {
+                    // The death is announced while the cleanup is still removing the dead
+                    // publisher's port: look again shortly instead of sleeping through the
+                    // rest of the timeout for an event that has already come.
+                    slice = slice.min(LEAVE_RECHECK);
                 }
-                self.saw_publisher_leave.set(None);
             }
-            self.wait_event(deadline - now)?;
+            self.wait_event(slice)?;
         }
     }
 

@@ -189,7 +189,37 @@ fn lockstep_a_killed_recorder_is_a_fault_and_the_flight_flies_on_unrecorded() {
     // The history is complete: the plant flew to the end.
     let h = std::fs::read_to_string(out.join("history.csv")).unwrap();
     assert_eq!(h.lines().count(), 1 + 40_001);
+    // The report judges the whole flight from it and names the span the log misses.
+    let v = verdict(&out);
+    assert_eq!(v["samples"], 40_001, "{v}");
+    assert!(
+        (v["simulated_s"].as_f64().unwrap() - 400.0).abs() < 1e-6,
+        "{v}"
+    );
+    assert!((v["metrics"]["final_alt_ft"].as_f64().unwrap() - h_last_alt_ft(&h)).abs() < 1e-9);
+    let gap = &v["log_gap"]["missing_s"];
+    let (a, b) = (gap[0].as_f64().unwrap(), gap[1].as_f64().unwrap());
+    assert!(a > 90.0 && a < 115.0 && b == 400.0, "{v}");
+    let md = std::fs::read_to_string(out.join("report/summary.md")).unwrap();
+    assert!(
+        md.contains("**Missing from the log:** the log misses t = "),
+        "{md}"
+    );
     assert_nothing_left(&pfx);
+}
+
+/// The altitude of the last row of a `history.csv`, ft.
+fn h_last_alt_ft(h: &str) -> f64 {
+    let head: Vec<&str> = h.lines().next().unwrap().split(',').collect();
+    let k = head.iter().position(|c| *c == "alt_ft").unwrap();
+    h.lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .nth(k)
+        .unwrap()
+        .parse()
+        .unwrap()
 }
 
 #[test]

@@ -347,3 +347,41 @@ fn ten_real_time_standby_flights_in_a_row_start_clean() {
         assert_eq!(s["metrics"]["failsafe_s"], 0.0, "run {i}");
     }
 }
+
+#[test]
+fn a_killed_backup_in_lockstep_is_dropped_at_once_not_after_the_lockstep_timeout() {
+    // With a 20 s lockstep timeout a flight that waited on the dead backup would stall for
+    // 20 s; the launcher sees the death at once and the plant stops waiting for it.
+    let _serial = ghv_e2e::serial();
+    let d = tmp("sb-ls-backup");
+    let scn = hold_pair(&d, 60.0, "")
+        .to_str()
+        .map(|p| {
+            let t = std::fs::read_to_string(p)
+                .unwrap()
+                .replace("mode = \"realtime\"", "mode = \"lockstep\"")
+                .replace("[failsafe]", "[failsafe]\nlockstep_timeout_ms = 20000");
+            let q = d.join("pair_lockstep.toml");
+            std::fs::write(&q, t).unwrap();
+            q
+        })
+        .unwrap();
+    let pfx = prefix("sblsbk");
+    let mut f = Flight::start(&scn, &pfx, &d.join("out"), &[]);
+    f.wait_line("clock started", Duration::from_secs(120));
+    let pid = f.pid_of("backup");
+    ghv_e2e::kill_at_sim_time(&pfx, pid, 10.0, Duration::from_secs(300));
+    let t0 = std::time::Instant::now();
+    let (st, all) = f.finish();
+    let after_kill = t0.elapsed();
+    // A killed process is an error fault (the verdict fails), but the flight flies on.
+    assert!(!st.success(), "{all}");
+    assert!(all.contains("60.0 s of 60.0 s simulated"), "{all}");
+    assert!(all.contains("backup controller lost"), "{all}");
+    assert!(
+        after_kill < Duration::from_secs(15),
+        "the flight took {after_kill:?} after the backup's death (a stall on the 20 s lockstep timeout): {all}"
+    );
+    let s = summary(&d.join("out"));
+    assert_eq!(s["metrics"]["failsafe_s"], 0.0, "{s}");
+}
