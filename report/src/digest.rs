@@ -10,10 +10,10 @@ use crate::data::Aligned;
 use crate::metrics::{command_window, Metrics};
 use crate::psd::{Psd, WelchStream};
 use crate::stream::{Tick, TickSink};
-use crate::summary::{SwitchRow, SWITCH_WINDOW_S};
 use bus_schema::{arbitration, fault_code, role, severity, Arbitration, Fault, PlantState};
 use controller::schedule::Grid;
 use ghv_flight::scenario::Scenario;
+use serde::Serialize;
 
 /// Most rows the time-history plots keep (a 1,000 s flight at 100 Hz is drawn tick by tick).
 pub const PLOT_ROWS: usize = 100_000;
@@ -34,6 +34,30 @@ pub(crate) const SIGNALS: [Sig; 8] = [
     ("rudder (deg)", |t| t.command.rudder_deg),
     ("equivalence ratio", |t| t.command.equivalence_ratio),
 ];
+
+/// One row of the switch table.
+#[derive(Debug, Clone, Serialize)]
+pub struct SwitchRow {
+    /// Simulated time of the switch, s.
+    pub t_s: f64,
+    /// Tick.
+    pub tick: u64,
+    /// From (`primary`, `backup`, `none`).
+    pub from: String,
+    /// To.
+    pub to: String,
+    /// Why.
+    pub cause: String,
+    /// Elevator command jump at the switch, deg.
+    pub elevator_jump_deg: f64,
+    /// Largest |altitude command - altitude| over the 10 s after, ft.
+    pub alt_error_after_ft: f64,
+    /// Largest |theta reference - theta| over the 10 s after, deg.
+    pub theta_error_after_deg: f64,
+}
+
+/// How long after a switch its deviation is measured, s.
+pub const SWITCH_WINDOW_S: f64 = 10.0;
 
 /// `[min, max]` folded.
 #[derive(Debug, Clone, Copy)]

@@ -13,6 +13,7 @@ pub mod compare;
 pub mod data;
 pub mod digest;
 pub mod figures;
+pub mod flight;
 mod markdown;
 pub mod metrics;
 pub mod modes;
@@ -23,7 +24,8 @@ pub mod stream;
 pub mod summary;
 
 pub use checks::Check;
-pub use data::{Flight, FlightData};
+pub use data::FlightData;
+pub use flight::Flight;
 pub use metrics::Metrics;
 pub use spectra::BandPowers;
 pub use summary::{summarize, summarize_flight, Summary};

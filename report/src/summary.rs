@@ -1,7 +1,8 @@
 //! `summary.json`: the verdict, the criteria and the figures of one run.
 
 use crate::checks::{evaluate, Check};
-use crate::data::{Flight, FlightData};
+use crate::data::FlightData;
+use crate::flight::Flight;
 use crate::metrics::{command_window, Metrics};
 use crate::spectra::BandPowers;
 use controller::schedule::Grid;
@@ -67,29 +68,7 @@ pub struct LogGap {
     pub note: String,
 }
 
-/// One row of the switch table.
-#[derive(Debug, Clone, Serialize)]
-pub struct SwitchRow {
-    /// Simulated time of the switch, s.
-    pub t_s: f64,
-    /// Tick.
-    pub tick: u64,
-    /// From (`primary`, `backup`, `none`).
-    pub from: String,
-    /// To.
-    pub to: String,
-    /// Why.
-    pub cause: String,
-    /// Elevator command jump at the switch, deg.
-    pub elevator_jump_deg: f64,
-    /// Largest |altitude command - altitude| over the 10 s after, ft.
-    pub alt_error_after_ft: f64,
-    /// Largest |theta reference - theta| over the 10 s after, deg.
-    pub theta_error_after_deg: f64,
-}
-
-/// How long after a switch its deviation is measured, s.
-pub const SWITCH_WINDOW_S: f64 = 10.0;
+pub use crate::digest::{SwitchRow, SWITCH_WINDOW_S};
 
 /// Computes the summary of a flight in memory (plots and spectra are added by
 /// [`write_report`](crate::write_report)); `grid` is the gain schedule flown, if any.
