@@ -186,6 +186,9 @@ struct Client {
     dead: bool,
     /// Frames this viewer lost to its full write buffer.
     dropped: u64,
+    /// The server's clock this viewer was last sent (a viewer files a message under the
+    /// newest time it has; before any it would file it at 1970-01-01 and start there).
+    clock_ns: u64,
 }
 
 struct Serve {
@@ -226,10 +229,10 @@ impl Serve {
                     // The clock first: a viewer stamps what it receives with the server's
                     // newest time, and a message before any time frame would be filed at
                     // 1970-01-01 (and start the viewer's timeline there).
-                    send_binary(c, time_frame(newest));
+                    send_clock(c, newest);
                 }
                 for (ch, sub) in added {
-                    if let Some(f) = self.latest.get(&ch) {
+                    if let Some(f) = self.latest.get(&ch).filter(|_| c.clock_ns > 0) {
                         send_binary(c, message_frame(sub, f));
                     }
                 }
@@ -305,18 +308,29 @@ impl Serve {
     }
 
     fn forward(&mut self, f: Frame) {
-        let tick = f.log_time_ns > self.newest_ns;
         self.newest_ns = self.newest_ns.max(f.log_time_ns);
-        let time = time_frame(self.newest_ns);
+        let newest = self.newest_ns;
         for c in &mut self.clients {
-            if tick && !c.subs.is_empty() {
-                send_binary(c, time.clone());
+            if c.clock_ns < newest && !c.subs.is_empty() && newest > 0 {
+                send_clock(c, newest);
             }
             if let Some(&(_, sub)) = c.subs.iter().find(|s| s.0 == f.channel) {
-                send_binary(c, message_frame(sub, &f));
+                if c.clock_ns > 0 {
+                    send_binary(c, message_frame(sub, &f));
+                }
             }
         }
         self.latest.insert(f.channel, f);
+    }
+}
+
+/// Sends the server's clock to a viewer; it counts as sent only when the frame was
+/// queued (a frame dropped for a full buffer is sent again before the next message).
+fn send_clock(c: &mut Client, ns: u64) {
+    let lost = c.dropped;
+    send_binary(c, time_frame(ns));
+    if c.dropped == lost && !c.dead {
+        c.clock_ns = ns;
     }
 }
 
@@ -377,6 +391,7 @@ fn handshake(stream: TcpStream) -> Option<Client> {
         advertised: 0,
         dead: false,
         dropped: 0,
+        clock_ns: 0,
     })
 }
 
