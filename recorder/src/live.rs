@@ -288,16 +288,28 @@ impl Serve {
         }
     }
 
-    /// Advertises the channels a viewer has not seen yet.
+    /// Advertises the channels a viewer has not seen yet, once the server has a clock and
+    /// after sending it: Foxglove starts its timeline at its clock when the topics arrive,
+    /// 1970-01-01 if it has none yet.
     fn advertise_new(&mut self) {
         let Ok(chans) = self.channels.lock() else {
             return;
         };
+        let newest = self.newest_ns;
+        if newest == 0 {
+            return;
+        }
         for c in self
             .clients
             .iter_mut()
             .filter(|c| c.advertised < chans.len())
         {
+            if c.clock_ns == 0 {
+                send_clock(c, newest);
+                if c.clock_ns == 0 {
+                    continue;
+                }
+            }
             let list: Vec<serde_json::Value> = chans[c.advertised..].iter().map(advert).collect();
             c.advertised = chans.len();
             send_text(
