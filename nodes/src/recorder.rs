@@ -138,7 +138,7 @@ pub fn main(a: &RecorderArgs) -> ExitCode {
     };
     let live = match &a.live {
         None => None,
-        Some(addr) => match recorder::live::LiveServer::bind(addr) {
+        Some(addr) => match recorder::live::LiveServer::bind(addr, cfg.log_epoch_ns) {
             Ok(l) => {
                 ghv_sys::eprint_line(&format!(
                     "recorder live view: ws://{} (Foxglove: Open connection, Foxglove WebSocket)",

@@ -88,8 +88,10 @@ pub struct LiveServer {
 }
 
 impl LiveServer {
-    /// Listens on `addr` (e.g. [`DEFAULT_ADDR`]) and starts the server thread.
-    pub fn bind(addr: &str) -> io::Result<Self> {
+    /// Listens on `addr` (e.g. [`DEFAULT_ADDR`]) and starts the server thread; its clock
+    /// starts at `start_ns` (the log time the flight or the replayed log starts at: a viewer
+    /// gets it before the channels, so its timeline starts there).
+    pub fn bind(addr: &str, start_ns: u64) -> io::Result<Self> {
         let listener = TcpListener::bind(addr)
             .map_err(|e| io::Error::new(e.kind(), format!("live view on {addr}: {e}")))?;
         listener.set_nonblocking(true)?;
@@ -105,7 +107,7 @@ impl LiveServer {
             channels: channels.clone(),
             clients: Vec::new(),
             latest: BTreeMap::new(),
-            newest_ns: 0,
+            newest_ns: start_ns,
             done: false,
         };
         let thread = std::thread::Builder::new()

@@ -161,7 +161,9 @@ fn serve_log(
         );
     }
     let (channels, msgs) = recorder::tools::messages(&a.log).map_err(|e| anyhow!(e))?;
-    let server = recorder::live::LiveServer::bind(addr).map_err(|e| anyhow!("--live: {e}"))?;
+    let start_ns = msgs.first().map_or(0, |m| m.0);
+    let server =
+        recorder::live::LiveServer::bind(addr, start_ns).map_err(|e| anyhow!("--live: {e}"))?;
     for c in channels {
         server.add_channel(c);
     }
