@@ -144,8 +144,12 @@ fn a_killed_wrapper_takes_what_it_started_with_it() {
     let (st, all) = f.finish();
     assert!(!st.success(), "{all}");
     assert!(t0.elapsed() < Duration::from_secs(20), "{all}");
+    // Either the launcher saw the group outlive the shell and killed it, or the run was
+    // already stopping (the death before the start ends it) and the stop signalled the
+    // group: what matters is that nothing the shell started is left.
     assert!(
-        all.contains("left processes behind; killing its process group"),
+        all.contains("left processes behind; killing its process group")
+            || all.contains("before every node connected"),
         "{all}"
     );
     std::thread::sleep(Duration::from_millis(200));
