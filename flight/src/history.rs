@@ -20,22 +20,28 @@ pub fn header() -> String {
     s
 }
 
+/// The columns after the states (the header's order): air data and the applied command.
+fn air_and_applied(h: &mut PlantState) -> [&mut f64; 7] {
+    [
+        &mut h.mach,
+        &mut h.alpha_rad,
+        &mut h.beta_rad,
+        &mut h.applied_aileron_deg,
+        &mut h.applied_elevator_deg,
+        &mut h.applied_rudder_deg,
+        &mut h.applied_equivalence_ratio,
+    ]
+}
+
 /// Appends one row, with its newline.
 pub fn row(out: &mut String, h: &PlantState) {
     let _ = write!(out, "{},{}", h.seq, h.sim_time_ns);
     for v in h.state_vector() {
         let _ = write!(out, ",{v:?}");
     }
-    for v in [
-        h.mach,
-        h.alpha_rad,
-        h.beta_rad,
-        h.applied_aileron_deg,
-        h.applied_elevator_deg,
-        h.applied_rudder_deg,
-        h.applied_equivalence_ratio,
-    ] {
-        let _ = write!(out, ",{v:?}");
+    let mut c = *h;
+    for v in air_and_applied(&mut c) {
+        let _ = write!(out, ",{:?}", *v);
     }
     out.push('\n');
 }
@@ -101,15 +107,9 @@ pub fn for_each_row(path: &Path, mut f: impl FnMut(PlantState)) -> Result<(), St
         let mut sv = [0.0; 13];
         sv.copy_from_slice(&x[..13]);
         h.set_state_vector(&sv);
-        [
-            h.mach,
-            h.alpha_rad,
-            h.beta_rad,
-            h.applied_aileron_deg,
-            h.applied_elevator_deg,
-            h.applied_rudder_deg,
-            h.applied_equivalence_ratio,
-        ] = [x[13], x[14], x[15], x[16], x[17], x[18], x[19]];
+        for (f, v) in air_and_applied(&mut h).into_iter().zip(&x[13..]) {
+            *f = *v;
+        }
         f(h);
     }
     Ok(())
