@@ -6,7 +6,8 @@
 //! [`ENV`], and a test fails when the three disagree.
 
 use crate::services::{
-    ServiceSpec, CONTROLLER_STATUS, CONTROLLER_STATUS_BACKUP, SURFACE_CMD, SURFACE_CMD_BACKUP,
+    ServiceSpec, ARBITRATION, CONTROLLER_STATUS, CONTROLLER_STATUS_BACKUP, FAULT, GUIDANCE_CMD,
+    HEARTBEAT, INNER_REF, LOG, MEASUREMENT, PLANT_STATE, SURFACE_CMD, SURFACE_CMD_BACKUP,
 };
 use crate::{role, SCHEMA_VERSION};
 use std::path::PathBuf;
@@ -147,6 +148,45 @@ impl Role {
             Role::Backup => Some(CONTROLLER_STATUS_BACKUP),
             _ => None,
         }
+    }
+
+    /// The services a process of this role may read: what a bridge carries to it when it
+    /// flies on another host (an external process may read any of them).
+    pub fn reads(self) -> &'static [ServiceSpec] {
+        match self {
+            Role::Controller | Role::Backup => &[
+                MEASUREMENT,
+                INNER_REF,
+                GUIDANCE_CMD,
+                PLANT_STATE,
+                ARBITRATION,
+            ],
+            Role::Guidance => &[MEASUREMENT, PLANT_STATE],
+            // The plant and the recorder stay with the simulation host.
+            Role::Plant | Role::Recorder => &[],
+        }
+    }
+
+    /// The services a process of this role writes: its own topics, then its heartbeats,
+    /// faults and log lines (a bridge carries those of this role only).
+    pub fn writes(self) -> Vec<ServiceSpec> {
+        let own: Vec<ServiceSpec> = match self {
+            Role::Controller | Role::Backup => self
+                .command_service()
+                .into_iter()
+                .chain(self.status_service())
+                .collect(),
+            Role::Guidance => vec![GUIDANCE_CMD, INNER_REF],
+            Role::Plant | Role::Recorder => Vec::new(),
+        };
+        own.into_iter().chain([HEARTBEAT, FAULT, LOG]).collect()
+    }
+
+    /// Whether this role may fly on another host (`ghv run --remote ROLE`): the
+    /// controllers and the guidance. The plant owns the clock and the recorder the log the
+    /// report reads, so both stay on the simulation host.
+    pub fn may_be_remote(self) -> bool {
+        !self.reads().is_empty()
     }
 }
 

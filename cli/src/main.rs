@@ -54,6 +54,11 @@ enum Command {
     Replay(cmd::replay::ReplayArgs),
     /// Synthesize an H-infinity mixed-sensitivity controller for a case file.
     Hinfsyn(cmd::hinfsyn::HinfsynArgs),
+    /// Fly the remote role of a `ghv run --remote ROLE` on this host, joined over zenoh.
+    Join(cmd::join::JoinArgs),
+    /// The zenoh link's credentials: `ghv zenoh keygen DIR`.
+    #[command(subcommand)]
+    Zenoh(cmd::join::ZenohCommand),
 }
 
 fn main() -> ExitCode {
@@ -94,6 +99,8 @@ fn main() -> ExitCode {
         Command::Compare(a) => cmd::compare::run(a),
         Command::Ctl(a) => cmd::ctl::run(a),
         Command::Hinfsyn(args) => cmd::hinfsyn::run(args),
+        Command::Join(a) => cmd::join::run(a),
+        Command::Zenoh(a) => cmd::join::zenoh(a),
     };
     // A command that could not write its output failed, whatever it did otherwise.
     let result = result.and_then(|()| out::finish().map_err(anyhow::Error::msg));

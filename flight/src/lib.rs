@@ -8,9 +8,11 @@
 //! * [`arbiter`] – which of two controllers flies (hot standby).
 //! * [`failsafe`] – the input applied: the chosen command, or the failsafe's.
 //! * [`history`] – `history.csv`, one format for every path.
+//! * [`link`] – what a bridge measured of a remote role's link (`link_<role>.json`).
 
 pub mod arbiter;
 pub mod failsafe;
 pub mod history;
+pub mod link;
 pub mod runner;
 pub mod scenario;

@@ -74,6 +74,8 @@ pub struct FlyOptions {
     /// Where the scenario came from (a file, or the embedded default), for the resolved
     /// copy's header.
     pub source: String,
+    /// A role that flies on another host (`--remote`), joined over zenoh.
+    pub remote: Option<ghv_launcher::Remote>,
 }
 
 impl FlyOptions {
@@ -87,6 +89,7 @@ impl FlyOptions {
             live: None,
             log_epoch_ns: None,
             source: source.into(),
+            remote: None,
         }
     }
 }
@@ -167,7 +170,7 @@ impl Flown {
 }
 
 /// Files of an earlier flight in the run folder that must not pass for this one's.
-const STALE: [&str; 8] = [
+const STALE: [&str; 11] = [
     "history.csv",
     SCENARIO,
     "realtime.json",
@@ -175,6 +178,9 @@ const STALE: [&str; 8] = [
     "realtime_controller.json",
     "realtime_backup.json",
     "realtime_guidance.json",
+    "link_controller.json",
+    "link_backup.json",
+    "link_guidance.json",
     LOG,
 ];
 
@@ -276,6 +282,25 @@ pub fn fly(scn: &Scenario, opts: &FlyOptions) -> Result<Flown, FlyError> {
                 "--log-epoch stamps the recorder's log: --in-process writes no log".into(),
             ));
         }
+        if opts.remote.is_some() {
+            return Err(FlyError::Usage(
+                "--remote flies a role on another host over the bus: it needs the process set, not --in-process".into(),
+            ));
+        }
+    }
+    if let Some(r) = &opts.remote {
+        if r.role == bus_schema::process::Role::Backup && scn.backup().is_none() {
+            return Err(FlyError::Usage(format!(
+                "--remote backup: the scenario `{}` has no [backup_controller]",
+                scn.name
+            )));
+        }
+        if !r.role.may_be_remote() {
+            return Err(FlyError::Usage(format!(
+                "--remote {}: only the controllers and the guidance fly on another host",
+                r.role.name()
+            )));
+        }
     }
     check(scn)?;
     std::fs::create_dir_all(&opts.out).map_err(io(&opts.out))?;
@@ -339,6 +364,7 @@ fn fly_processes(scn: &Scenario, opts: &FlyOptions) -> Result<Flown, FlyError> {
         ready_timeout: opts.ready_timeout,
         live: opts.live.clone(),
         log_epoch_ns: opts.log_epoch_ns,
+        remote: opts.remote.clone(),
     })?;
     Ok(Flown {
         scenario: scn.clone(),

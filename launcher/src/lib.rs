@@ -26,6 +26,9 @@ use tokio::io::{AsyncBufReadExt, AsyncRead, BufReader};
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 
+pub mod join;
+pub use join::{join, JoinOptions, JoinReport};
+
 /// Environment variable naming the node executable (default: `ghv-node` beside the
 /// running executable).
 pub const NODE_EXE_ENV: &str = "GHV_NODE_EXE";
@@ -53,6 +56,45 @@ pub struct LaunchOptions {
     /// `--log-epoch`: the log time of simulated time 0, ns (default: the recorder's
     /// wall-clock start).
     pub log_epoch_ns: Option<u64>,
+    /// `--remote ROLE`: that role flies on another host, joined over zenoh; a bridge
+    /// (`ghv-bridge serve`) is started in its place.
+    pub remote: Option<Remote>,
+}
+
+/// A role that flies on another host (`ghv run --remote ROLE`).
+#[derive(Debug, Clone)]
+pub struct Remote {
+    /// The role (a controller slot or the guidance).
+    pub role: Role,
+    /// The zenoh endpoint the bridge listens on (`--zenoh-listen`).
+    pub listen: String,
+    /// The zenoh configuration file (`--zenoh-config`: credentials).
+    pub config: Option<PathBuf>,
+    /// The bridge executable.
+    pub bridge_exe: PathBuf,
+}
+
+/// Environment variable naming the bridge executable (default: `ghv-bridge` beside the
+/// running executable).
+pub const BRIDGE_EXE_ENV: &str = "GHV_BRIDGE_EXE";
+
+/// The bridge executable: `$GHV_BRIDGE_EXE`, else `ghv-bridge` beside the running
+/// executable. It is not part of the default build (it links zenoh).
+pub fn bridge_exe() -> Result<PathBuf, LaunchError> {
+    if let Some(p) = std::env::var_os(BRIDGE_EXE_ENV) {
+        return Ok(PathBuf::from(p));
+    }
+    let me = std::env::current_exe().map_err(|e| LaunchError::NodeExe(e.to_string()))?;
+    let p = me.with_file_name("ghv-bridge");
+    if p.is_file() {
+        Ok(p)
+    } else {
+        Err(LaunchError::NodeExe(format!(
+            "{} not found beside {}: a role on another host needs the zenoh bridge (`cargo build --release -p ghv-bridge`, or set {BRIDGE_EXE_ENV})",
+            p.display(),
+            me.display()
+        )))
+    }
 }
 
 /// The node executable: `$GHV_NODE_EXE`, else `ghv-node` beside the running executable
@@ -367,6 +409,8 @@ async fn stream<R: AsyncRead + Unpin>(role: Role, r: R, log: std_mpsc::Sender<Bu
 /// its status.
 struct Proc {
     role: Role,
+    /// The bridge of a role that flies on another host.
+    remote: bool,
     pid: u32,
     child: tokio::process::Child,
     status: Option<ExitStatus>,
@@ -404,7 +448,15 @@ impl Proc {
 
     fn outcome(&self) -> Option<ChildOutcome> {
         self.status.map(|status| ChildOutcome {
-            role: self.role.name(),
+            role: if self.remote {
+                match self.role {
+                    Role::Controller => "remote controller's bridge",
+                    Role::Backup => "remote backup's bridge",
+                    _ => "remote guidance's bridge",
+                }
+            } else {
+                self.role.name()
+            },
             pid: self.pid,
             status,
         })
@@ -467,8 +519,20 @@ fn node_command(
     role: Role,
     scenario: &Path,
 ) -> (tokio::process::Command, String) {
-    let (mut cmd, what) = match external(&opts.scenario, role) {
-        Some(p) => {
+    let remote = opts.remote.as_ref().filter(|r| r.role == role);
+    let (mut cmd, what) = match (remote, external(&opts.scenario, role)) {
+        (Some(r), _) => {
+            let mut cmd = tokio::process::Command::new(&r.bridge_exe);
+            cmd.args(["serve", "--zenoh-listen", &r.listen]);
+            if let Some(c) = &r.config {
+                cmd.arg("--zenoh-config").arg(c);
+            }
+            (
+                cmd,
+                format!("{}'s bridge ({})", role.label(), r.bridge_exe.display()),
+            )
+        }
+        (None, Some(p)) => {
             let mut cmd = tokio::process::Command::new(&p.command[0]);
             cmd.args(&p.command[1..]);
             if let Some(d) = &p.cwd {
@@ -480,7 +544,7 @@ fn node_command(
                 format!("{} command `{}`", role.label(), p.command.join(" ")),
             )
         }
-        None => {
+        (None, None) => {
             let mut cmd = tokio::process::Command::new(&opts.node_exe);
             cmd.arg(if role == Role::Backup {
                 "controller"
@@ -567,7 +631,14 @@ fn spawn_one(
         .spawn()
         .map_err(|err| LaunchError::Spawn { bin: what, err })?;
     let pid = child.id().unwrap_or(0);
-    say(&format!("started {} (pid {pid})", role.name()));
+    match opts.remote.as_ref().filter(|r| r.role == role) {
+        Some(r) => say(&format!(
+            "started the bridge of the remote {} (pid {pid}) on {}",
+            role.label(),
+            r.listen
+        )),
+        None => say(&format!("started {} (pid {pid})", role.name())),
+    }
     if let Some(o) = child.stdout.take() {
         streams.push(tokio::spawn(stream(role, o, log.clone())));
     }
@@ -576,6 +647,7 @@ fn spawn_one(
     }
     Ok(Proc {
         role,
+        remote: opts.remote.as_ref().is_some_and(|r| r.role == role),
         pid,
         child,
         status: None,
@@ -654,8 +726,16 @@ impl Supervisor<'_> {
                 }
                 // Only this run's processes count: a child or what it started (its
                 // process group).
-                let ours = ghv_sys::process_group_of(h.pid as u32)
-                    .is_some_and(|g| self.procs.iter().any(|p| p.pid == g));
+                // A remote role's heartbeats come through its bridge, which carries that
+                // role's only (its pid is on the other host).
+                let remote = self
+                    .opts
+                    .remote
+                    .as_ref()
+                    .is_some_and(|x| x.role.code() == r);
+                let ours = remote
+                    || ghv_sys::process_group_of(h.pid as u32)
+                        .is_some_and(|g| self.procs.iter().any(|p| p.pid == g));
                 if !ours {
                     say(&format!(
                         "ignoring a RUNNING heartbeat of a {} (pid {}) that this run did not start",
@@ -1138,6 +1218,7 @@ mod tests {
             ready_timeout: Duration::from_secs_f64(ready_s),
             live: None,
             log_epoch_ns: None,
+            remote: None,
         }
     }
 

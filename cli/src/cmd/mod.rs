@@ -6,6 +6,7 @@ pub mod compare;
 pub mod ctl;
 pub mod design;
 pub mod hinfsyn;
+pub mod join;
 pub mod log;
 pub mod plant;
 pub mod replay;

@@ -49,6 +49,44 @@ pub struct RunArgs {
     /// an RFC 3339 date; default the wall-clock start of the flight.
     #[arg(long, value_name = "SECONDS|DATE", value_parser = recorder::logtime::parse_epoch, allow_hyphen_values = true)]
     pub log_epoch: Option<u64>,
+    /// Fly this role on another host (`controller`, `backup`, `guidance`): a bridge listens
+    /// on --zenoh-listen and the run waits (--ready-timeout-s) for `ghv join` there.
+    #[arg(long, value_name = "ROLE")]
+    pub remote: Option<String>,
+    /// The zenoh endpoint the bridge listens on (tcp/ADDR:PORT or tls/ADDR:PORT; default
+    /// this machine only). Off loopback it needs credentials (--zenoh-config).
+    #[arg(long, value_name = "LOCATOR", requires = "remote")]
+    pub zenoh_listen: Option<String>,
+    /// zenoh configuration file with the link's credentials (`ghv zenoh keygen DIR` writes
+    /// DIR/listen.json5).
+    #[arg(long, value_name = "FILE", requires = "remote")]
+    pub zenoh_config: Option<PathBuf>,
+}
+
+/// The `--remote` of the arguments, checked.
+pub fn remote(a: &RunArgs) -> Result<Option<ghv_launcher::Remote>> {
+    let Some(r) = &a.remote else {
+        return Ok(None);
+    };
+    let role = bus_schema::process::Role::from_name(r)
+        .filter(|x| x.may_be_remote())
+        .ok_or_else(|| {
+            anyhow!("--remote {r}: only the controller, the backup and the guidance fly on another host (the plant owns the clock, the recorder the log the report reads)")
+        })?;
+    if let Some(c) = &a.zenoh_config {
+        if !c.is_file() {
+            bail!("--zenoh-config {}: no such file", c.display());
+        }
+    }
+    Ok(Some(ghv_launcher::Remote {
+        role,
+        listen: a
+            .zenoh_listen
+            .clone()
+            .unwrap_or_else(|| "tcp/127.0.0.1:7447".to_string()),
+        config: a.zenoh_config.clone(),
+        bridge_exe: ghv_launcher::bridge_exe()?,
+    }))
 }
 
 /// Prints a report's verdict and where it is.
@@ -113,6 +151,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
         live: a.live.clone(),
         log_epoch_ns: a.log_epoch,
         source: source(a.scenario.as_deref()),
+        remote: remote(a)?,
     };
     let f = fly(&scn, &opts)?;
     print_flight(&f);
