@@ -33,6 +33,9 @@ pub struct Welcome {
     pub scenario_toml: String,
     /// The link's key (`ghv/link/<token>/...`): only the accepted joiner knows it.
     pub token: String,
+    /// The flight is lockstep: nothing may be dropped on the link (a full queue waits);
+    /// in real time a full queue drops, so a cut link never blocks the bridge.
+    pub lockstep: bool,
     /// `(topic, bus type name)` of the services the role uses, as the run speaks them.
     pub types: Vec<(String, String)>,
 }

@@ -133,7 +133,11 @@ pub fn join(o: &JoinOptions) -> Result<(), BridgeError> {
             .map_err(|e| BridgeError::Link(format!("thread: {e}")))?
     };
     wait_ready(&ready_rx)?;
-    let pong = declare(&session, &link::key(&token, Way::Up, PONG))?;
+    let pong = declare(
+        &session,
+        &link::key(&token, Way::Up, PONG),
+        welcome.lockstep,
+    )?;
     let _sub = {
         let last_ping = last_ping.clone();
         session
@@ -153,9 +157,16 @@ pub fn join(o: &JoinOptions) -> Result<(), BridgeError> {
     };
     let mut pubs = Vec::new();
     for s in role.writes() {
-        pubs.push((s, declare(&session, &link::key(&token, Way::Up, s.topic))?));
+        pubs.push((
+            s,
+            declare(
+                &session,
+                &link::key(&token, Way::Up, s.topic),
+                welcome.lockstep,
+            )?,
+        ));
     }
-    let bye_pub = declare(&session, &link::key(&token, Way::Up, BYE))?;
+    let bye_pub = declare(&session, &link::key(&token, Way::Up, BYE), true)?;
     let outbound_thread = {
         let prefix = prefix.clone();
         let stop = stop.clone();
@@ -255,9 +266,14 @@ fn wait_ready(rx: &mpsc::Receiver<Result<(), BridgeError>>) -> Result<(), Bridge
 fn declare(
     s: &zenoh::Session,
     key: &str,
+    lockstep: bool,
 ) -> Result<zenoh::pubsub::Publisher<'static>, BridgeError> {
     s.declare_publisher(key.to_string())
-        .congestion_control(CongestionControl::Block)
+        .congestion_control(if lockstep {
+            CongestionControl::Block
+        } else {
+            CongestionControl::Drop
+        })
         .priority(Priority::RealTime)
         .express(true)
         .wait()

@@ -68,10 +68,13 @@ pub fn credentials(cfg: &zenoh::Config, end: End) -> Credentials {
     }
 }
 
-/// A zenoh locator the bridge accepts: `tcp/ADDR:PORT` or `tls/ADDR:PORT`.
+/// A zenoh locator the bridge accepts: `tcp/ADDR:PORT` or `quic/ADDR:PORT` (QUIC: TLS 1.3
+/// with the configuration's certificates). zenoh's `tls/` link is not offered: in zenoh
+/// 1.10 it reads and writes one rustls stream from two tasks at once (eclipse-zenoh/zenoh
+/// issue 2557), which crashed the bridge here under traffic both ways.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Locator {
-    /// `tcp` or `tls`.
+    /// `tcp` or `quic`.
     pub protocol: String,
     /// The host part (an address or a name).
     pub host: String,
@@ -80,14 +83,14 @@ pub struct Locator {
 }
 
 impl Locator {
-    /// Parses `tcp/ADDR:PORT` or `tls/ADDR:PORT` (`[v6]:PORT` for IPv6).
+    /// Parses `tcp/ADDR:PORT` or `quic/ADDR:PORT` (`[v6]:PORT` for IPv6).
     pub fn parse(s: &str) -> Result<Self, String> {
         let (protocol, rest) = s.split_once('/').ok_or_else(|| {
-            format!("`{s}` is not a zenoh locator (tcp/ADDR:PORT or tls/ADDR:PORT)")
+            format!("`{s}` is not a zenoh locator (tcp/ADDR:PORT or quic/ADDR:PORT)")
         })?;
-        if protocol != "tcp" && protocol != "tls" {
+        if protocol != "tcp" && protocol != "quic" {
             return Err(format!(
-                "`{s}`: protocol `{protocol}` is not offered (tcp or tls)"
+                "`{s}`: protocol `{protocol}` is not offered (tcp, or quic for TLS with certificates)"
             ));
         }
         let (host, port) = rest
@@ -154,9 +157,9 @@ pub fn config(
             "{what} {locator}: a listener off this machine needs credentials (--zenoh-config with TLS client certificates or user/password; `ghv zenoh keygen DIR` writes them); without them the bridge listens on loopback only"
         )));
     }
-    if locator.protocol == "tls" && !creds.mtls {
+    if locator.protocol == "quic" && !creds.mtls {
         return Err(BridgeError::Usage(format!(
-            "{what} {locator}: a tls endpoint needs the certificates of this end and the CA in --zenoh-config (transport/link/tls: root_ca_certificate, enable_mtls, {}_private_key, {}_certificate)",
+            "{what} {locator}: a quic endpoint needs the certificates of this end and the CA in --zenoh-config (transport/link/tls: root_ca_certificate, enable_mtls, {}_private_key, {}_certificate)",
             if end == End::Listen { "listen" } else { "connect" },
             if end == End::Listen { "listen" } else { "connect" },
         )));
@@ -197,16 +200,15 @@ pub fn config(
 }
 
 /// zenoh's runtime layout for the bridge, unless the user set `ZENOH_RUNTIME`: the
-/// receive, transmit and accept tasks run on the application's runtime, which takes a
-/// thread hand-over off every message (measured: a ping-pong round trip 233 -> 127 us on
-/// the project VM, BENCHMARKS.md). Call before any thread starts.
+/// receive tasks run on the application's runtime, which takes a thread hand-over off
+/// every message received (hold_m6 across a link on the project VM: 3.29 -> 3.15 s wall,
+/// ping p50 316 -> 279 us). The transmit tasks stay on their own runtime: the joiner
+/// answers a ping from inside zenoh's callback, which would wait on itself there. Call
+/// before any thread starts.
 pub fn tune_runtime() {
     if std::env::var_os("ZENOH_RUNTIME").is_none() {
         // From `main` before any thread starts: nobody reads the environment concurrently.
-        std::env::set_var(
-            "ZENOH_RUNTIME",
-            "(rx: (handover: app), tx: (handover: app), acc: (handover: app))",
-        );
+        std::env::set_var("ZENOH_RUNTIME", "(rx: (handover: app))");
     }
 }
 
@@ -265,9 +267,9 @@ mod tests {
         let l = Locator::parse("tcp/127.0.0.1:7447").unwrap();
         assert!(l.is_loopback());
         assert_eq!(l.to_string(), "tcp/127.0.0.1:7447");
-        let l = Locator::parse("tls/[::1]:9").unwrap();
+        let l = Locator::parse("quic/[::1]:9").unwrap();
         assert!(l.is_loopback());
-        assert_eq!(l.to_string(), "tls/[::1]:9");
+        assert_eq!(l.to_string(), "quic/[::1]:9");
         assert!(!Locator::parse("tcp/10.1.0.1:7447").unwrap().is_loopback());
         for bad in [
             "udp/1.2.3.4:5",
@@ -287,7 +289,7 @@ mod tests {
         assert!(e.contains("needs credentials"), "{e}");
         let lo = Locator::parse("tcp/127.0.0.1:7447").unwrap();
         assert!(config(End::Listen, &lo, None).is_ok());
-        let tls = Locator::parse("tls/127.0.0.1:7447").unwrap();
+        let tls = Locator::parse("quic/127.0.0.1:7447").unwrap();
         let e = config(End::Connect, &tls, None).unwrap_err().to_string();
         assert!(e.contains("needs the certificates"), "{e}");
     }

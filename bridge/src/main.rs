@@ -24,7 +24,7 @@ enum Cmd {
     /// The simulation host's end, in the remote role's place (its contract in the
     /// environment, as for every process `ghv run` starts).
     Serve {
-        /// The zenoh endpoint to listen on (tcp/ADDR:PORT, tls/ADDR:PORT).
+        /// The zenoh endpoint to listen on (tcp/ADDR:PORT, quic/ADDR:PORT).
         #[arg(long, default_value = ghv_bridge::link::DEFAULT_LISTEN)]
         zenoh_listen: String,
         /// zenoh configuration file (credentials).
@@ -43,6 +43,16 @@ enum Cmd {
         /// This host's output folder.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Checks a listen endpoint and its credentials without opening anything (what `ghv
+    /// run --remote` asks before it starts the process set).
+    Check {
+        /// The zenoh endpoint to listen on.
+        #[arg(long, default_value = ghv_bridge::link::DEFAULT_LISTEN)]
+        zenoh_listen: String,
+        /// zenoh configuration file (credentials).
+        #[arg(long)]
+        zenoh_config: Option<PathBuf>,
     },
     /// Writes a CA, a certificate for each end and DIR/listen.json5, DIR/connect.json5.
     Keygen {
@@ -82,6 +92,23 @@ fn main() -> ExitCode {
                     }
                     ExitCode::SUCCESS
                 }
+                Err(e) => fail(&e.to_string()),
+            }
+        }
+        Cmd::Check {
+            zenoh_listen,
+            zenoh_config,
+        } => {
+            let listen = match locator(&zenoh_listen, "--zenoh-listen") {
+                Ok(l) => l,
+                Err(e) => return fail(&e),
+            };
+            match ghv_bridge::link::config(
+                ghv_bridge::link::End::Listen,
+                &listen,
+                zenoh_config.as_deref(),
+            ) {
+                Ok(_) => ExitCode::SUCCESS,
                 Err(e) => fail(&e.to_string()),
             }
         }

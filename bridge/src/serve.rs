@@ -115,6 +115,7 @@ pub fn serve(o: &ServeOptions) -> Result<ServeEnd, BridgeError> {
     }
     // One joiner, and only one, for the role.
     let (join_tx, join_rx) = mpsc::sync_channel::<(String, String)>(1);
+    let lockstep = o.env.mode == bus_schema::process::Mode::Lockstep;
     let accepted: Arc<Mutex<Option<String>>> = Arc::new(Mutex::new(None));
     let _queryable = {
         let accepted = accepted.clone();
@@ -122,7 +123,7 @@ pub fn serve(o: &ServeOptions) -> Result<ServeEnd, BridgeError> {
         session
             .declare_queryable(link::JOIN_KEY)
             .callback(move |q| {
-                let answer = decide(&q, role, &accepted, &prefix, &scenario_toml);
+                let answer = decide(&q, role, lockstep, &accepted, &prefix, &scenario_toml);
                 let r = match answer {
                     Ok((welcome, peer)) => {
                         let text = serde_json::to_string(&welcome).expect("a welcome serializes");
@@ -184,12 +185,12 @@ pub fn serve(o: &ServeOptions) -> Result<ServeEnd, BridgeError> {
     for s in role.reads() {
         pubs.push((
             *s,
-            declare(&session, &link::key(&token, Way::Down, s.topic))?,
+            declare(&session, &link::key(&token, Way::Down, s.topic), lockstep)?,
         ));
     }
     pubs.push((
         PING_SPEC,
-        declare(&session, &link::key(&token, Way::Down, PING))?,
+        declare(&session, &link::key(&token, Way::Down, PING), lockstep)?,
     ));
     out_tx
         .send(pubs)
@@ -210,9 +211,14 @@ const PING_SPEC: ServiceSpec = ServiceSpec {
 fn declare(
     s: &zenoh::Session,
     key: &str,
+    lockstep: bool,
 ) -> Result<zenoh::pubsub::Publisher<'static>, BridgeError> {
     s.declare_publisher(key.to_string())
-        .congestion_control(CongestionControl::Block)
+        .congestion_control(if lockstep {
+            CongestionControl::Block
+        } else {
+            CongestionControl::Drop
+        })
         .priority(Priority::RealTime)
         .express(true)
         .wait()
@@ -223,6 +229,7 @@ fn declare(
 fn decide(
     q: &zenoh::query::Query,
     role: Role,
+    lockstep: bool,
     accepted: &Mutex<Option<String>>,
     prefix: &str,
     scenario_toml: &str,
@@ -273,6 +280,7 @@ fn decide(
             scenario_toml: scenario_toml.to_string(),
             token,
             types,
+            lockstep,
         },
         peer,
     ))

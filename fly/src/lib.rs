@@ -493,6 +493,7 @@ pub fn report(
     sum.realtime = std::fs::read_to_string(f.out.join("realtime.json"))
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
+    sum.links = ghv_flight::link::LinkReport::read_all(&f.out);
     sum.spectra_note = baseline_note;
     write_report(&dir, &data, nominal.as_ref(), sum).map_err(FlyError::Report)
 }

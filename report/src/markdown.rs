@@ -73,6 +73,9 @@ pub(crate) fn markdown(s: &Summary) -> String {
             serde_json::to_string_pretty(rt).unwrap_or_default()
         );
     }
+    for l in &s.links {
+        links(&mut o, l);
+    }
     if !s.spectra.is_empty() {
         let _ = writeln!(o, "\n## Spectral band power (unit^2)\n");
         if let Some(n) = &s.spectra_note {
@@ -102,6 +105,38 @@ pub(crate) fn markdown(s: &Summary) -> String {
         let _ = writeln!(o, "![{p}]({p})");
     }
     o
+}
+
+/// A remote role's link: its round trips beside each other and its outages.
+fn links(o: &mut String, l: &ghv_flight::link::LinkReport) {
+    let _ = writeln!(
+        o,
+        "\n## Link of the remote {}\n\nListened on `{}`, joined by {}; link timeout {:.0} ms; {} messages refused.\n\n| round trip | samples | p50 (us) | p90 (us) | p99 (us) | max (us) |\n|---|---:|---:|---:|---:|---:|",
+        l.role,
+        l.endpoint,
+        l.peer.as_deref().unwrap_or("nobody"),
+        l.timeout_ms,
+        l.refused_messages
+    );
+    for (what, q) in [
+        ("tick: measurement out, its command back", &l.tick_rtt),
+        ("ping: bridge to bridge", &l.ping_rtt),
+    ] {
+        let _ = writeln!(
+            o,
+            "| {what} | {} | {:.0} | {:.0} | {:.0} | {:.0} |",
+            q.count, q.p50_us, q.p90_us, q.p99_us, q.max_us
+        );
+    }
+    for x in &l.outages {
+        let _ = writeln!(
+            o,
+            "\nNothing came over the link for {:.0} ms from tick {}{}.",
+            x.ms,
+            x.from_tick,
+            if x.recovered { "" } else { " to the end" }
+        );
+    }
 }
 
 /// The table of the flight's figures.

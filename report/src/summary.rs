@@ -55,6 +55,10 @@ pub struct Summary {
     /// The span of the flight its log misses (its recorder died), judged from
     /// `history.csv`: what it is and what could not be judged over it.
     pub log_gap: Option<LogGap>,
+    /// The links of roles that flew on another host (`link_<role>.json`): round trips and
+    /// outages, measured on this host's clock.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub links: Vec<ghv_flight::link::LinkReport>,
 }
 
 /// The span of a flight its log misses.
@@ -137,6 +141,7 @@ pub fn summarize_flight(scn: &Scenario, f: &Flight) -> Summary {
         plots: Vec::new(),
         switches: g.switches.clone(),
         log_gap,
+        links: Vec::new(),
         faults: f
             .faults
             .iter()

@@ -29,7 +29,7 @@ pub struct JoinArgs {
 pub enum ZenohCommand {
     /// Write a CA, a certificate for each end of a link and DIR/listen.json5 (for `ghv run
     /// --zenoh-config`) and DIR/connect.json5 (for `ghv join --zenoh-config`): TLS with
-    /// client certificates. Use tls/ADDR:PORT endpoints with them.
+    /// client certificates. Use quic/ADDR:PORT endpoints with them.
     Keygen {
         /// The folder (created; never overwritten).
         dir: PathBuf,

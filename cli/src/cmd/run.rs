@@ -53,7 +53,7 @@ pub struct RunArgs {
     /// on --zenoh-listen and the run waits (--ready-timeout-s) for `ghv join` there.
     #[arg(long, value_name = "ROLE")]
     pub remote: Option<String>,
-    /// The zenoh endpoint the bridge listens on (tcp/ADDR:PORT or tls/ADDR:PORT; default
+    /// The zenoh endpoint the bridge listens on (tcp/ADDR:PORT or quic/ADDR:PORT; default
     /// this machine only). Off loopback it needs credentials (--zenoh-config).
     #[arg(long, value_name = "LOCATOR", requires = "remote")]
     pub zenoh_listen: Option<String>,
@@ -78,7 +78,7 @@ pub fn remote(a: &RunArgs) -> Result<Option<ghv_launcher::Remote>> {
             bail!("--zenoh-config {}: no such file", c.display());
         }
     }
-    Ok(Some(ghv_launcher::Remote {
+    let r = ghv_launcher::Remote {
         role,
         listen: a
             .zenoh_listen
@@ -86,7 +86,23 @@ pub fn remote(a: &RunArgs) -> Result<Option<ghv_launcher::Remote>> {
             .unwrap_or_else(|| "tcp/127.0.0.1:7447".to_string()),
         config: a.zenoh_config.clone(),
         bridge_exe: ghv_launcher::bridge_exe()?,
-    }))
+    };
+    // The endpoint and its credentials are checked before anything starts: a listener
+    // off this machine without credentials is refused in one line.
+    let mut check = std::process::Command::new(&r.bridge_exe);
+    check.args(["check", "--zenoh-listen", &r.listen]);
+    if let Some(c) = &r.config {
+        check.arg("--zenoh-config").arg(c);
+    }
+    let o = check
+        .output()
+        .map_err(|e| anyhow!("cannot start {}: {e}", r.bridge_exe.display()))?;
+    if !o.status.success() {
+        let e = String::from_utf8_lossy(&o.stderr);
+        let line = e.lines().last().unwrap_or("").trim();
+        bail!("{}", line.strip_prefix("ghv-bridge: ").unwrap_or(line));
+    }
+    Ok(Some(r))
 }
 
 /// Prints a report's verdict and where it is.
