@@ -217,24 +217,43 @@ pub fn join(o: &JoinOptions) -> Result<(), BridgeError> {
         let got = stdin.read_line(&mut line).ok().filter(|n| *n > 0);
         let _ = bye_tx.send(got.and_then(|_| serde_json::from_str(line.trim()).ok()));
     });
+    let link_down = || {
+        BridgeError::Link(format!(
+            "link down: nothing from the run at {} for {} s",
+            o.connect,
+            LINK_TIMEOUT.as_secs()
+        ))
+    };
+    let quiet = || {
+        monotonic_ns().saturating_sub(last_ping.load(Ordering::Relaxed))
+            > LINK_TIMEOUT.as_nanos() as u64
+    };
     let result = loop {
+        // The link first: a goodbye over a dead link would wait on it.
+        if quiet() {
+            break Err(link_down());
+        }
+        if stop.load(Ordering::Relaxed) {
+            // A thread failed on the link (zenoh closed the session when its lease
+            // expired) or on this host's bus.
+            break Err(BridgeError::Link(format!(
+                "link down: the session with the run at {} closed",
+                o.connect
+            )));
+        }
         match bye_rx.recv_timeout(Duration::from_millis(20)) {
             Ok(b) => break Ok(b),
             Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => break Ok(None),
         }
-        if stop.load(Ordering::Relaxed) {
-            break Err(BridgeError::Link(
-                "the bus side of the bridge failed".into(),
-            ));
-        }
-        let quiet = monotonic_ns().saturating_sub(last_ping.load(Ordering::Relaxed));
-        if quiet > LINK_TIMEOUT.as_nanos() as u64 {
-            break Err(BridgeError::Link(format!(
-                "link down: nothing from the run at {} for {} s",
-                o.connect,
-                LINK_TIMEOUT.as_secs()
-            )));
+    };
+    // A lost link is not waited on: the threads and the session are left to the
+    // process's end, which follows at once (a close would wait on the dead link).
+    let bye = match result {
+        Ok(b) => b,
+        Err(e) => {
+            ghv_sys::eprint_line(&format!("ghv-bridge: {e}"));
+            std::process::exit(1);
         }
     };
     // What the role published last (its STOPPING heartbeat) leaves before the goodbye.
@@ -242,18 +261,27 @@ pub fn join(o: &JoinOptions) -> Result<(), BridgeError> {
     stop.store(true, Ordering::Relaxed);
     let _ = outbound_thread.join();
     let _ = inbound_thread.join();
-    if let Ok(b) = &result {
-        let b = b.clone().unwrap_or(Bye {
-            ok: false,
-            status: "`ghv join` ended without saying how the role's process ended".into(),
-            realtime: None,
-        });
+    let b = bye.unwrap_or(Bye {
+        ok: false,
+        status: "`ghv join` ended without saying how the role's process ended".into(),
+        realtime: None,
+    });
+    // The goodbye and the close are bounded: a link that dies now must not hold the
+    // joiner.
+    let (done_tx, done_rx) = mpsc::channel();
+    std::thread::spawn(move || {
         let _ = bye_pub
             .put(serde_json::to_string(&b).expect("serializes"))
             .wait();
+        let _ = session.close().wait();
+        let _ = done_tx.send(());
+    });
+    if done_rx.recv_timeout(Duration::from_secs(3)).is_err() || quiet() {
+        ghv_sys::eprint_line(&format!("ghv-bridge: {}", link_down()));
+        std::process::exit(1);
     }
-    let _ = session.close().wait();
-    result.map(|_| ())
+    std::mem::forget(_sub);
+    Ok(())
 }
 
 fn wait_ready(rx: &mpsc::Receiver<Result<(), BridgeError>>) -> Result<(), BridgeError> {
@@ -380,7 +408,6 @@ fn out_loop(
         }
     };
     if let Err(e) = run() {
-        ghv_sys::eprint_line(&format!("[bridge] outbound: {e}"));
         let _ = ready.send(Err(e));
         stop.store(true, Ordering::Relaxed);
     }

@@ -198,7 +198,16 @@ pub fn serve(o: &ServeOptions) -> Result<ServeEnd, BridgeError> {
     let end = in_loop(o, &shared, &ins, in_rx, &peer);
     shared.stop.store(true, Ordering::Relaxed);
     let _ = out.join();
-    let _ = session.close().wait();
+    // A close over a dead link waits on it: bounded, and what is still declared is left
+    // to the process's end rather than undeclared over the dead link.
+    let (done_tx, done_rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = session.close().wait();
+        let _ = done_tx.send(());
+    });
+    let _ = done_rx.recv_timeout(Duration::from_secs(1));
+    std::mem::forget(_sub);
+    std::mem::forget(_queryable);
     end
 }
 

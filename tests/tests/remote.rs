@@ -1,8 +1,9 @@
 //! A role on another host (issue 29): two network namespaces joined by a veth pair, the
 //! run in the first, `ghv join` in the second and in its own mount namespace with a
 //! private `/dev/shm` and iceoryx2 root, so nothing can pass through shared memory; the
-//! link is TLS with the client certificates `ghv zenoh keygen` writes. `tc netem` delays,
-//! loses and cuts the link.
+//! link is QUIC (TLS 1.3) with the client certificates `ghv zenoh keygen` writes. A relay
+//! (`tests/netem/udp_link.py`: this kernel has no `netem` qdisc) delays, loses and cuts the
+//! link.
 //!
 //! Root only (namespaces, mounts, qdiscs); with `CI` set a missing capability fails,
 //! elsewhere the tests say they are skipped.
@@ -77,36 +78,24 @@ impl Hosts {
         Some(h)
     }
 
-    fn dev(&self, ns: &str) -> String {
-        let out = Command::new("ip")
-            .args(["-n", ns, "-o", "link", "show", "type", "veth"])
-            .output()
-            .expect("ip");
-        let t = String::from_utf8_lossy(&out.stdout);
-        t.split(':')
-            .nth(1)
-            .expect("a veth")
-            .trim()
-            .split('@')
-            .next()
-            .unwrap()
-            .to_string()
-    }
-
-    /// `netem` on both ends (`delay 1ms 0.2ms`, `loss 10%`), replacing what was there.
-    fn netem(&self, spec: &[&str]) {
-        for ns in [&self.a, &self.b] {
-            let dev = self.dev(ns);
-            let mut args = vec!["-n", ns, "qdisc", "replace", "dev", &dev, "root", "netem"];
-            args.extend_from_slice(spec);
-            must("tc", &args);
-        }
-    }
-
-    /// Cuts the link: the joiner's end goes down.
-    fn cut(&self) {
-        let dev = self.dev(&self.b);
-        must("ip", &["-n", &self.b, "link", "set", &dev, "down"]);
+    /// A bad link in front of the run's `port`, on its host: the joiner's QUIC datagrams
+    /// to `addr_a:port + 1` are relayed with `delay_ms +- jitter_ms` each way, and after
+    /// SIGUSR1 `loss` of them dropped, after SIGUSR2 all (`tests/netem/udp_link.py`; this
+    /// kernel has no netem qdisc).
+    fn relay(&self, port: u16, delay_ms: f64, jitter_ms: f64, loss: f64) -> (Running, String) {
+        let mut c = Command::new("ip");
+        c.args(["netns", "exec", &self.a, "python3"])
+            .arg(ghv_e2e::workspace().join("tests/netem/udp_link.py"))
+            .arg(format!("{}:{}", self.addr_a, port + 1))
+            .arg(format!("{}:{port}", self.addr_a))
+            .args([
+                delay_ms.to_string(),
+                jitter_ms.to_string(),
+                loss.to_string(),
+            ]);
+        let mut r = Running::start(c);
+        r.wait_line("ready", Duration::from_secs(10));
+        (r, format!("quic/{}:{}", self.addr_a, port + 1))
     }
 
     /// A `ghv` command on the run's host.
@@ -438,7 +427,6 @@ fn a_realtime_climb_over_a_delayed_link_passes_with_no_command_missed() {
     ensure_schedule(&schedule());
     let d = tmp("remote-delay");
     let (listen, connect) = keygen(&d.join("keys"), &h.addr_a);
-    h.netem(&["delay", "1ms", "0.2ms"]);
     let scn = realtime_climb(&d, 60.0, false);
     let tls = format!("quic/{}:7447", h.addr_a);
     let out = d.join("run");
@@ -465,10 +453,11 @@ fn a_realtime_climb_over_a_delayed_link_passes_with_no_command_missed() {
         c
     });
     run.wait_line("waits for a joiner", Duration::from_secs(60));
+    let (_relay, via) = h.relay(7447, 1.0, 0.2, 0.0);
     let joiner = Running::start(h.on_b(&[
         "join",
         "--zenoh-connect",
-        &tls,
+        &via,
         "--zenoh-config",
         connect.to_str().unwrap(),
         "--out",
@@ -482,9 +471,16 @@ fn a_realtime_climb_over_a_delayed_link_passes_with_no_command_missed() {
     let link: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("link_controller.json")).unwrap())
             .unwrap();
-    // Two delayed hops: the round trip shows the 2 ms the link adds.
-    let p50 = link["tick_rtt"]["p50_us"].as_f64().unwrap();
-    assert!((2000.0..6000.0).contains(&p50), "{link}");
+    // Two delayed hops: a ping's round trip shows the 2 ms the relay adds; a tick's also
+    // holds the remote controller's wait for its deadline (half a period after the tick).
+    let ping = link["ping_rtt"]["p50_us"].as_f64().unwrap();
+    assert!((2000.0..8000.0).contains(&ping), "{link}");
+    let tick = link["tick_rtt"]["p50_us"].as_f64().unwrap();
+    assert!((2000.0..20000.0).contains(&tick), "{link}");
+    assert!(
+        link["tick_rtt"]["count"].as_u64().unwrap() >= 5900,
+        "{link}"
+    );
     assert!(link["outages"].as_array().unwrap().is_empty(), "{link}");
     let md = std::fs::read_to_string(out.join("report/summary.md")).unwrap();
     assert!(md.contains("Link of the remote controller"), "{md}");
@@ -510,9 +506,6 @@ fn a_lossy_then_cut_link_hands_over_to_the_failsafe_or_the_local_standby() {
     let (listen, connect) = keygen(&d.join("keys"), &h.addr_a);
     let tls = format!("quic/{}:7447", h.addr_a);
     for standby in [false, true] {
-        h.netem(&["delay", "0.1ms"]);
-        let dev_b = h.dev(&h.b);
-        must("ip", &["-n", &h.b, "link", "set", &dev_b, "up"]);
         let scn = realtime_climb(&d, 20.0, standby);
         let out = d.join(format!("run-{standby}"));
         let mut run = Running::start({
@@ -537,10 +530,11 @@ fn a_lossy_then_cut_link_hands_over_to_the_failsafe_or_the_local_standby() {
             c
         });
         run.wait_line("waits for a joiner", Duration::from_secs(60));
+        let (relay, via) = h.relay(7447, 0.1, 0.0, 0.1);
         let joiner = Running::start(h.on_b(&[
             "join",
             "--zenoh-connect",
-            &tls,
+            &via,
             "--zenoh-config",
             connect.to_str().unwrap(),
             "--out",
@@ -548,16 +542,15 @@ fn a_lossy_then_cut_link_hands_over_to_the_failsafe_or_the_local_standby() {
         ]));
         run.wait_line("clock started", Duration::from_secs(60));
         std::thread::sleep(Duration::from_secs(5));
-        h.netem(&["delay", "0.1ms", "loss", "10%"]);
+        must("kill", &["-USR1", &relay.child.id().to_string()]);
         std::thread::sleep(Duration::from_secs(2));
-        h.cut();
+        must("kill", &["-USR2", &relay.child.id().to_string()]);
         let (ok, jtext) = joiner.finish(Duration::from_secs(30));
         assert!(!ok, "the joiner must end on the lost link: {jtext}");
         assert!(jtext.contains("link down"), "{jtext}");
         let (_, rtext) = run.finish(Duration::from_secs(120));
         assert!(
-            rtext.contains(&format!("controller lost: link down (nothing from"))
-                && rtext.contains(&tls),
+            rtext.contains("controller lost: link down (nothing from") && rtext.contains(&tls),
             "the fault names the link: {rtext}"
         );
         if standby {
