@@ -242,10 +242,11 @@ impl Slots {
         p.latest.map(|l| l.0)
     }
 
-    /// Real time, once per bus tick: supervises both slots and decides. Before either
+    /// Real time, once per bus tick: supervises both slots and decides. Before the active
     /// slot's first command (the controllers answer half a period after the plant's first
-    /// tick) nothing is decided: the plant holds its trim, as it does without a standby,
-    /// and the start is no failsafe.
+    /// tick, one on another host later still) nothing is decided while its deadline runs:
+    /// the plant holds its trim, as it does without a standby, and the start is no
+    /// failsafe. A standby that answers first is no reason to switch.
     pub fn realtime(
         &mut self,
         node: &mut Node,
@@ -253,11 +254,12 @@ impl Slots {
         sim_ns: u64,
         now_ns: u64,
     ) -> Result<Verdict, NodeError> {
-        let first_pending = self.primary.latest.is_none()
-            && self.backup.latest.is_none()
-            && !self.primary.watch.is_lost()
-            && !self.backup.watch.is_lost();
-        if first_pending && self.primary.watch.silent_ns(now_ns) <= self.deadline_ns {
+        let active = match self.arbiter.active() {
+            Slot::Primary => &self.primary,
+            Slot::Backup => &self.backup,
+        };
+        let first_pending = active.latest.is_none() && !active.watch.is_lost();
+        if first_pending && active.watch.silent_ns(now_ns) <= self.deadline_ns {
             self.arb_pub.publish(&Arbitration {
                 seq: k,
                 sim_time_ns: sim_ns,

@@ -128,6 +128,63 @@ impl Hosts {
     }
 }
 
+impl Hosts {
+    /// `ghv run SCN --remote controller` on the run's host, listening on `endpoint` with
+    /// the credentials `listen`, waited for until its bridge waits for a joiner.
+    fn remote_run(
+        &self,
+        scn: &Path,
+        endpoint: &str,
+        listen: &Path,
+        pfx: &str,
+        out: &Path,
+        extra: &[&str],
+    ) -> Running {
+        self.remote_run_of("controller", scn, endpoint, listen, pfx, out, extra)
+    }
+
+    /// The same with `--remote ROLE`.
+    #[allow(clippy::too_many_arguments)]
+    fn remote_run_of(
+        &self,
+        role: &str,
+        scn: &Path,
+        endpoint: &str,
+        listen: &Path,
+        pfx: &str,
+        out: &Path,
+        extra: &[&str],
+    ) -> Running {
+        let mut c = self.on_a();
+        c.arg("run")
+            .arg(scn)
+            .args(["--remote", role, "--zenoh-listen", endpoint])
+            .arg("--zenoh-config")
+            .arg(listen)
+            .args(["--prefix", pfx])
+            .args(extra)
+            .arg("--out")
+            .arg(out);
+        let mut r = Running::start(c);
+        r.wait_line("waits for a joiner", Duration::from_secs(60));
+        r
+    }
+
+    /// `ghv join --zenoh-connect endpoint --zenoh-config connect --out out` on the
+    /// joiner's host.
+    fn join(&self, endpoint: &str, connect: &Path, out: &Path) -> Command {
+        self.on_b(&[
+            "join",
+            "--zenoh-connect",
+            endpoint,
+            "--zenoh-config",
+            connect.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    }
+}
+
 impl Drop for Hosts {
     fn drop(&mut self) {
         ip(&["netns", "del", &self.a]);
@@ -293,30 +350,14 @@ fn a_lockstep_controller_on_another_host_flies_the_one_host_history_and_only_who
         .output()
         .expect("ghv");
     one_line_failure(&o, "needs credentials");
-    let mut run = Running::start({
-        let mut c = h.on_a();
-        c.arg("run")
-            .arg(&scn)
-            .args([
-                "--remote",
-                "controller",
-                "--zenoh-listen",
-                &tls,
-                "--zenoh-config",
-            ])
-            .arg(&listen)
-            .args([
-                "--prefix",
-                &pfx,
-                "--no-report",
-                "--ready-timeout-s",
-                "60",
-                "--out",
-            ])
-            .arg(&out);
-        c
-    });
-    run.wait_line("waits for a joiner", Duration::from_secs(30));
+    let run = h.remote_run(
+        &scn,
+        &tls,
+        &listen,
+        &pfx,
+        &out,
+        &["--no-report", "--ready-timeout-s", "60"],
+    );
     let jout = d.join("joined");
     let j = |extra: &[&str]| {
         let mut a = vec![
@@ -348,29 +389,10 @@ fn a_lockstep_controller_on_another_host_flies_the_one_host_history_and_only_who
         ]),
         &format!("cannot join the run at {tcp}"),
     );
-    let mut joiner = Running::start(h.on_b(&[
-        "join",
-        "--zenoh-connect",
-        &tls,
-        "--zenoh-config",
-        connect.to_str().unwrap(),
-        "--out",
-        jout.to_str().unwrap(),
-    ]));
+    let mut joiner = Running::start(h.join(&tls, &connect, &jout));
     joiner.wait_line("joined the run at", Duration::from_secs(30));
     let second = d.join("second");
-    let o = h
-        .on_b(&[
-            "join",
-            "--zenoh-connect",
-            &tls,
-            "--zenoh-config",
-            connect.to_str().unwrap(),
-            "--out",
-            second.to_str().unwrap(),
-        ])
-        .output()
-        .expect("ghv join");
+    let o = h.join(&tls, &connect, &second).output().expect("ghv join");
     one_line_failure(&o, "is already joined");
     let (ok, jtext) = joiner.finish(Duration::from_secs(120));
     assert!(ok, "{jtext}");
@@ -388,6 +410,82 @@ fn a_lockstep_controller_on_another_host_flies_the_one_host_history_and_only_who
     assert_eq!(link["tick_rtt"]["count"], 12_000, "{link}");
     assert_eq!(link["refused_messages"], 0, "{link}");
     assert!(link["peer"].as_str().unwrap().contains("pid"), "{link}");
+}
+
+/// The other roles that may fly on another host, the guidance and the backup, in
+/// lockstep: each flight's history is its one-host history byte for byte. `--remote
+/// recorder` (and the plant) is refused in one line.
+#[test]
+fn the_guidance_and_the_backup_fly_on_another_host_too() {
+    let _s = serial();
+    let Some(h) = Hosts::new(4) else { return };
+    let d = tmp("remote-roles");
+    let (listen, connect) = keygen(&d.join("keys"), &h.addr_a);
+    let quic = format!("quic/{}:7447", h.addr_a);
+    for refused in ["recorder", "plant"] {
+        let o = h
+            .on_a()
+            .args(["run", "--remote", refused, "--out"])
+            .arg(d.join("refused"))
+            .output()
+            .expect("ghv");
+        one_line_failure(&o, "only the controller, the backup and the guidance");
+    }
+    let hold = ghv_e2e::hold_scenario(&d, 30.0, "lockstep");
+    let standby = d.join("standby.toml");
+    std::fs::write(
+        &standby,
+        std::fs::read_to_string(&hold).unwrap().replace(
+            "[rates]",
+            "[backup_controller]\nkind = \"lqr-point\"\n\n[rates]",
+        ),
+    )
+    .unwrap();
+    for (role, scn) in [("guidance", &hold), ("backup", &standby)] {
+        let reference = d.join(format!("one-host-{role}"));
+        let o = ghv_e2e::run_ghv(&[
+            "run",
+            scn.to_str().unwrap(),
+            "--no-report",
+            "--prefix",
+            &prefix(&format!("o{role}")),
+            "--out",
+            reference.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let out = d.join(format!("run-{role}"));
+        let run = h.remote_run_of(
+            role,
+            scn,
+            &quic,
+            &listen,
+            &prefix(&format!("r{role}")),
+            &out,
+            &["--no-report"],
+        );
+        let joiner = Running::start(h.join(&quic, &connect, &d.join(format!("joined-{role}"))));
+        let (ok, jtext) = joiner.finish(Duration::from_secs(120));
+        assert!(ok, "{jtext}");
+        assert!(
+            jtext.contains(&format!(
+                "as its {}",
+                if role == "backup" {
+                    "backup controller"
+                } else {
+                    role
+                }
+            )),
+            "{jtext}"
+        );
+        let (ok, rtext) = run.finish(Duration::from_secs(60));
+        assert!(ok, "{rtext}");
+        assert_eq!(
+            sha(&out.join("history.csv")),
+            sha(&reference.join("history.csv")),
+            "{role} across hosts: the history differs from one host"
+        );
+        assert!(out.join(format!("link_{role}.json")).is_file(), "{rtext}");
+    }
 }
 
 fn realtime_climb(dir: &Path, duration_s: f64, standby: bool) -> PathBuf {
@@ -430,39 +528,16 @@ fn a_realtime_climb_over_a_delayed_link_passes_with_no_command_missed() {
     let scn = realtime_climb(&d, 60.0, false);
     let tls = format!("quic/{}:7447", h.addr_a);
     let out = d.join("run");
-    let mut run = Running::start({
-        let mut c = h.on_a();
-        c.arg("run")
-            .arg(&scn)
-            .args([
-                "--remote",
-                "controller",
-                "--zenoh-listen",
-                &tls,
-                "--zenoh-config",
-            ])
-            .arg(&listen)
-            .args([
-                "--prefix",
-                &prefix("rd"),
-                "--require-pass",
-                "--no-twin",
-                "--out",
-            ])
-            .arg(&out);
-        c
-    });
-    run.wait_line("waits for a joiner", Duration::from_secs(60));
+    let run = h.remote_run(
+        &scn,
+        &tls,
+        &listen,
+        &prefix("rd"),
+        &out,
+        &["--require-pass", "--no-twin"],
+    );
     let (_relay, via) = h.relay(7447, 1.0, 0.2, 0.0);
-    let joiner = Running::start(h.on_b(&[
-        "join",
-        "--zenoh-connect",
-        &via,
-        "--zenoh-config",
-        connect.to_str().unwrap(),
-        "--out",
-        d.join("joined").to_str().unwrap(),
-    ]));
+    let joiner = Running::start(h.join(&via, &connect, &d.join("joined")));
     let (ok, rtext) = run.finish(Duration::from_secs(180));
     assert!(ok, "{rtext}");
     let (ok, jtext) = joiner.finish(Duration::from_secs(30));
@@ -508,38 +583,10 @@ fn a_lossy_then_cut_link_hands_over_to_the_failsafe_or_the_local_standby() {
     for standby in [false, true] {
         let scn = realtime_climb(&d, 20.0, standby);
         let out = d.join(format!("run-{standby}"));
-        let mut run = Running::start({
-            let mut c = h.on_a();
-            c.arg("run")
-                .arg(&scn)
-                .args([
-                    "--remote",
-                    "controller",
-                    "--zenoh-listen",
-                    &tls,
-                    "--zenoh-config",
-                ])
-                .arg(&listen)
-                .args([
-                    "--prefix",
-                    &prefix(&format!("rc{standby}")),
-                    "--no-twin",
-                    "--out",
-                ])
-                .arg(&out);
-            c
-        });
-        run.wait_line("waits for a joiner", Duration::from_secs(60));
+        let pfx = prefix(&format!("rc{standby}"));
+        let mut run = h.remote_run(&scn, &tls, &listen, &pfx, &out, &["--no-twin"]);
         let (relay, via) = h.relay(7447, 0.1, 0.0, 0.1);
-        let joiner = Running::start(h.on_b(&[
-            "join",
-            "--zenoh-connect",
-            &via,
-            "--zenoh-config",
-            connect.to_str().unwrap(),
-            "--out",
-            d.join(format!("joined-{standby}")).to_str().unwrap(),
-        ]));
+        let joiner = Running::start(h.join(&via, &connect, &d.join(format!("joined-{standby}"))));
         run.wait_line("clock started", Duration::from_secs(60));
         std::thread::sleep(Duration::from_secs(5));
         must("kill", &["-USR1", &relay.child.id().to_string()]);
@@ -554,9 +601,12 @@ fn a_lossy_then_cut_link_hands_over_to_the_failsafe_or_the_local_standby() {
             "the fault names the link: {rtext}"
         );
         if standby {
+            // The remote primary flies from the start (a local standby that answers first
+            // is no reason to switch) until the cut, then the standby takes over.
             assert!(
-                rtext.contains("switched"),
-                "the standby takes over: {rtext}"
+                rtext.contains("primary -> backup (lost)")
+                    && !rtext.contains("(tick 1): primary -> backup"),
+                "the standby takes over at the cut: {rtext}"
             );
         } else {
             assert!(
