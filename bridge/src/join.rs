@@ -5,11 +5,9 @@
 
 use crate::hello::{host_name, mismatch, our_types, Hello, Welcome};
 use crate::link::{self, End, Locator, Way};
-use crate::ports::{admissible, inbound, outbound, Inbound, Outbound};
+use crate::ports::{admissible, forward, inbound, outbound, Inbound, Outbound};
 use crate::{BridgeError, Bye, BYE, PING, PONG};
 use bus_schema::process::Role;
-use bus_schema::services::ServiceSpec;
-use bus_transport::iceoryx2::prelude::*;
 use bus_transport::Bus;
 use ghv_sys::monotonic_ns;
 use std::io::{BufRead, Read, Write};
@@ -18,7 +16,6 @@ use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::Duration;
 use zenoh::bytes::ZBytes;
-use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
 /// How long the joiner waits for the run's answer and its first ping.
@@ -38,20 +35,7 @@ pub struct JoinOptions {
     pub out: PathBuf,
 }
 
-/// What the joiner prints on standard output once it is joined (one line, `JOINED ` and
-/// this as JSON): what `ghv join` needs to start the role's process.
-#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
-pub struct Joined {
-    /// The role (`controller`, `backup`, `guidance`).
-    pub role: String,
-    /// The run's service-name prefix.
-    pub prefix: String,
-    /// The scenario as written on this host.
-    pub scenario: PathBuf,
-}
-
-/// The line prefix of [`Joined`] on standard output.
-pub const JOINED: &str = "JOINED ";
+pub use ghv_flight::link::{Joined, JOINED};
 
 /// Joins, then carries the role's services until its goodbye or a link failure.
 pub fn join(o: &JoinOptions) -> Result<(), BridgeError> {
@@ -133,7 +117,7 @@ pub fn join(o: &JoinOptions) -> Result<(), BridgeError> {
             .map_err(|e| BridgeError::Link(format!("thread: {e}")))?
     };
     wait_ready(&ready_rx)?;
-    let pong = declare(
+    let pong = link::publisher(
         &session,
         &link::key(&token, Way::Up, PONG),
         welcome.lockstep,
@@ -155,18 +139,19 @@ pub fn join(o: &JoinOptions) -> Result<(), BridgeError> {
             .wait()
             .map_err(|e| BridgeError::Link(link::one_line(&e.to_string())))?
     };
-    let mut pubs = Vec::new();
-    for s in role.writes() {
-        pubs.push((
-            s,
-            declare(
+    // One publisher per service the role writes, in `Role::writes` order.
+    let pubs = role
+        .writes()
+        .iter()
+        .map(|s| {
+            link::publisher(
                 &session,
                 &link::key(&token, Way::Up, s.topic),
                 welcome.lockstep,
-            )?,
-        ));
-    }
-    let bye_pub = declare(&session, &link::key(&token, Way::Up, BYE), true)?;
+            )
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let bye_pub = link::publisher(&session, &link::key(&token, Way::Up, BYE), true)?;
     let outbound_thread = {
         let prefix = prefix.clone();
         let stop = stop.clone();
@@ -291,23 +276,6 @@ fn wait_ready(rx: &mpsc::Receiver<Result<(), BridgeError>>) -> Result<(), Bridge
     }
 }
 
-fn declare(
-    s: &zenoh::Session,
-    key: &str,
-    lockstep: bool,
-) -> Result<zenoh::pubsub::Publisher<'static>, BridgeError> {
-    s.declare_publisher(key.to_string())
-        .congestion_control(if lockstep {
-            CongestionControl::Block
-        } else {
-            CongestionControl::Drop
-        })
-        .priority(Priority::RealTime)
-        .express(true)
-        .wait()
-        .map_err(|e| BridgeError::Link(link::one_line(&e.to_string())))
-}
-
 /// The link to this host's bus: the services the role reads, published as they come.
 fn in_loop(
     role: Role,
@@ -354,58 +322,32 @@ fn in_loop(
 fn out_loop(
     role: Role,
     prefix: &str,
-    pubs: Vec<(ServiceSpec, zenoh::pubsub::Publisher<'static>)>,
+    pubs: Vec<zenoh::pubsub::Publisher<'static>>,
     stop: &AtomicBool,
     ready: mpsc::Sender<Result<(), BridgeError>>,
 ) {
     let run = || -> Result<(), BridgeError> {
         let bus = Bus::new(&bus_transport::node_name("ghv-bridge-out", prefix), prefix)?;
-        let outs: Vec<Box<dyn Outbound>> = role
-            .writes()
+        let writes = role.writes();
+        let outs: Vec<Box<dyn Outbound>> = writes
             .iter()
             .map(|s| outbound(&bus, s))
             .collect::<Result<_, _>>()?;
-        let ws = WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(|e| BridgeError::Link(format!("waitset: {e:?}")))?;
-        let mut guards = Vec::new();
-        for o in &outs {
-            guards.push(
-                ws.attach_notification(o.listener())
-                    .map_err(|e| BridgeError::Link(format!("waitset: {e:?}")))?,
-            );
-        }
         let _ = ready.send(Ok(()));
-        let mut err = None;
-        loop {
-            let stopping = stop.load(Ordering::Relaxed);
-            ws.wait_and_process_once_with_timeout(
-                |_| CallbackProgression::Stop,
-                Duration::from_millis(20),
-            )
-            .map_err(|e| BridgeError::Link(format!("waitset: {e:?}")))?;
-            for o in &outs {
-                let spec = *o.spec();
-                let Some((_, p)) = pubs.iter().find(|(s, _)| s.topic == spec.topic) else {
-                    continue;
-                };
-                o.drain(&mut |bytes| {
-                    if admissible(&spec, bytes, role.code()) {
-                        if let Err(e) = p.put(bytes.to_vec()).wait() {
-                            err.get_or_insert(BridgeError::Link(link::one_line(&e.to_string())));
-                        }
-                    }
-                })?;
-            }
-            if let Some(e) = err.take() {
-                return Err(e);
-            }
-            // One more pass after the stop: what was queued before it still goes.
-            if stopping {
-                return Ok(());
-            }
-        }
+        forward(
+            &outs,
+            Duration::from_millis(20),
+            || Ok(!stop.load(Ordering::Relaxed)),
+            |i, bytes| {
+                if !admissible(&writes[i], bytes, role.code()) {
+                    return Ok(());
+                }
+                pubs[i]
+                    .put(bytes.to_vec())
+                    .wait()
+                    .map_err(|e| BridgeError::Link(link::one_line(&e.to_string())))
+            },
+        )
     };
     if let Err(e) = run() {
         let _ = ready.send(Err(e));

@@ -28,16 +28,7 @@ pub const PONG: &str = "pong";
 /// The joiner's goodbye: how the role's process ended.
 pub const BYE: &str = "bye";
 
-/// How the role's process ended on the joining host (the goodbye's JSON).
-#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
-pub struct Bye {
-    /// It exited cleanly.
-    pub ok: bool,
-    /// How, in words (`controller (pid 12) exited cleanly`).
-    pub status: String,
-    /// Its `realtime_<role>.json`, if it wrote one.
-    pub realtime: Option<String>,
-}
+pub use ghv_flight::link::Bye;
 
 /// What can go wrong with a link: one line each.
 #[derive(Debug, thiserror::Error)]

@@ -229,6 +229,27 @@ pub fn open(
     })
 }
 
+/// A publisher on a link: express (no batching delay), real-time priority; in lockstep
+/// nothing is dropped (a full queue waits), in real time a full queue drops, so a cut link
+/// never blocks the bridge.
+pub fn publisher(
+    s: &zenoh::Session,
+    key: &str,
+    lockstep: bool,
+) -> Result<zenoh::pubsub::Publisher<'static>, BridgeError> {
+    use zenoh::qos::{CongestionControl, Priority};
+    s.declare_publisher(key.to_string())
+        .congestion_control(if lockstep {
+            CongestionControl::Block
+        } else {
+            CongestionControl::Drop
+        })
+        .priority(Priority::RealTime)
+        .express(true)
+        .wait()
+        .map_err(|e| BridgeError::Link(one_line(&e.to_string())))
+}
+
 /// Which way a message goes on a link.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Way {

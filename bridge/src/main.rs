@@ -65,11 +65,6 @@ enum Cmd {
     },
 }
 
-fn fail(msg: &str) -> ExitCode {
-    ghv_sys::eprint_line(&format!("ghv-bridge: {msg}"));
-    ExitCode::from(1)
-}
-
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
@@ -79,64 +74,63 @@ fn main() -> ExitCode {
         }
     };
     ghv_bridge::link::tune_runtime();
-    let locator = |s: &str, flag: &str| Locator::parse(s).map_err(|e| format!("{flag}: {e}"));
-    match cli.cmd {
+    match run(cli.cmd) {
+        Ok(code) => code,
+        Err(e) => {
+            ghv_sys::eprint_line(&format!("ghv-bridge: {e}"));
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn locator(s: &str, flag: &str) -> Result<Locator, String> {
+    Locator::parse(s).map_err(|e| format!("{flag}: {e}"))
+}
+
+fn run(cmd: Cmd) -> Result<ExitCode, String> {
+    let text = |e: ghv_bridge::BridgeError| e.to_string();
+    Ok(match cmd {
         Cmd::Keygen { dir, mut hosts } => {
             if hosts.is_empty() {
                 hosts = vec!["localhost".into(), "127.0.0.1".into()];
             }
-            match ghv_bridge::keygen::keygen(&dir, &hosts) {
-                Ok(w) => {
-                    for f in w.files {
-                        println!("{}", f.display());
-                    }
-                    ExitCode::SUCCESS
-                }
-                Err(e) => fail(&e.to_string()),
+            for f in ghv_bridge::keygen::keygen(&dir, &hosts)
+                .map_err(text)?
+                .files
+            {
+                println!("{}", f.display());
             }
+            ExitCode::SUCCESS
         }
         Cmd::Check {
             zenoh_listen,
             zenoh_config,
         } => {
-            let listen = match locator(&zenoh_listen, "--zenoh-listen") {
-                Ok(l) => l,
-                Err(e) => return fail(&e),
-            };
-            match ghv_bridge::link::config(
+            let listen = locator(&zenoh_listen, "--zenoh-listen")?;
+            ghv_bridge::link::config(
                 ghv_bridge::link::End::Listen,
                 &listen,
                 zenoh_config.as_deref(),
-            ) {
-                Ok(_) => ExitCode::SUCCESS,
-                Err(e) => fail(&e.to_string()),
-            }
+            )
+            .map_err(text)?;
+            ExitCode::SUCCESS
         }
         Cmd::Serve {
             zenoh_listen,
             zenoh_config,
         } => {
-            let listen = match locator(&zenoh_listen, "--zenoh-listen") {
-                Ok(l) => l,
-                Err(e) => return fail(&e),
-            };
-            let env = match ProcessEnv::from_env() {
-                Ok(e) => e,
-                Err(e) => return fail(&e.to_string()),
-            };
-            if let Err(e) = ghv_sys::install_stop_signals() {
-                return fail(&format!("signals: {e}"));
-            }
+            let listen = locator(&zenoh_listen, "--zenoh-listen")?;
+            let env = ProcessEnv::from_env().map_err(|e| e.to_string())?;
+            ghv_sys::install_stop_signals().map_err(|e| format!("signals: {e}"))?;
             let o = ghv_bridge::serve::ServeOptions {
                 env,
                 listen,
                 config: zenoh_config,
             };
-            match ghv_bridge::serve::serve(&o) {
-                Ok(ServeEnd::Clean) => ExitCode::SUCCESS,
-                Ok(ServeEnd::Interrupted) => ExitCode::from(130),
-                Ok(ServeEnd::RemoteFailed(how)) => fail(&how),
-                Err(e) => fail(&e.to_string()),
+            match ghv_bridge::serve::serve(&o).map_err(text)? {
+                ServeEnd::Clean => ExitCode::SUCCESS,
+                ServeEnd::Interrupted => ExitCode::from(130),
+                ServeEnd::RemoteFailed(how) => return Err(how),
             }
         }
         Cmd::Join {
@@ -144,19 +138,13 @@ fn main() -> ExitCode {
             zenoh_config,
             out,
         } => {
-            let connect = match locator(&zenoh_connect, "--zenoh-connect") {
-                Ok(l) => l,
-                Err(e) => return fail(&e),
-            };
             let o = ghv_bridge::join::JoinOptions {
-                connect,
+                connect: locator(&zenoh_connect, "--zenoh-connect")?,
                 config: zenoh_config,
                 out,
             };
-            match ghv_bridge::join::join(&o) {
-                Ok(()) => ExitCode::SUCCESS,
-                Err(e) => fail(&e.to_string()),
-            }
+            ghv_bridge::join::join(&o).map_err(text)?;
+            ExitCode::SUCCESS
         }
-    }
+    })
 }

@@ -6,7 +6,9 @@ use crate::BridgeError;
 use bus_schema::services::{primary_topic, ServiceSpec};
 use bus_schema::BusPayload;
 use bus_transport::iceoryx2::port::listener::Listener;
+use bus_transport::iceoryx2::prelude::*;
 use bus_transport::{Bus, BusPublisher, BusSubscriber, Ipc};
+use std::time::Duration;
 
 /// Calls `$body` with `$T` the payload type of `$topic` (a primary topic), or evaluates
 /// `$other` for a topic the bridge does not carry.
@@ -117,6 +119,50 @@ impl<T: BusPayload> Outbound for Out<T> {
             n += 1;
         }
         Ok(n)
+    }
+}
+
+/// The outbound loop of both ends of a link: wakes on every port's listener (or after
+/// `period`), hands each queued sample of `outs[i]` to `send(i, bytes)`, and goes on while
+/// `tick` (called once per wake, before the wait) says so; a last pass then drains what was
+/// queued before the end.
+pub fn forward(
+    outs: &[Box<dyn Outbound>],
+    period: Duration,
+    mut tick: impl FnMut() -> Result<bool, BridgeError>,
+    mut send: impl FnMut(usize, &[u8]) -> Result<(), BridgeError>,
+) -> Result<(), BridgeError> {
+    let wait_err = |e: &dyn core::fmt::Debug| BridgeError::Link(format!("waitset: {e:?}"));
+    let ws = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| wait_err(&e))?;
+    let mut guards = Vec::new();
+    for o in outs {
+        guards.push(
+            ws.attach_notification(o.listener())
+                .map_err(|e| wait_err(&e))?,
+        );
+    }
+    let _period = ws.attach_interval(period).map_err(|e| wait_err(&e))?;
+    loop {
+        let more = tick()?;
+        ws.wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, period)
+            .map_err(|e| wait_err(&e))?;
+        let mut err = None;
+        for (i, o) in outs.iter().enumerate() {
+            o.drain(&mut |bytes| {
+                if err.is_none() {
+                    err = send(i, bytes).err();
+                }
+            })?;
+        }
+        if let Some(e) = err {
+            return Err(e);
+        }
+        if !more {
+            return Ok(());
+        }
     }
 }
 

@@ -3,24 +3,23 @@
 //! one joiner for the role (schema checked), then carries what the role reads to it and
 //! what it writes back, supervises the link and measures its round trips.
 
-use crate::hello::{link_services, mismatch, our_types, Hello, Welcome, MAX_HELLO_BYTES};
+use crate::hello::{link_services, mismatch, Hello, Welcome, MAX_HELLO_BYTES};
 use crate::link::{self, End, Locator, Way};
-use crate::ports::{admissible, inbound, outbound, Inbound, Outbound};
+use crate::ports::{admissible, forward, inbound, outbound, type_name, Inbound, Outbound};
 use crate::stats::{LinkReport, Outage, Series};
 use crate::{BridgeError, Bye, BYE, PING, PONG};
 use bus_schema::process::{ProcessEnv, Role};
-use bus_schema::services::{primary_topic, ServiceSpec, MEASUREMENT};
+use bus_schema::services::{primary_topic, MEASUREMENT};
 use bus_schema::{fault_code, role, Fault, Measurement, SurfaceCommand, SCHEMA_VERSION};
-use bus_transport::iceoryx2::prelude::*;
 use bus_transport::Bus;
 use ghv_sys::monotonic_ns;
+use std::cell::OnceCell;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 use zenoh::bytes::ZBytes;
-use zenoh::qos::{CongestionControl, Priority};
 use zenoh::Wait;
 
 /// How often the run pings the joiner.
@@ -87,7 +86,7 @@ pub fn serve(o: &ServeOptions) -> Result<ServeEnd, BridgeError> {
     });
     // The ports on this host's bus exist before anyone joins: the plant publishes only
     // after the remote role's first heartbeat, which comes over the link.
-    let (out_tx, out_rx) = mpsc::channel::<Vec<(ServiceSpec, zenoh::pubsub::Publisher<'static>)>>();
+    let (down_tx, down_rx) = mpsc::channel::<Down>();
     let (ready_tx, ready_rx) = mpsc::channel::<Result<(), BridgeError>>();
     let out = {
         let shared = shared.clone();
@@ -95,7 +94,7 @@ pub fn serve(o: &ServeOptions) -> Result<ServeEnd, BridgeError> {
         let ready_tx = ready_tx.clone();
         std::thread::Builder::new()
             .name("bridge-out".into())
-            .spawn(move || out_loop(&env, &shared, out_rx, ready_tx))
+            .spawn(move || out_loop(&env, &shared, down_rx, ready_tx))
             .map_err(|e| BridgeError::Link(format!("thread: {e}")))?
     };
     let (in_tx, in_rx) = mpsc::sync_channel::<(String, ZBytes, u64)>(4096);
@@ -181,19 +180,16 @@ pub fn serve(o: &ServeOptions) -> Result<ServeEnd, BridgeError> {
             .wait()
             .map_err(|e| BridgeError::Link(link::one_line(&e.to_string())))?
     };
-    let mut pubs = Vec::new();
-    for s in role.reads() {
-        pubs.push((
-            *s,
-            declare(&session, &link::key(&token, Way::Down, s.topic), lockstep)?,
-        ));
-    }
-    pubs.push((
-        PING_SPEC,
-        declare(&session, &link::key(&token, Way::Down, PING), lockstep)?,
-    ));
-    out_tx
-        .send(pubs)
+    let down = Down {
+        pubs: role
+            .reads()
+            .iter()
+            .map(|s| link::publisher(&session, &link::key(&token, Way::Down, s.topic), lockstep))
+            .collect::<Result<_, _>>()?,
+        ping: link::publisher(&session, &link::key(&token, Way::Down, PING), lockstep)?,
+    };
+    down_tx
+        .send(down)
         .map_err(|_| BridgeError::Link("the outbound thread ended".into()))?;
     let end = in_loop(o, &shared, &ins, in_rx, &peer);
     shared.stop.store(true, Ordering::Relaxed);
@@ -209,29 +205,6 @@ pub fn serve(o: &ServeOptions) -> Result<ServeEnd, BridgeError> {
     std::mem::forget(_sub);
     std::mem::forget(_queryable);
     end
-}
-
-/// The ping's pseudo service (never on a bus).
-const PING_SPEC: ServiceSpec = ServiceSpec {
-    topic: PING,
-    ..MEASUREMENT
-};
-
-fn declare(
-    s: &zenoh::Session,
-    key: &str,
-    lockstep: bool,
-) -> Result<zenoh::pubsub::Publisher<'static>, BridgeError> {
-    s.declare_publisher(key.to_string())
-        .congestion_control(if lockstep {
-            CongestionControl::Block
-        } else {
-            CongestionControl::Drop
-        })
-        .priority(Priority::RealTime)
-        .express(true)
-        .wait()
-        .map_err(|e| BridgeError::Link(link::one_line(&e.to_string())))
 }
 
 /// The answer to one join request: the welcome and the joiner's name, or why not.
@@ -280,7 +253,7 @@ fn decide(
     );
     let types = link_services(role)
         .iter()
-        .filter_map(|s| our_types().into_iter().find(|(t, _)| t == s.topic))
+        .filter_map(|s| type_name(s).map(|t| (s.topic.to_string(), t.to_string())))
         .collect();
     Ok((
         Welcome {
@@ -295,93 +268,75 @@ fn decide(
     ))
 }
 
+/// The link's publishers, once a joiner is accepted: one per service the role reads (in
+/// `Role::reads` order) and the ping.
+struct Down {
+    pubs: Vec<zenoh::pubsub::Publisher<'static>>,
+    ping: zenoh::pubsub::Publisher<'static>,
+}
+
 /// This host's bus to the link: wakes on every carried service (and every ping period),
 /// sends each sample's bytes. Before the join, samples are drained and dropped.
 fn out_loop(
     env: &ProcessEnv,
     shared: &Shared,
-    pubs_rx: mpsc::Receiver<Vec<(ServiceSpec, zenoh::pubsub::Publisher<'static>)>>,
+    down_rx: mpsc::Receiver<Down>,
     ready: mpsc::Sender<Result<(), BridgeError>>,
 ) {
+    let link_err = |e: zenoh::Error| BridgeError::Link(link::one_line(&e.to_string()));
     let run = || -> Result<(), BridgeError> {
         let bus = Bus::new(
             &bus_transport::node_name("ghv-bridge-out", &env.prefix),
             &env.prefix,
         )?;
-        let outs: Vec<Box<dyn Outbound>> = env
-            .role
-            .reads()
+        let reads = env.role.reads();
+        let outs: Vec<Box<dyn Outbound>> = reads
             .iter()
             .map(|s| outbound(&bus, s))
             .collect::<Result<_, _>>()?;
-        let ws = WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<ipc::Service>()
-            .map_err(|e| BridgeError::Link(format!("waitset: {e:?}")))?;
-        let mut guards = Vec::new();
-        for o in &outs {
-            guards.push(
-                ws.attach_notification(o.listener())
-                    .map_err(|e| BridgeError::Link(format!("waitset: {e:?}")))?,
-            );
-        }
-        let _tick = ws
-            .attach_interval(PING_EVERY)
-            .map_err(|e| BridgeError::Link(format!("waitset: {e:?}")))?;
+        let measurement = reads
+            .iter()
+            .position(|s| primary_topic(s) == MEASUREMENT.topic);
         let _ = ready.send(Ok(()));
-        let mut pubs: Option<Vec<(ServiceSpec, zenoh::pubsub::Publisher<'static>)>> = None;
+        let down: OnceCell<Down> = OnceCell::new();
         let mut ping_seq = 0u64;
         let mut last_ping = 0u64;
-        let mut err: Option<BridgeError> = None;
-        while !shared.stop.load(Ordering::Relaxed) && !ghv_sys::stop_requested() {
-            ws.wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, PING_EVERY)
-                .map_err(|e| BridgeError::Link(format!("waitset: {e:?}")))?;
-            if pubs.is_none() {
-                pubs = pubs_rx.try_recv().ok();
-            }
-            for o in &outs {
-                let spec = *o.spec();
-                let publ = pubs.as_ref().and_then(|p| {
-                    p.iter()
-                        .find(|(s, _)| s.topic == spec.topic)
-                        .map(|(_, p)| p)
-                });
-                o.drain(&mut |bytes| {
-                    let Some(p) = publ else { return };
-                    if primary_topic(&spec) == MEASUREMENT.topic {
-                        if let Ok(m) = bytemuck::try_pod_read_unaligned::<Measurement>(bytes) {
-                            let i = (m.seq as usize) % RING;
-                            shared.sent_ns[i].store(monotonic_ns(), Ordering::Relaxed);
-                            shared.sent_seq[i].store(m.seq + 1, Ordering::Relaxed);
-                            shared.last_seq.store(m.seq, Ordering::Relaxed);
-                            shared.last_sim_ns.store(m.sim_time_ns, Ordering::Relaxed);
-                        }
-                    }
-                    if let Err(e) = p.put(bytes.to_vec()).wait() {
-                        err.get_or_insert(BridgeError::Link(link::one_line(&e.to_string())));
-                    }
-                })?;
-            }
-            if let Some(e) = err.take() {
-                return Err(e);
-            }
-            let now = monotonic_ns();
-            if let Some(p) = pubs.as_ref() {
-                if now.saturating_sub(last_ping) >= PING_EVERY.as_nanos() as u64 {
-                    last_ping = now;
-                    ping_seq += 1;
-                    let mut b = [0u8; 16];
-                    b[..8].copy_from_slice(&ping_seq.to_le_bytes());
-                    b[8..].copy_from_slice(&now.to_le_bytes());
-                    if let Some((_, pp)) = p.iter().find(|(s, _)| s.topic == PING) {
-                        pp.put(b.to_vec())
-                            .wait()
-                            .map_err(|e| BridgeError::Link(link::one_line(&e.to_string())))?;
+        forward(
+            &outs,
+            PING_EVERY,
+            || {
+                if down.get().is_none() {
+                    if let Ok(d) = down_rx.try_recv() {
+                        let _ = down.set(d);
                     }
                 }
-            }
-        }
-        Ok(())
+                let now = monotonic_ns();
+                if let Some(d) = down.get() {
+                    if now.saturating_sub(last_ping) >= PING_EVERY.as_nanos() as u64 {
+                        last_ping = now;
+                        ping_seq += 1;
+                        let mut b = [0u8; 16];
+                        b[..8].copy_from_slice(&ping_seq.to_le_bytes());
+                        b[8..].copy_from_slice(&now.to_le_bytes());
+                        d.ping.put(b.to_vec()).wait().map_err(link_err)?;
+                    }
+                }
+                Ok(!shared.stop.load(Ordering::Relaxed) && !ghv_sys::stop_requested())
+            },
+            |i, bytes| {
+                let Some(d) = down.get() else { return Ok(()) };
+                if Some(i) == measurement {
+                    if let Ok(m) = bytemuck::try_pod_read_unaligned::<Measurement>(bytes) {
+                        let k = (m.seq as usize) % RING;
+                        shared.sent_ns[k].store(monotonic_ns(), Ordering::Relaxed);
+                        shared.sent_seq[k].store(m.seq + 1, Ordering::Relaxed);
+                        shared.last_seq.store(m.seq, Ordering::Relaxed);
+                        shared.last_sim_ns.store(m.sim_time_ns, Ordering::Relaxed);
+                    }
+                }
+                d.pubs[i].put(bytes.to_vec()).wait().map_err(link_err)
+            },
+        )
     };
     if let Err(e) = run() {
         let _ = ready.send(Err(BridgeError::Link(e.to_string())));

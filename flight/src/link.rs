@@ -1,8 +1,38 @@
-//! What a bridge measured of a remote role's link (`OUT/link_<role>.json`): written by
-//! `ghv-bridge` on the simulation host, read by the report. Round trips are measured on one
-//! host's clock (the `mono_ns` stamps of two hosts are not comparable).
+//! A role on another host, what its two programs say to each other and what the report
+//! reads: `ghv-bridge join` tells `ghv join` it joined ([`Joined`], one stdout line after
+//! [`JOINED`]), `ghv join` tells the bridge how the role's process ended ([`Bye`], one
+//! stdin line, carried to the run), and the run's bridge writes what it measured of the
+//! link ([`LinkReport`], `OUT/link_<role>.json`). Round trips are measured on one host's
+//! clock (the `mono_ns` stamps of two hosts are not comparable).
 
 use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// The line prefix of [`Joined`] on the joining bridge's standard output.
+pub const JOINED: &str = "JOINED ";
+
+/// What the joining bridge prints once it is joined: what `ghv join` needs to start the
+/// role's process.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Joined {
+    /// The role (`controller`, `backup`, `guidance`).
+    pub role: String,
+    /// The run's service-name prefix.
+    pub prefix: String,
+    /// The scenario as written on the joining host.
+    pub scenario: PathBuf,
+}
+
+/// How the role's process ended on the joining host (the goodbye).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Bye {
+    /// It exited cleanly.
+    pub ok: bool,
+    /// How, in words (`controller (pid 12) exited cleanly`).
+    pub status: String,
+    /// Its `realtime_<role>.json`, if it wrote one.
+    pub realtime: Option<String>,
+}
 
 /// Figures of a round-trip series, microseconds.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Default)]

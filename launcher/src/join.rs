@@ -5,9 +5,11 @@
 //! the bridge's end (a link down) stops the node.
 
 use super::{
-    bus_thread, say, spawn_one, BusCmd, BusEvent, ChildOutcome, LaunchError, LaunchOptions, Proc,
+    bus_thread, say, spawn_one, supervised, BusCmd, BusEvent, ChildOutcome, LaunchError,
+    LaunchOptions, Proc,
 };
 use bus_schema::process::Role;
+use ghv_flight::link::{Bye, Joined, JOINED};
 use ghv_flight::scenario::Scenario;
 use ghv_sys::Sig;
 use std::path::PathBuf;
@@ -60,14 +62,6 @@ impl JoinReport {
     }
 }
 
-/// The bridge's `JOINED` line.
-#[derive(serde::Deserialize)]
-struct Joined {
-    role: String,
-    prefix: String,
-    scenario: PathBuf,
-}
-
 /// Joins the run at `opts.connect` and flies its remote role until it ends.
 pub fn join(opts: &JoinOptions) -> Result<JoinReport, LaunchError> {
     let rt = tokio::runtime::Builder::new_multi_thread()
@@ -92,14 +86,8 @@ async fn supervise(opts: &JoinOptions) -> Result<JoinReport, LaunchError> {
     }
     cmd.stdin(Stdio::piped())
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .process_group(0)
-        .kill_on_drop(true);
-    // SAFETY: as for every child of the launcher (`launcher_child_setup`: prctl and
-    // close_range between fork and exec, both async-signal-safe).
-    unsafe {
-        cmd.pre_exec(ghv_sys::launcher_child_setup);
-    }
+        .stderr(Stdio::piped());
+    supervised(&mut cmd);
     let mut child = cmd.spawn().map_err(|err| LaunchError::Spawn {
         bin: opts.bridge_exe.display().to_string(),
         err,
@@ -138,7 +126,7 @@ async fn supervise(opts: &JoinOptions) -> Result<JoinReport, LaunchError> {
         tokio::select! {
             l = lines.next_line() => match l {
                 Ok(Some(l)) => {
-                    if let Some(j) = l.strip_prefix("JOINED ") {
+                    if let Some(j) = l.strip_prefix(JOINED) {
                         match serde_json::from_str::<Joined>(j) {
                             Ok(j) => break Some(j),
                             Err(e) => { last_err = format!("the bridge said it joined, but not how: {e}"); break None; }
@@ -244,13 +232,14 @@ async fn supervise(opts: &JoinOptions) -> Result<JoinReport, LaunchError> {
             let rt =
                 std::fs::read_to_string(opts.out.join(format!("realtime_{}.json", role.name())))
                     .ok();
-            let bye = serde_json::json!({
-                "ok": o.status.success(),
-                "status": o.describe(),
-                "realtime": rt,
-            });
+            let bye = Bye {
+                ok: o.status.success(),
+                status: o.describe(),
+                realtime: rt,
+            };
+            let line = serde_json::to_string(&bye).expect("a goodbye serializes");
             if let Some(mut s) = stdin.take() {
-                let _ = s.write_all(format!("{bye}\n").as_bytes()).await;
+                let _ = s.write_all(format!("{line}\n").as_bytes()).await;
                 let _ = s.flush().await;
             }
             break;

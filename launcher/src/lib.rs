@@ -583,20 +583,24 @@ fn node_command(
     cmd.envs(process_env(opts, role, scenario).vars());
     cmd.stdin(Stdio::null())
         .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        // Own process group: a terminal's Ctrl-C reaches only the launcher, which then
-        // stops the children in order, and a signal to the group reaches what a wrapper
-        // (`sh -c`, `uv run`) started.
-        .process_group(0)
-        .kill_on_drop(true);
+        .stderr(Stdio::piped());
+    supervised(&mut cmd);
+    (cmd, what)
+}
+
+/// What every child of the launcher (and of `ghv join`) gets: its own process group, so a
+/// terminal's Ctrl-C reaches only the launcher, which then stops the children in order,
+/// and a signal to the group reaches what a wrapper (`sh -c`, `uv run`) started; killed
+/// if the launcher drops it; SIGTERM when the launcher dies; no inherited descriptor
+/// above stderr.
+fn supervised(cmd: &mut tokio::process::Command) {
+    cmd.process_group(0).kill_on_drop(true);
     // SAFETY: the hook runs in the child between fork and exec and makes two system calls
     // (prctl, close_range), which are async-signal-safe; it allocates nothing and takes no
-    // lock. A child whose launcher dies gets SIGTERM and stops cleanly (the setting
-    // survives the exec), and the launcher's descriptors do not leak into it.
+    // lock. The parent-death setting survives the exec.
     unsafe {
         cmd.pre_exec(ghv_sys::launcher_child_setup);
     }
-    (cmd, what)
 }
 
 /// Starts every role in order; stops at the first that cannot be started and returns
