@@ -25,6 +25,9 @@ use zenoh::Wait;
 /// How often the run pings the joiner.
 pub const PING_EVERY: Duration = Duration::from_millis(10);
 
+/// How long the link's receive loop waits for the joiner before looking at the clock.
+const POLL: Duration = Duration::from_millis(5);
+
 /// Ticks whose measurement send time is kept, to time the command answering each.
 const RING: usize = 4096;
 
@@ -60,6 +63,22 @@ struct Shared {
     /// `(tick + 1, send time)` of the last [`RING`] measurements.
     sent_seq: Vec<AtomicU64>,
     sent_ns: Vec<AtomicU64>,
+    /// Send time of the oldest ping or measurement since the joiner was last heard
+    /// (0: none outstanding). Silence counts from a question, so a bridge that was itself
+    /// not scheduled (and so asked nothing) does not blame the link.
+    asked_ns: AtomicU64,
+    /// Send time of the last tick's measurement (0: not sent yet). Anything heard after it
+    /// ends the flight's part of the link; the rest is the goodbye.
+    last_tick_sent_ns: AtomicU64,
+}
+
+impl Shared {
+    /// Notes a question to the joiner sent at `ns`, unless an older one is unanswered.
+    fn asked(&self, ns: u64) {
+        let _ = self
+            .asked_ns
+            .compare_exchange(0, ns.max(1), Ordering::Relaxed, Ordering::Relaxed);
+    }
 }
 
 /// Runs the simulation host's end until the remote role ends or the run stops it.
@@ -83,6 +102,8 @@ pub fn serve(o: &ServeOptions) -> Result<ServeEnd, BridgeError> {
         last_sim_ns: AtomicU64::new(0),
         sent_seq: (0..RING).map(|_| AtomicU64::new(0)).collect(),
         sent_ns: (0..RING).map(|_| AtomicU64::new(0)).collect(),
+        asked_ns: AtomicU64::new(0),
+        last_tick_sent_ns: AtomicU64::new(0),
     });
     // The ports on this host's bus exist before anyone joins: the plant publishes only
     // after the remote role's first heartbeat, which comes over the link.
@@ -319,12 +340,14 @@ fn out_loop(
                         b[..8].copy_from_slice(&ping_seq.to_le_bytes());
                         b[8..].copy_from_slice(&now.to_le_bytes());
                         d.ping.put(b.to_vec()).wait().map_err(link_err)?;
+                        shared.asked(now);
                     }
                 }
                 Ok(!shared.stop.load(Ordering::Relaxed) && !ghv_sys::stop_requested())
             },
             |i, bytes| {
                 let Some(d) = down.get() else { return Ok(()) };
+                let mut last_tick = false;
                 if Some(i) == measurement {
                     if let Ok(m) = bytemuck::try_pod_read_unaligned::<Measurement>(bytes) {
                         let k = (m.seq as usize) % RING;
@@ -332,9 +355,16 @@ fn out_loop(
                         shared.sent_seq[k].store(m.seq + 1, Ordering::Relaxed);
                         shared.last_seq.store(m.seq, Ordering::Relaxed);
                         shared.last_sim_ns.store(m.sim_time_ns, Ordering::Relaxed);
+                        last_tick = m.seq + 1 >= env.ticks;
                     }
                 }
-                d.pubs[i].put(bytes.to_vec()).wait().map_err(link_err)
+                d.pubs[i].put(bytes.to_vec()).wait().map_err(link_err)?;
+                let sent = monotonic_ns();
+                shared.asked(sent);
+                if last_tick {
+                    shared.last_tick_sent_ns.store(sent, Ordering::Relaxed);
+                }
+                Ok(())
             },
         )
     };
@@ -398,6 +428,11 @@ fn in_loop(
         }
     };
     let mut end = ServeEnd::Interrupted;
+    // The link is watched while it carries the flight: once the joiner is heard after the
+    // last tick's measurement, nothing it sends can change the flight (its goodbye and
+    // the end of its host's processes are the launcher's to wait for).
+    let mut flight_carried = false;
+    let mut last_wake = monotonic_ns();
     loop {
         if shared.stop.load(Ordering::Relaxed) || ghv_sys::stop_requested() {
             let done = shared.last_seq.load(Ordering::Relaxed) + 1 >= env.ticks;
@@ -407,9 +442,16 @@ fn in_loop(
             break;
         }
         let now = monotonic_ns();
-        match rx.recv_timeout(Duration::from_millis(5)) {
+        // A wake-up long after the last one means this bridge was not scheduled: what the
+        // joiner sent meanwhile may still be queued behind its receive task.
+        let scheduled = now.saturating_sub(last_wake) < 3 * POLL.as_nanos() as u64;
+        last_wake = now;
+        match rx.recv_timeout(POLL) {
             Ok((topic, payload, at)) => {
                 last_rx = at;
+                shared.asked_ns.store(0, Ordering::Relaxed);
+                let last_tick = shared.last_tick_sent_ns.load(Ordering::Relaxed);
+                flight_carried |= last_tick != 0 && at >= last_tick;
                 if let Some((from_tick, since)) = down_since.take() {
                     let ms = (at - since) as f64 * 1e-6;
                     outages.push(Outage {
@@ -487,7 +529,13 @@ fn in_loop(
             Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => break,
         }
-        if down_since.is_none() && now.saturating_sub(last_rx) > timeout_ns {
+        let asked = shared.asked_ns.load(Ordering::Relaxed);
+        if !flight_carried
+            && scheduled
+            && down_since.is_none()
+            && asked != 0
+            && now.saturating_sub(asked) > timeout_ns
+        {
             down_since = Some((shared.last_seq.load(Ordering::Relaxed), last_rx));
             fault(
                 lost_code,
