@@ -252,7 +252,9 @@ fn ctl(pfx: &str, target: &str) -> (bool, String) {
 fn an_operator_switches_in_flight_and_is_refused_when_the_target_is_down() {
     let _serial = ghv_e2e::serial();
     let d = tmp("sb-op");
-    let scn = hold_pair(&d, 20.0, "");
+    // The switches happen 3 s and 4 s after the clock starts; 10 s leaves room for a slow
+    // start of the checks without flying the suite longer than it needs.
+    let scn = hold_pair(&d, 10.0, "");
     let pfx = prefix("sbop");
     let mut f = Flight::start(&scn, &pfx, &d.join("out"), &[]);
     f.wait_line("clock started", Duration::from_secs(30));
