@@ -48,6 +48,9 @@ pub const MAX_CLIENT_MESSAGE_BYTES: usize = 64 << 10;
 /// Viewers served at once; one more is disconnected at once (close code 1013, "try again
 /// later"), so no number of connections can grow the recorder's memory.
 pub const MAX_VIEWERS: usize = 8;
+/// How long a refused viewer's socket stays open after the close frame, for the viewer to
+/// read it.
+pub const LINGER: Duration = Duration::from_secs(2);
 /// Bytes of a viewer's messages read and buffered at a time.
 pub const CLIENT_READ_BUFFER_BYTES: usize = 16 << 10;
 /// The kernel's send buffer of a viewer's socket (without a cap Linux grows it to 4 MiB,
@@ -106,6 +109,7 @@ impl LiveServer {
             rx,
             channels: channels.clone(),
             clients: Vec::new(),
+            closing: Vec::new(),
             latest: BTreeMap::new(),
             newest_ns: start_ns,
             done: false,
@@ -186,6 +190,8 @@ struct Client {
     /// Channels advertised to this viewer.
     advertised: usize,
     dead: bool,
+    /// Closed by the server with a reason (`refuse`): lingers before its socket closes.
+    refused: bool,
     /// Frames this viewer lost to its full write buffer.
     dropped: u64,
     /// The server's clock this viewer was last sent (a viewer files a message under the
@@ -198,6 +204,11 @@ struct Serve {
     rx: Receiver<Frame>,
     channels: Arc<Mutex<Vec<LiveChannel>>>,
     clients: Vec<Client>,
+    /// Refused viewers after their close frame: their write side is shut and what they
+    /// still send is read and discarded until they close or [`LINGER`] passes, since
+    /// closing a socket with unread data resets the connection and the viewer would never
+    /// read the close frame saying why. At most [`MAX_VIEWERS`].
+    closing: Vec<(WebSocket<TcpStream>, std::time::Instant)>,
     /// The newest message of each channel, for viewers that subscribe later.
     latest: BTreeMap<u16, Frame>,
     newest_ns: u64,
@@ -244,7 +255,18 @@ impl Serve {
                     c.dropped = 0;
                 }
             }
-            self.clients.retain(|c| !c.dead);
+            if self.clients.iter().any(|c| c.dead) {
+                let mut i = 0;
+                while i < self.clients.len() {
+                    if self.clients[i].dead {
+                        let c = self.clients.remove(i);
+                        self.linger(c);
+                    } else {
+                        i += 1;
+                    }
+                }
+            }
+            self.drain_closing();
         }
         // The end: what each viewer still has pending, for at most 2 s, then a close frame.
         let deadline = std::time::Instant::now() + Duration::from_secs(2);
@@ -262,6 +284,42 @@ impl Serve {
         }
     }
 
+    /// Keeps a refused viewer's socket open, write side shut, for [`LINGER`] (the oldest
+    /// beyond [`MAX_VIEWERS`] closes at once); any other dead viewer closes now.
+    fn linger(&mut self, c: Client) {
+        if !c.refused {
+            return;
+        }
+        let _ = c.ws.get_ref().shutdown(std::net::Shutdown::Write);
+        if self.closing.len() >= MAX_VIEWERS {
+            self.closing.remove(0);
+        }
+        self.closing
+            .push((c.ws, std::time::Instant::now() + LINGER));
+    }
+
+    /// Reads and discards what refused viewers still send (bounded per call), and closes
+    /// those that closed their end, failed, or outstayed [`LINGER`].
+    fn drain_closing(&mut self) {
+        use std::io::Read as _;
+        let now = std::time::Instant::now();
+        let mut scratch = [0u8; 4096];
+        self.closing.retain_mut(|(ws, until)| {
+            if now >= *until {
+                return false;
+            }
+            for _ in 0..256 {
+                match ws.get_mut().read(&mut scratch) {
+                    Ok(0) => return false,
+                    Ok(_) => {}
+                    Err(e) if e.kind() == io::ErrorKind::WouldBlock => return true,
+                    Err(_) => return false,
+                }
+            }
+            true
+        });
+    }
+
     fn accept(&mut self) {
         loop {
             let stream = match self.listener.accept() {
@@ -275,6 +333,7 @@ impl Serve {
                         tungstenite::protocol::frame::coding::CloseCode::Again,
                         &format!("too many viewers: this recorder serves at most {MAX_VIEWERS}"),
                     );
+                    self.linger(c);
                     continue;
                 }
                 let info = serde_json::json!({
@@ -404,6 +463,7 @@ fn handshake(stream: TcpStream) -> Option<Client> {
         subs: Vec::new(),
         advertised: 0,
         dead: false,
+        refused: false,
         dropped: 0,
         clock_ns: 0,
     })
@@ -462,6 +522,7 @@ fn refuse(c: &mut Client, code: tungstenite::protocol::frame::coding::CloseCode,
         }
     }
     c.dead = true;
+    c.refused = true;
 }
 
 fn flush(c: &mut Client) {

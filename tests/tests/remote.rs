@@ -8,7 +8,9 @@
 //! Root only (namespaces, mounts, qdiscs); with `CI` set a missing capability fails,
 //! elsewhere the tests say they are skipped.
 
-use ghv_e2e::{bin, ensure_schedule, ghv, ghv_node, prefix, serial, shipped_scenario, text, tmp};
+use ghv_e2e::{
+    bin, ensure_schedule, ghv, ghv_node, prefix, serial, shipped_scenario, text, tmp, workspace,
+};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
@@ -506,6 +508,19 @@ fn realtime_climb(dir: &Path, duration_s: f64, standby: bool) -> PathBuf {
     p
 }
 
+/// A child's output once it ends (killed, and the test failed, after `within`).
+fn wait_output(mut c: Child, within: Duration) -> Output {
+    let end = Instant::now() + within;
+    while c.try_wait().unwrap().is_none() {
+        if Instant::now() > end {
+            let _ = c.kill();
+            panic!("pid {} did not end within {within:?}", c.id());
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    c.wait_with_output().unwrap()
+}
+
 fn faults(out: &Path) -> Vec<String> {
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report/summary.json")).unwrap())
@@ -517,7 +532,9 @@ fn faults(out: &Path) -> Vec<String> {
 }
 
 /// Real time over a link with 1 ms +- 0.2 ms of delay each way: the 60 s climb passes
-/// with no command missed, and the report shows the link's round trips.
+/// with no command missed, and the report shows the link's round trips. The live view
+/// stays on the simulation host: a viewer there (`tests/live/client.py`) receives the
+/// remote controller's commands.
 #[test]
 fn a_realtime_climb_over_a_delayed_link_passes_with_no_command_missed() {
     let _s = serial();
@@ -534,8 +551,30 @@ fn a_realtime_climb_over_a_delayed_link_passes_with_no_command_missed() {
         &listen,
         &prefix("rd"),
         &out,
-        &["--require-pass", "--no-twin"],
+        &["--require-pass", "--no-twin", "--live", "127.0.0.1:0"],
     );
+    let url = {
+        let l = run
+            .seen
+            .iter()
+            .find(|l| l.contains("live view: ws://"))
+            .expect("the run serves its live view before the joiner comes");
+        l[l.find("ws://").unwrap()..]
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .to_string()
+    };
+    let viewed = d.join("viewer.json");
+    let viewer = Command::new("ip")
+        .args(["netns", "exec", &h.a, "python3"])
+        .arg(workspace().join("tests/live/client.py"))
+        .args([url.as_str(), "/surface_cmd,/plant_state"])
+        .arg(&viewed)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("python3 starts in the run's namespace");
     let (_relay, via) = h.relay(7447, 1.0, 0.2, 0.0);
     let joiner = Running::start(h.join(&via, &connect, &d.join("joined")));
     let (ok, rtext) = run.finish(Duration::from_secs(180));
@@ -567,6 +606,18 @@ fn a_realtime_climb_over_a_delayed_link_passes_with_no_command_missed() {
         "the joiner's loop statistics came back: {missed}"
     );
     assert!(faults(&out).is_empty(), "{:?}", faults(&out));
+    // The viewer's connection ends with the flight.
+    let viewer = wait_output(viewer, Duration::from_secs(30));
+    assert!(viewer.status.success(), "the viewer: {}", text(&viewer));
+    let got: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&viewed).unwrap()).unwrap();
+    for topic in ["/surface_cmd", "/plant_state"] {
+        let n = got["messages"][topic].as_array().map_or(0, Vec::len);
+        assert!(
+            n >= 1000,
+            "the live viewer received {n} messages on {topic}"
+        );
+    }
 }
 
 /// 10 % loss for 2 s, then a cut link, in real time: the failsafe (without a standby) or
