@@ -553,6 +553,11 @@ fn a_realtime_climb_over_a_delayed_link_passes_with_no_command_missed() {
         &out,
         &["--require-pass", "--no-twin", "--live", "127.0.0.1:0"],
     );
+    let mut run = run;
+    // The recorder's line and the bridge's may come in either order.
+    if !run.seen.iter().any(|l| l.contains("live view: ws://")) {
+        run.wait_line("live view: ws://", Duration::from_secs(30));
+    }
     let url = {
         let l = run
             .seen
