@@ -131,21 +131,8 @@ impl Hosts {
 }
 
 impl Hosts {
-    /// `ghv run SCN --remote controller` on the run's host, listening on `endpoint` with
-    /// the credentials `listen`, waited for until its bridge waits for a joiner.
-    fn remote_run(
-        &self,
-        scn: &Path,
-        endpoint: &str,
-        listen: &Path,
-        pfx: &str,
-        out: &Path,
-        extra: &[&str],
-    ) -> Running {
-        self.remote_run_of("controller", scn, endpoint, listen, pfx, out, extra)
-    }
-
-    /// The same with `--remote ROLE`.
+    /// `ghv run SCN --remote ROLE` on the run's host, listening on `endpoint` with the
+    /// credentials `listen`, waited for until its bridge waits for a joiner.
     #[allow(clippy::too_many_arguments)]
     fn remote_run_of(
         &self,
@@ -352,7 +339,8 @@ fn a_lockstep_controller_on_another_host_flies_the_one_host_history_and_only_who
         .output()
         .expect("ghv");
     one_line_failure(&o, "needs credentials");
-    let run = h.remote_run(
+    let run = h.remote_run_of(
+        "controller",
         &scn,
         &tls,
         &listen,
@@ -545,7 +533,8 @@ fn a_realtime_climb_over_a_delayed_link_passes_with_no_command_missed() {
     let scn = realtime_climb(&d, 60.0, false);
     let tls = format!("quic/{}:7447", h.addr_a);
     let out = d.join("run");
-    let run = h.remote_run(
+    let run = h.remote_run_of(
+        "controller",
         &scn,
         &tls,
         &listen,
@@ -640,7 +629,15 @@ fn a_lossy_then_cut_link_hands_over_to_the_failsafe_or_the_local_standby() {
         let scn = realtime_climb(&d, 20.0, standby);
         let out = d.join(format!("run-{standby}"));
         let pfx = prefix(&format!("rc{standby}"));
-        let mut run = h.remote_run(&scn, &tls, &listen, &pfx, &out, &["--no-twin"]);
+        let mut run = h.remote_run_of(
+            "controller",
+            &scn,
+            &tls,
+            &listen,
+            &pfx,
+            &out,
+            &["--no-twin"],
+        );
         let (relay, via) = h.relay(7447, 0.1, 0.0, 0.1);
         let joiner = Running::start(h.join(&via, &connect, &d.join(format!("joined-{standby}"))));
         run.wait_line("clock started", Duration::from_secs(60));
